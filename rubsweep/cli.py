@@ -831,12 +831,13 @@ def diagnose(
     config: Path = typer.Option(..., "--config", help="Config with the rig's [rig] (the nominal model)."),
     json_out: Optional[Path] = typer.Option(None, "--json", help="Write the diagnosis report (JSON) here."),
     plots: Optional[Path] = typer.Option(None, "--plots", help="Folder for figures: features against speed, orbits."),
+    jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Processes fitting candidates side by side."),
 ):
     """Locate where the model and a recording differ, name the missing physics, fit it, show the fit improve.
 
     Example: rubsweep diagnose rec.parquet --config configs/paper_rig.toml --json report.json --plots diag/
     """
-    from .diagnose import FEATURES, diagnose as run_diagnosis, features, public
+    from .diagnose import FEATURES, diagnose as run_diagnosis, public
     from .io import atomic_write_text, read_run
 
     cfg = _load_config(config)
@@ -845,7 +846,7 @@ def diagnose(
     if plots is not None and plots.exists() and not plots.is_dir():
         raise InputError("exists and is not a folder", plots)
     run = read_run(recording_file)
-    rep = run_diagnosis(run, cfg, progress=lambda e: typer.echo(f"  fitting {e} ...", err=True))
+    rep = run_diagnosis(run, cfg, jobs=jobs, progress=lambda e: typer.echo(f"  fitted {e}", err=True))
     pub = public(rep)
     v = pub["verdict"]
     typer.echo(f"{recording_file}: verdict {v['effect']}" + (f" {v['parameters']}" if v["parameters"] else ""))
@@ -861,7 +862,9 @@ def diagnose(
                    f"  simulated {mm['simulated']:+.4g}  z = {mm['z']:+.1f}")
     typer.echo("  candidates (BIC gain over the nominal model):")
     for c in pub["candidates"]:
-        ps = ", ".join(f"{k} = {val:.4g}" for k, val in c["parameters"].items())
+        sg = c.get("parameter_sigma") or {}
+        ps = ", ".join(f"{k} = {val:.4g}" + (f" +- {sg[k]:.2g}" if sg.get(k) is not None else "")
+                       for k, val in c["parameters"].items())
         typer.echo(f"    {c['effect']:20s} {c['bic_gain']:12.1f}   {ps}")
     if json_out is not None:
         atomic_write_text(json.dumps(pub, indent=2), json_out)
@@ -873,8 +876,8 @@ def diagnose(
         d = rep["_diagnosis"]
         nominal = rep["_fits"]["nominal"]
         best = rep["_fits"].get(v["effect"], nominal)
-        fn = features(*nominal.sim, d.sim.theta, d.rig.clearance_m, d.sim.pls)
-        fc = features(*best.sim, d.sim.theta, d.rig.clearance_m, d.sim.pls)
+        fn = d.features(*nominal.sim)
+        fc = d.features(*best.sim)
         speeds = [p.speed for p in d.sim.pls]
         z = nominal.z.reshape(d.rec.shape)
         worst = sorted(range(len(d.sim.pls)), key=lambda k: -float(np.max(np.abs(z[k]))))[:3]

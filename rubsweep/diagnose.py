@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import time
+from itertools import product
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -29,12 +30,17 @@ from .config import Config, Model
 from .errors import InputError
 
 BIC_SIGNIFICANT = 10.0  # "very strong" evidence on the usual scale
+N_POLISH = 2  # least-squares runs per candidate, from its best starts
+MU_SCAN = (0.02, 0.05, 0.08, 0.11, 0.14, 0.18, 0.24, 0.32, 0.45)  # nominal mu starts
+MOUNT_RIGID = 50.0  # stator-mount stiffness bound, in contact stiffnesses
 AMBIGUOUS = 2.0  # candidates within this BIC of the best explain the data equally
 FLOOR = 2e-4  # model floor of each length feature, as a fraction of the clearance
 PLATEAU_TOL = 0.003  # relative speed variation within a plateau
 MIN_PLATEAU_S = 0.1
+NOISE_SEED = 20250447  # the measuring noise of simulations: fixed, so a diagnosis is repeatable
 FEATURES = ("fwd1_re", "fwd1_im", "bwd1_re", "bwd1_im", "fwd2_re", "fwd2_im", "bwd2_re", "bwd2_im",
-            "dc_x", "dc_y", "r_mean", "r_max", "contact_fraction", "transient_r_std", "transient_r_max")
+            "dc_x", "dc_y", "r_mean", "r_max", "contact_fraction", "transient_r_std", "transient_r_max", "saturated")
+SATURATION_TOL = 0.05  # probe noise sigmas: how near a signal's extreme a sample counts as saturated
 
 
 @dataclass
@@ -62,10 +68,19 @@ def plateaus(t: np.ndarray, speed: np.ndarray) -> list[Plateau]:
     return out
 
 
+NOISE_WINDOW = 1024  # samples per window of the noise estimate
+
+
 def noise_sigma(x: np.ndarray, y: np.ndarray) -> float:
-    """Probe noise from 4th differences (the motion itself is smooth at the sampling rate)."""
-    d = np.concatenate([np.diff(x, 4), np.diff(y, 4)])
-    return float(np.std(d) / math.sqrt(70.0))
+    """Probe noise (m) from 4th differences, which take out motion that is smooth at the sampling
+    rate. The median over windows of NOISE_WINDOW samples: stretches of fast whirl (dry whip), whose
+    own 4th differences are not small, or of a saturated probe, whose are zero, do not bias it."""
+    d = np.stack([np.diff(x, 4), np.diff(y, 4)])
+    nw = d.shape[1] // NOISE_WINDOW
+    if nw < 3:
+        return float(np.std(d) / math.sqrt(70.0))
+    w = d[:, :nw * NOISE_WINDOW].reshape(2, nw, NOISE_WINDOW)
+    return float(np.median(np.sqrt(np.mean(w**2, axis=(0, 2)))) / math.sqrt(70.0))
 
 
 SMOOTH = 15  # samples of the moving average under the radius maxima (noise would bias a raw maximum)
@@ -77,37 +92,57 @@ def _smooth(r: np.ndarray) -> np.ndarray:
     return np.convolve(r, np.ones(SMOOTH) / SMOOTH, mode="valid")
 
 
-def features(x, y, theta, r0: float, pls: list[Plateau], noise: float = 0.0) -> np.ndarray:
-    """(n_plateaus, len(FEATURES)) feature table; ``noise`` (the probe's, m) is taken out of the
-    transient's radius ripple, so that a noisy recording and a noise-free simulation compare."""
-    out = np.zeros((len(pls), len(FEATURES)))
-    for k, p in enumerate(pls):
-        z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
-        th = theta[p.i0:p.i1]
-        f1 = np.mean(z * np.exp(-1j * th))
-        b1 = np.mean(z * np.exp(1j * th))
-        f2 = np.mean(z * np.exp(-2j * th))
-        b2 = np.mean(z * np.exp(2j * th))
-        dc = np.mean(z)
-        r = np.abs(z)
-        rt = np.hypot(x[p.start:p.i0], y[p.start:p.i0])  # the transient after the ramp into the plateau
-        ripple = math.sqrt(max(float(np.var(rt)) - noise**2, 0.0)) if len(rt) else 0.0
-        out[k] = [f1.real, f1.imag, b1.real, b1.imag, f2.real, f2.imag, b2.real, b2.imag, dc.real, dc.imag,
-                  r.mean(), _smooth(r).max(), float(np.mean(r > r0)), ripple,
-                  _smooth(rt).max() if len(rt) else 0.0]
-    return out
+class FeatureTable:
+    """The features of every plateau of one recording, for the recording and for any simulation
+    of it: (n_plateaus, len(FEATURES)). The shaft-locked phasors are computed once.
+
+    The radius maxima, ripple and saturation carry the probe noise, so a simulation is compared
+    with noise of the recording's level added (:meth:`Diagnosis.residual`). ``saturated`` is the
+    share of a plateau's samples within SATURATION_TOL noise of the signal's own extreme |x| or
+    |y|: a saturated DAQ repeats its full-scale value exactly, so it is near 0 for a signal that
+    is not clipped and the clipped share for one that is.
+    """
+
+    def __init__(self, theta: np.ndarray, r0: float, pls: list[Plateau], noise: float):
+        self.r0, self.pls, self.tol = r0, pls, SATURATION_TOL * noise
+        self.e1 = [np.exp(-1j * theta[p.i0:p.i1]) for p in pls]
+
+    def __call__(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(self.pls), len(FEATURES)))
+        top = max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - self.tol
+        for k, (p, e1) in enumerate(zip(self.pls, self.e1)):
+            z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
+            f1 = np.mean(z * e1)
+            b1 = np.mean(z * e1.conj())
+            f2 = np.mean(z * e1 * e1)
+            b2 = np.mean(z * (e1 * e1).conj())
+            dc = np.mean(z)
+            r = np.abs(z)
+            rt = np.hypot(x[p.start:p.i0], y[p.start:p.i0])  # the transient after the ramp into the plateau
+            ripple = float(np.std(rt)) if len(rt) else 0.0
+            sat = float(np.mean((np.abs(x[p.start:p.i1]) >= top) | (np.abs(y[p.start:p.i1]) >= top)))
+            out[k] = [f1.real, f1.imag, b1.real, b1.imag, f2.real, f2.imag, b2.real, b2.imag, dc.real, dc.imag,
+                      r.mean(), _smooth(r).max(), float(np.mean(r > self.r0)), ripple,
+                      _smooth(rt).max() if len(rt) else 0.0, sat]
+        return out
 
 
 QUASI_PERIODIC = 0.9  # forward-1X power share below which a plateau's orbit is not synchronous
-QP_SIGMA = 0.03  # uncertainty of phase-locked features there, as a fraction of the mean radius
+QP_SIGMA = 0.03  # uncertainty of every length feature there, as a fraction of the mean radius
+QP_CONTACT = 0.05  # and of the contact fraction
+LENGTHS = [j for j, f in enumerate(FEATURES) if f not in ("contact_fraction", "saturated")]
+SAT_SIGMA = 0.003  # uncertainty floor of the saturated share
 
 
 def sigmas(pls: list[Plateau], noise: float, r0: float, rec: np.ndarray | None = None) -> np.ndarray:
-    """Uncertainty of each feature: noise over the plateau's samples, plus the model floor. On a
-    plateau whose recorded orbit is not synchronous (partial rub: quasi-periodic), averages locked
-    to the shaft depend on the phase of the beat, which a tiny parameter change moves: those
-    features get QP_SIGMA of the mean radius instead, and the plateau counts by its statistics."""
+    """Uncertainty of each feature: the noise of two independent realisations (the recording's and
+    the one the simulation is measured with) over the plateau's samples, plus the model floor.
+    On a plateau whose recorded orbit is not synchronous (partial rub, backward whirl, dry whip),
+    the averages over a finite window depend on where in its beat or whirl the window falls, which
+    a tiny parameter change moves: every length feature there gets QP_SIGMA of the mean radius, and
+    the plateau counts by its regime and rough size rather than sample by sample."""
     out = np.zeros((len(pls), len(FEATURES)))
+    noise = math.sqrt(2.0) * noise
     for k, p in enumerate(pls):
         n = max(p.i1 - p.i0, 1)
         s = math.hypot(noise / math.sqrt(n), FLOOR * r0)
@@ -116,11 +151,13 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, rec: np.ndarray | None =
         out[k, 12] = 0.02 + 1.0 / math.sqrt(n)
         out[k, 13] = math.hypot(noise / math.sqrt(max(p.i0 - p.start, 1) / 2.0), FLOOR * r0)
         out[k, 14] = out[k, 11]
+        n_all = max(p.i1 - p.start, 1)
+        out[k, 15] = SAT_SIGMA + (3.0 * math.sqrt(rec[k, 15] / n_all) if rec is not None else 0.0)
         if rec is not None:
             f1sq = rec[k, 0] ** 2 + rec[k, 1] ** 2
             if f1sq < QUASI_PERIODIC * rec[k, 10] ** 2:
-                out[k, :10] = np.maximum(out[k, :10], QP_SIGMA * rec[k, 10])
-                out[k, 11] = max(out[k, 11], QP_SIGMA * rec[k, 10])
+                out[k, LENGTHS] = np.maximum(out[k, LENGTHS], QP_SIGMA * rec[k, 10])
+                out[k, 12] = max(out[k, 12], QP_CONTACT)
     return out
 
 
@@ -151,8 +188,10 @@ class Simulator:
         if not self.pls:
             raise InputError(f"has no constant-speed plateau of {MIN_PLATEAU_S} s or longer to compare on", run.path)
 
-    def simulate(self, m: Model, meas: tuple[str | None, dict] = (None, {}), dphase: float = 0.0):
-        """Noise-free x, y (m) of model ``m`` at the recording's samples; ``dphase`` (rad) turns the unbalance."""
+    def simulate(self, m: Model, meas: tuple[str | None, dict] = (None, {}), dphase: float = 0.0, noise=None):
+        """x, y (m) of model ``m`` at the recording's samples, noise-free or with ``noise`` (x and y
+        arrays, m) added before the measuring chain's own effect, as a DAQ adds it; ``dphase`` (rad)
+        turns the unbalance."""
         from .io import run_columns, to_si
         from .speedrun import profile_run
 
@@ -165,6 +204,8 @@ class Simulator:
         if len(x) < n:
             x = np.concatenate([x, np.full(n - len(x), np.nan)])
             y = np.concatenate([y, np.full(n - len(y), np.nan)])
+        if noise is not None:
+            x, y = x + noise[0], y + noise[1]
         th = self.theta + dphase
         return E.apply_measurement(x, y, th, *meas)
 
@@ -198,6 +239,7 @@ class Fit:
     k: int  # fitted parameters
     z: np.ndarray = field(repr=False, default=None)
     sim: tuple = field(repr=False, default=None)
+    sigma: dict = field(default_factory=dict)  # 1-sigma of each parameter (and mu), SI
 
     def bic(self, n: int) -> float:
         return self.chi2 + self.k * math.log(n)
@@ -213,8 +255,14 @@ class Diagnosis:
         self.max_nfev = max_nfev
         r0 = self.rig.clearance_m
         self.noise = noise_sigma(run.x, run.y)
-        self.rec = features(run.x, run.y, self.sim.theta, r0, self.sim.pls, self.noise)
+        self.features = FeatureTable(self.sim.theta, r0, self.sim.pls, self.noise)
+        self.rec = self.features(run.x, run.y)
+        # one fixed realisation of the recording's noise level measures every simulation: the noise
+        # bias of maxima and ripple is the recording's, and the cost stays smooth in the parameters
+        rng = np.random.default_rng(NOISE_SEED)
+        self.noise_xy = self.noise * rng.standard_normal((2, len(run.t)))
         self.sig = sigmas(self.sim.pls, self.noise, r0, self.rec)
+        self.friction = measured_friction(run, cfg)
         self.base_model = cfg.rig.model(cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu)
         self.n = self.rec.size
         self._check_units(run)
@@ -229,119 +277,179 @@ class Diagnosis:
                              "(the speed never reaches contact)", run.path)
 
     def residual(self, m: Model, meas=(None, {}), dphase: float = 0.0):
-        x, y = self.sim.simulate(m, meas, dphase)
+        x, y = self.sim.simulate(m, meas, dphase, self.noise_xy)
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             return np.full(self.n, 1e6), (x, y)
-        f = features(x, y, self.sim.theta, self.rig.clearance_m, self.sim.pls)
+        f = self.features(x, y)
         return ((f - self.rec) / self.sig).ravel(), (x, y)
 
     # -- fitting -----------------------------------------------------------------------
 
-    def _fit(self, effect: str, build, x0s: list[np.ndarray], lo, hi, scale=None, max_nfev=None) -> Fit:
-        """Least squares over [effect params..., mu, dphase] from several starts.
+    def _fit(self, effect: str, build, x0s: list[np.ndarray], lo, hi, scale, max_nfev=None) -> Fit:
+        """Least squares over [effect params..., mu, dphase]: the cost at every start (a coarse
+        global search: a regime change makes the cost jump, and least squares cannot cross a jump),
+        then least squares from the N_POLISH best starts; the best result.
 
         The optimiser works on v / scale (each parameter in its natural size: metres of a clearance,
         newtons, N/m of the shaft), so that its finite-difference steps mean the same everywhere.
         """
         from scipy.optimize import least_squares
 
-        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-        scale = np.ones(len(lo)) if scale is None else np.asarray(scale, float)
+        lo, hi, scale = (np.asarray(a, float) for a in (lo, hi, scale))
 
         def fun(u):
             v = u * scale
             m, meas = build(v[:-2])
             return self.residual(replace(m, mu=float(v[-2])), meas, float(v[-1]))[0]
 
-        best = None
+        tried = []
         for x0 in x0s:
             u0 = np.clip(x0, lo, hi) / scale
-            z0 = fun(u0)
-            if best is None or np.sum(z0**2) < best[1]:
-                best = (u0, float(np.sum(z0**2)))
-        res = least_squares(fun, best[0], bounds=(lo / scale, hi / scale), max_nfev=max_nfev or self.max_nfev,
-                            diff_step=1e-4)
-        v = res.x * scale
+            tried.append((float(np.sum(fun(u0) ** 2)), u0))
+        tried.sort(key=lambda cu: cu[0])
+        best = None
+        for _, u0 in tried[:N_POLISH]:
+            res = least_squares(fun, u0, bounds=(lo / scale, hi / scale), max_nfev=max_nfev or self.max_nfev,
+                                diff_step=1e-4)
+            if best is None or res.cost < best.cost:
+                best = res
+        v = best.x * scale
         m, meas = build(v[:-2])
         m = replace(m, mu=float(v[-2]))
         z, sim = self.residual(m, meas, float(v[-1]))
-        params = self._params(effect, v[:-2])
-        if effect == "stribeck_friction":
-            params = {"mu_static": float(v[0]), "mu_kinetic": float(v[-2]), "v_stribeck_m_per_s": float(v[1])}
-        return Fit(effect, params, float(m.mu), float(v[-1]), float(np.sum(z**2)), len(v), z, sim)
+        chi2 = float(np.sum(z**2))
+        sv = parameter_sigma(best.jac, chi2, len(z)) * scale
+        names = self._names(effect)
+        return Fit(effect, {k: float(v[i]) for k, i in names.items()}, float(m.mu), float(v[-1]), chi2, len(v), z, sim,
+                   {k: float(sv[i]) for k, i in (names | {"mu": len(v) - 2}).items()})
 
-    def _params(self, effect, v) -> dict:
+    @staticmethod
+    def _names(effect) -> dict:
+        """Catalogue parameter name -> index in the fitted vector (Stribeck's kinetic value is mu)."""
         if effect == "none":
             return {}
-        names = E.CATALOGUE[effect].params
-        return {k: float(x) for k, x in zip(names, v)}
+        if effect == "stribeck_friction":
+            return {"mu_static": 0, "mu_kinetic": 2, "v_stribeck_m_per_s": 1}
+        return {k: i for i, k in enumerate(E.CATALOGUE[effect].params)}
 
     def nominal(self) -> Fit:
-        mu0 = self.base_model.mu
-        starts = [np.array([mu0 + dm, dp]) for dm in (0.0, -0.01, 0.01) for dp in (0.0, -0.005, 0.005)]
-        return self._fit("none", lambda v: (self.base_model, (None, {})), starts,
-                         np.array([0.0, -0.3]), np.array([1.0, 0.3]), np.array([0.1, 0.01]))
+        """Eq. (1) with only mu and the unbalance phase refitted; mu from a scan of MU_SCAN (the
+        recording may be in another regime than the rig's mu gives, e.g. backward whirl) and the
+        friction identified from the recording's contact forces."""
+        mus = sorted({self.base_model.mu, *MU_SCAN} | ({self.friction.mu} if self.friction else set()))
+        return self._fit("none", lambda v: (self.base_model, (None, {})), [np.array([mu, 0.0]) for mu in mus],
+                         [0.0, -0.3], [1.0, 0.3], [0.1, 0.01])
 
     def candidate(self, effect: str, start: Fit) -> Fit:
+        """One effect fitted with mu and the phase. The starts: a grid over the effect's physical
+        range (or an estimate read off the recording), each with the nominal fit's mu and the
+        rig's, so that a broken nominal fit cannot drag every candidate with it."""
         rig, m0 = self.rig, self.base_model
-        mu0, ph0 = start.mu, start.dphase
-        ks, r0 = rig.ks_N_per_m, rig.clearance_m
-        dc = complex(np.mean(self.rec[:, 8]), np.mean(self.rec[:, 9]))
+        ph0 = start.dphase
+        mus = sorted({start.mu, m0.mu})
+        ks, kb, r0 = rig.ks_N_per_m, rig.kb_N_per_m, rig.clearance_m
+        ccrit = 2.0 * math.sqrt(kb * rig.mass_kg)
+        vsurf = vsurf_or(self)
+        nfev = None
         if effect == "side_load":
-            f0 = abs(dc) * ks
-            ang = math.degrees(math.atan2(dc.imag, dc.real))
-            build = lambda v: (E.apply_dynamic(m0, rig, effect, {"force_N": v[0], "angle_deg": v[1]}), (None, {}))  # noqa: E731
-            x0s = [np.array([max(f0, 0.05), ang, mu0, ph0])] + [np.array([f, a, mu0, ph0]) for f in (max(f0, 0.05), 1.0, 3.0)
-                                                                   for a in range(-180, 180, 45)]
-            lo, hi = np.array([0.0, -360.0, 0.0, -0.3]), np.array([100.0, 360.0, 1.0, 0.3])
+            dc = complex(np.mean(self.rec[:, 8]), np.mean(self.rec[:, 9]))
+            f0, ang = abs(dc) * ks, math.degrees(math.atan2(dc.imag, dc.real))
+            grid = [(max(f0, 0.05), ang)] + list(product((max(f0, 0.05), 1.0, 3.0), range(-180, 180, 45)))
+            lo, hi, size = [0.0, -360.0], [100.0, 360.0], [1.0, 10.0]
         elif effect == "stator_offset":
-            build = lambda v: (E.apply_dynamic(m0, rig, effect, {"dx_m": v[0], "dy_m": v[1]}), (None, {}))  # noqa: E731
-            x0s = [np.array([0.0, 0.0, mu0, ph0])] + [np.array([f * r0 * math.cos(a), f * r0 * math.sin(a), mu0, ph0])
-                                                       for f in (0.1, 0.2, 0.35)
-                                                       for a in np.linspace(0, 2 * math.pi, 8, endpoint=False)]
-            lo, hi = np.array([-r0, -r0, 0.0, -0.3]), np.array([r0, r0, 1.0, 0.3])
+            grid = [(0.0, 0.0)] + [(f * r0 * math.cos(a), f * r0 * math.sin(a))
+                                   for f, a in product((0.1, 0.2, 0.35), np.linspace(0, 2 * math.pi, 8, endpoint=False))]
+            lo, hi, size = [-r0, -r0], [r0, r0], [0.1 * r0, 0.1 * r0]
         elif effect == "anisotropic_support":
-            build = lambda v: (E.apply_dynamic(m0, rig, effect, {"ks_x_N_per_m": v[0], "ks_y_N_per_m": v[1]}), (None, {}))  # noqa: E731
-            x0s = [np.array([ks, ks, mu0, ph0]), np.array([1.1 * ks, 0.9 * ks, mu0, ph0]), np.array([0.9 * ks, 1.1 * ks, mu0, ph0])]
-            lo, hi = np.array([0.3 * ks, 0.3 * ks, 0.0, -0.3]), np.array([3 * ks, 3 * ks, 1.0, 0.3])
+            grid = [(ks * m * (1 + a), ks * m * (1 - a)) for m, a in product((0.97, 1.0, 1.03), np.linspace(-0.2, 0.2, 9))]
+            lo, hi, size = [0.3 * ks, 0.3 * ks], [3 * ks, 3 * ks], [0.05 * ks, 0.05 * ks]
         elif effect == "stribeck_friction":
-            vsurf = float(np.median([p.speed for p in self.sim.pls])) * rig.contact_radius_m
-            # parameters: mu_static, v_stribeck; the kinetic value is the refitted mu
-            build = lambda v: (E.apply_dynamic(m0, rig, effect, {"mu_static": v[0], "mu_kinetic": m0.mu, "v_stribeck_m_per_s": v[1]}), (None, {}))  # noqa: E731
-            x0s = [np.array([1.5 * mu0, vsurf, 0.8 * mu0, ph0]), np.array([2.0 * mu0, 0.5 * vsurf, 0.6 * mu0, ph0])]
-            lo, hi = np.array([0.0, 0.01 * vsurf, 0.0, -0.3]), np.array([1.5, 20 * vsurf, 1.0, 0.3])
+            # mu_static, v_stribeck; the kinetic value is the refitted mu. Starts: the friction
+            # curve measured from the recording's contact forces, and a grid
+            lo, hi, size = [0.0, 0.01 * vsurf], [1.5, 20 * vsurf], [0.1, vsurf]
+            starts = stribeck_starts(self.friction, vsurf) + [
+                (r * m0.mu, v * vsurf, k * mu) for r, v, k, mu in product((1.2, 1.6, 2.2), (0.3, 1.0, 3.0), (0.8, 1.0), mus)]
+            x0s = [np.array([ms, vs, mk, ph0]) for ms, vs, mk in starts]
         elif effect == "contact_damping":
-            cmax = 2.0 * math.sqrt(rig.kb_N_per_m * rig.mass_kg)
-            build = lambda v: (E.apply_dynamic(m0, rig, effect, {"damping_Ns_per_m": v[0]}), (None, {}))  # noqa: E731
-            x0s = [np.array([0.05 * cmax, mu0, ph0]), np.array([0.3 * cmax, mu0, ph0])]
-            lo, hi = np.array([0.0, 0.0, -0.3]), np.array([cmax, 1.0, 0.3])
+            grid = [(f * ccrit,) for f in (0.0, 0.03, 0.1, 0.3, 0.8)]
+            lo, hi, size = [0.0], [ccrit], [50.0]
         elif effect == "stator_mount":
-            kb = rig.kb_N_per_m
-            ccrit = 2.0 * math.sqrt(kb * rig.mass_kg)
-            build = lambda v: (E.apply_dynamic(m0, rig, effect, {"mass_kg": v[0], "stiffness_N_per_m": v[1], "damping_Ns_per_m": v[2]}), (None, {}))  # noqa: E731
-            x0s = [np.array([0.01, k * kb, 0.02 * ccrit, mu0, ph0]) for k in (1.0, 5.0)]
-            lo, hi = np.array([0.005, 0.05 * kb, 0.0, 0.0, -0.3]), np.array([0.5, 1000.0 * kb, ccrit, 1.0, 0.3])
+            grid = list(product((0.005, 0.02), (0.3 * kb, kb, 3 * kb), (0.005 * ccrit, 0.03 * ccrit)))
+            # a mount over MOUNT_RIGID x kb is the rigid stator for every purpose (and costs steps)
+            lo, hi, size = [0.005, 0.05 * kb, 0.0], [0.5, MOUNT_RIGID * kb, ccrit], [0.01, kb, 10.0]
+            nfev = 15  # the mounted stator's mode needs a small step: fewer evaluations for it
         elif effect == "probe_runout":
             # the recorded minus the simulated forward 1X at the slowest plateau is the runout
-            f0 = features(*start.sim, self.sim.theta, r0, self.sim.pls[:1])
+            f0 = self.features(*start.sim)
             d = complex(self.rec[0, 0] - f0[0, 0], self.rec[0, 1] - f0[0, 1])
-            build = lambda v: (m0, ("probe_runout", {"amplitude_m": v[0], "phase_deg": v[1]}))  # noqa: E731
-            x0s = [np.array([abs(d), math.degrees(math.atan2(d.imag, d.real)), mu0, ph0])]
-            lo, hi = np.array([0.0, -720.0, 0.0, -0.3]), np.array([r0, 720.0, 1.0, 0.3])
+            grid = [(abs(d), math.degrees(math.atan2(d.imag, d.real)))]
+            lo, hi, size = [0.0, -720.0], [r0, 720.0], [0.05 * r0, 10.0]
         elif effect == "probe_clipping":
-            top = float(max(np.max(np.abs(self.sim.run.x)), np.max(np.abs(self.sim.run.y))))
-            build = lambda v: (m0, ("probe_clipping", {"limit_m": v[0]}))  # noqa: E731
-            x0s = [np.array([top, mu0, ph0])]
-            lo, hi = np.array([0.2 * top, 0.0, -0.3]), np.array([10 * top, 1.0, 0.3])
+            grid = [(clip_level(self.sim.run.x, self.sim.run.y),)]
+            lo, hi, size = [0.2 * grid[0][0]], [10 * grid[0][0]], [0.1 * r0]
         else:
             raise InputError(f"no fit for effect {effect}")
-        sizes = {"side_load": [1.0, 10.0], "stator_offset": [0.1 * r0, 0.1 * r0],
-                 "anisotropic_support": [0.05 * ks, 0.05 * ks], "stribeck_friction": [0.1, vsurf_or(self)],
-                 "contact_damping": [50.0], "probe_runout": [0.05 * r0, 10.0], "probe_clipping": [0.1 * r0],
-                 "stator_mount": [0.01, rig.kb_N_per_m, 10.0]}[effect]
-        # a mounted stator's mode needs a small step: fewer evaluations for that candidate
-        nfev = 15 if effect == "stator_mount" else None
-        return self._fit(effect, build, x0s, lo, hi, np.array(sizes + [0.1, 0.01]), nfev)
+        build = lambda v: _build(m0, rig, effect, v)  # noqa: E731
+        if effect != "stribeck_friction":
+            x0s = [np.array([*g, mu, ph0]) for g in grid for mu in mus]
+        return self._fit(effect, build, x0s, lo + [0.0, -0.3], hi + [1.0, 0.3], size + [0.1, 0.01], nfev)
+
+
+def _build(m0: Model, rig, effect: str, v) -> tuple[Model, tuple]:
+    """The model and measuring chain of ``effect`` with fitted values ``v`` (its parameters in
+    catalogue order; Stribeck without mu_kinetic, which is the refitted mu)."""
+    if effect in ("probe_runout", "probe_clipping"):
+        return m0, (effect, dict(zip(E.CATALOGUE[effect].params, map(float, v))))
+    if effect == "stribeck_friction":
+        p = {"mu_static": v[0], "mu_kinetic": m0.mu, "v_stribeck_m_per_s": v[1]}
+    else:
+        p = dict(zip(E.CATALOGUE[effect].params, map(float, v)))
+    return E.apply_dynamic(m0, rig, effect, p), (None, {})
+
+
+def parameter_sigma(jac: np.ndarray, chi2: float, n: int) -> np.ndarray:
+    """1-sigma of each fitted value from the Jacobian of the normalised residuals at the optimum,
+    (J^T J)^-1, inflated by the reduced chi^2 where the model does not reach the noise. A value the
+    test cannot determine (a flat direction) gets a sigma as large as the value or larger."""
+    k = jac.shape[1]
+    w, V = np.linalg.eigh(jac.T @ jac)
+    w = np.maximum(w, 1e-12 * max(float(w.max()), 1e-300))  # a flat direction: a huge, not a zero, variance
+    cov = (V / w) @ V.T
+    return np.sqrt(np.maximum(np.diag(cov), 0.0) * max(1.0, chi2 / max(n - k, 1)))
+
+
+def measured_friction(run, cfg):
+    """The friction identified from the recording's contact forces (``identify friction``), or
+    None where it has too little sliding contact: a start for mu, and the curve against sliding
+    speed for a Stribeck law."""
+    from .identify import identify_friction
+
+    try:
+        return identify_friction(run, cfg, bootstrap=0)
+    except InputError:
+        return None
+
+
+def stribeck_starts(friction, vsurf: float) -> list[tuple[float, float, float]]:
+    """(mu_static, v_stribeck, mu_kinetic) that follow a measured friction curve: for each
+    v_stribeck of a grid around the test's sliding speeds, mu(v) = mu_k + (mu_s - mu_k) exp(-v/v_s)
+    is linear in mu_k and mu_s, solved by least squares over the curve's bins."""
+    if friction is None or len(friction.curve) < 2:
+        return []
+    v = np.array([b["v_mid"] for b in friction.curve])
+    mu = np.array([b["mu"] for b in friction.curve])
+    out = []
+    for vs in (0.3, 0.6, 1.0, 1.6, 3.0):
+        e = np.exp(-v / (vs * vsurf))
+        (mk, ms), *_ = np.linalg.lstsq(np.column_stack([1 - e, e]), mu, rcond=None)
+        out.append((float(np.clip(ms, 0.0, 1.5)), vs * vsurf, float(np.clip(mk, 0.0, 1.0))))
+    return out
+
+
+def clip_level(x: np.ndarray, y: np.ndarray) -> float:
+    """Where a probe channel saturates (m): the largest |x| or |y|. A saturated DAQ repeats its
+    full-scale value exactly, so that is the limit itself; without clipping it is a start."""
+    return float(max(np.max(np.abs(x)), np.max(np.abs(y))))
 
 
 def vsurf_or(d: "Diagnosis") -> float:
@@ -367,36 +475,53 @@ def _mismatch(d: Diagnosis, fit: Fit, top: int = 10) -> list[dict]:
     return out
 
 
-def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None) -> dict:
-    """The diagnosis report of shared/spec/interfaces.md (plus timings, the noise and ambiguities)."""
+def _fit_candidate(d: Diagnosis, effect: str, nominal: Fit) -> tuple[Fit, str | None, float]:
+    """One candidate's fit, its error (a candidate that cannot be fitted is reported, not fatal)
+    and its seconds."""
+    t0 = time.perf_counter()
+    try:
+        fit, err = d.candidate(effect, nominal), None
+    except InputError:
+        raise
+    except Exception as exc:
+        fit, err = Fit(effect, {}, nominal.mu, nominal.dphase, math.inf, 0), f"{type(exc).__name__}: {exc}"
+    return fit, err, time.perf_counter() - t0
+
+
+def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: int = 1) -> dict:
+    """The diagnosis report of shared/spec/interfaces.md (plus timings, the noise and ambiguities).
+    ``jobs`` processes fit the candidates side by side (joblib)."""
+    from joblib import Parallel, delayed
+
     t0 = time.perf_counter()
     d = Diagnosis(run, cfg)
     nominal = d.nominal()
-    fits = []
-    errors: dict[str, str] = {}
-    for eff in candidates:
+    fits, errors, seconds = [], {}, {"nominal": time.perf_counter() - t0}
+    # the slowest candidate (the mounted stator's small step) first, so that it does not finish last alone
+    order = sorted(candidates, key=lambda e: e != "stator_mount")
+    done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit_candidate)(d, e, nominal) for e in order)
+    for fit, err, sec in done:
         if progress:
-            progress(eff)
-        try:
-            fits.append(d.candidate(eff, nominal))
-        except InputError:
-            raise
-        except Exception as exc:  # a candidate that cannot be fitted is reported, not fatal
-            fits.append(Fit(eff, {}, nominal.mu, nominal.dphase, math.inf, 0))
-            errors[eff] = f"{type(exc).__name__}: {exc}"
+            progress(fit.effect)
+        fits.append(fit)
+        seconds[fit.effect] = sec
+        if err:
+            errors[fit.effect] = err
+    fits.sort(key=lambda f: order.index(f.effect))  # the finishing order is not repeatable
     n = d.n
     base_bic = nominal.bic(n)
     cands = []
     for fit in fits:
         gain = base_bic - fit.bic(n) if math.isfinite(fit.chi2) else -math.inf
-        cands.append({"effect": fit.effect, "parameters": fit.parameters, "mu": fit.mu,
+        cands.append({"effect": fit.effect, "parameters": fit.parameters, "parameter_sigma": fit.sigma, "mu": fit.mu,
                       "cost_before": nominal.chi2, "cost_after": fit.chi2, "bic_gain": gain})
         if fit.effect in errors:
             cands[-1]["error"] = errors[fit.effect]
     cands.sort(key=lambda c: -c["bic_gain"])
     best = cands[0] if cands else None
     if best is not None and best["bic_gain"] > BIC_SIGNIFICANT:
-        verdict = {"effect": best["effect"], "parameters": best["parameters"], "cost_before": nominal.chi2,
+        verdict = {"effect": best["effect"], "parameters": best["parameters"], "parameter_sigma": best["parameter_sigma"],
+                   "cost_before": nominal.chi2,
                    "cost_after": best["cost_after"]}
         close = [c["effect"] for c in cands[1:] if best["bic_gain"] - c["bic_gain"] < AMBIGUOUS]
         if close:
@@ -418,6 +543,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None) -> dict:
         "residuals": n,
         "noise_m": d.noise,
         "seconds": time.perf_counter() - t0,
+        "seconds_by_fit": seconds,
     }
     report["_fits"] = {"nominal": nominal, **{f.effect: f for f in fits}}
     report["_diagnosis"] = d

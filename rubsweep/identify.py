@@ -402,8 +402,8 @@ def identify_friction(run, config=None, *, bootstrap: int = 300, seed: int = 0) 
     for _ in range(bootstrap):
         pick = np.concatenate([blocks[i] for i in rng.integers(0, len(blocks), len(blocks))])
         boots.append(estimate(pick)[0])
-    ci = (float(np.percentile(boots, 2.5)), float(np.percentile(boots, 97.5)))
-    if not fit_phase and not exact_phase:
+    ci = (float(np.percentile(boots, 2.5)), float(np.percentile(boots, 97.5))) if boots else (math.nan, math.nan)
+    if boots and not fit_phase and not exact_phase:
         # keyphasor timing: uniform within +-omega ts / 2, 2 sigma = omega ts / sqrt(3)
         d2 = om * ts / math.sqrt(3.0)
         sys_half = 0.5 * abs(estimate(everything, d2)[0] - estimate(everything, -d2)[0])

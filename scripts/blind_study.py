@@ -2,12 +2,16 @@
 severity, random rig variations and noise seeds; the diagnosis sees only the recording and the
 nominal rig. Prints the confusion matrix, parameter errors and the time per diagnosis.
 
-    python scripts/blind_study.py [--n 36] [--jobs 2] [--seed 0]
+    python scripts/blind_study.py [--n 36] [--jobs 2] [--seed 0] [--cases 6,17] [--json out.json]
+
+``--cases`` reruns chosen cases of the same draw (the case numbers are stable for a seed);
+``--json`` keeps every case's truth, verdict and candidate table for a closer look.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -22,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from rubsweep import config  # noqa: E402
 from rubsweep import effects as E  # noqa: E402
-from rubsweep.diagnose import CANDIDATES, Diagnosis, diagnose, features, public  # noqa: E402
+from rubsweep.diagnose import CANDIDATES, Diagnosis, diagnose, public  # noqa: E402
 from rubsweep.io import RunData  # noqa: E402
 from rubsweep.synth import recording, stepped_plan  # noqa: E402
 
@@ -58,7 +62,7 @@ def draw_case(rng: np.random.Generator, k: int) -> dict:
         p = {"amplitude_m": rng.uniform(2e-6, 1e-5), "phase_deg": rng.uniform(-180, 180)}
     elif effect == "probe_clipping":
         p = {"limit_m": 0.0}  # set from the recording below
-    return {"effect": effect, "params": {k2: float(v) for k2, v in p.items()}, "rig": rig, "seed": int(rng.integers(1 << 30)),
+    return {"k": k, "effect": effect, "params": {k2: float(v) for k2, v in p.items()}, "rig": rig, "seed": int(rng.integers(1 << 30)),
             "clip_frac": float(rng.uniform(0.6, 0.95))}
 
 
@@ -84,11 +88,11 @@ def run_case(case: dict) -> dict:
     xn, yn = d.sim.simulate(m0)
     meas = (effect, params) if effect in ("probe_runout", "probe_clipping") else (None, {})
     xt, yt = d.sim.simulate(E.apply_dynamic(m0, rig, effect, params) if effect else m0, meas)
-    fn = features(xn, yn, d.sim.theta, rig.clearance_m, d.sim.pls)
-    ft = features(xt, yt, d.sim.theta, rig.clearance_m, d.sim.pls)
+    fn, ft = d.features(xn, yn), d.features(xt, yt)
     visible = float(np.max(np.abs((ft - fn) / d.sig)))
-    return {"truth": case["effect"], "params": params, "verdict": rep["verdict"]["effect"],
-            "fitted": rep["verdict"]["parameters"], "seconds": seconds, "visibility_sigma": visible}
+    return {"case": case["k"], "truth": case["effect"], "params": params, "verdict": rep["verdict"]["effect"],
+            "fitted": rep["verdict"]["parameters"], "sigma": rep["verdict"].get("parameter_sigma", {}), "seconds": seconds, "visibility_sigma": visible,
+            "candidates": rep["candidates"], "nominal": rep["nominal"]}
 
 
 def param_error(truth: dict, fitted: dict) -> dict:
@@ -111,9 +115,13 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=36)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--cases", default="", help="comma-separated case numbers to run (of the same draw)")
+    ap.add_argument("--json", default="", help="write every case's result here")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     cases = [draw_case(rng, k) for k in range(args.n)]
+    if args.cases:
+        cases = [cases[int(k)] for k in args.cases.split(",")]
     from joblib import Parallel, delayed
 
     t0 = time.perf_counter()
@@ -123,7 +131,9 @@ def main() -> None:
     for r in results:
         conf[r["truth"]][r["verdict"]] += 1
     labels = list(CLASSES)
-    print(f"blind study: {args.n} recordings (seed {args.seed}), {wall:.0f} s on {args.jobs} jobs")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=1, default=float))
+    print(f"blind study: {len(results)} recordings (seed {args.seed}), {wall:.0f} s on {args.jobs} jobs")
     print("confusion matrix (rows: hidden effect, columns: verdict)")
     short = {c: c[:8] for c in labels}
     print(f"{'':20s}" + "".join(f"{short[c]:>9s}" for c in labels))
@@ -136,6 +146,10 @@ def main() -> None:
     print(f"right effect (or none) where the effect changes the recording by > 3 sigma: {right} of {len(vis)} "
           f"({100 * right / max(len(vis), 1):.0f}%)")
     print(f"false effects on the no-effect recordings: {false_pos} of {n_none}")
+    missed = [r for r in vis if r["verdict"] != r["truth"]]
+    if missed:
+        print("missed: " + ", ".join(f"case {r['case']} {r['truth']} ({r['visibility_sigma']:.0f} sigma) -> {r['verdict']}"
+                                     for r in missed))
     hidden = [r for r in results if r["truth"] != "none" and r["visibility_sigma"] <= 3]
     if hidden:
         print(f"effects below 3 sigma (not counted): {len(hidden)}: " + ", ".join(
@@ -145,9 +159,20 @@ def main() -> None:
     for r in results:
         if r["verdict"] == r["truth"] != "none":
             for k, e in param_error(r["params"], r["fitted"]).items():
-                errs[(r["truth"], k)].append(e)
+                sg = (r.get("sigma") or {}).get(k)
+                v = r["params"][k]
+                # determined: the fit's own 1-sigma is under 15% of the value (angles: 10 deg)
+                rel = None if sg is None else (sg if k.endswith("_deg") else sg / max(abs(v), 1e-300))
+                det = rel is not None and rel < (10.0 if k.endswith("_deg") else 0.15)
+                miss = e if k.endswith("_deg") else abs(r["fitted"][k] - v)
+                covered = sg is not None and miss <= 2 * sg
+                errs[(r["truth"], k)].append((e, det, covered))
     for (eff, k), es in sorted(errs.items()):
-        print(f"  {eff:20s} {k:22s} median {np.median(es):.3f}  max {np.max(es):.3f}  (n = {len(es)})")
+        e = np.array([x[0] for x in es])
+        nd = sum(x[1] for x in es)
+        nc = sum(x[2] for x in es)
+        print(f"  {eff:20s} {k:22s} median {np.median(e):.3f}  max {np.max(e):.3f}  (n = {len(es)}; "
+              f"determined {nd}, truth within 2 sigma {nc})")
     secs = [r["seconds"] for r in results]
     print(f"time per diagnosis: median {np.median(secs):.1f} s, max {np.max(secs):.1f} s (one core each)")
 
