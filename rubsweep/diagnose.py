@@ -263,6 +263,11 @@ class Diagnosis:
         self.noise_xy = self.noise * rng.standard_normal((2, len(run.t)))
         self.sig = sigmas(self.sim.pls, self.noise, r0, self.rec)
         self.friction = measured_friction(run, cfg)
+        # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
+        # and fastest plateau in contact (or of all plateaus, if none is)
+        touch = [p.speed for p, f in zip(self.sim.pls, self.rec[:, 12]) if f > 0.5] or [p.speed for p in self.sim.pls]
+        rd = self.rig.contact_radius_m
+        self.sliding_speeds = (min(touch) * rd, max(max(touch) * rd, 1.2 * min(touch) * rd))
         self.base_model = cfg.rig.model(cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu)
         self.n = self.rec.size
         self._check_units(run)
@@ -285,10 +290,10 @@ class Diagnosis:
 
     # -- fitting -----------------------------------------------------------------------
 
-    def _fit(self, effect: str, build, x0s: list[np.ndarray], lo, hi, scale, max_nfev=None) -> Fit:
-        """Least squares over [effect params..., mu, dphase]: the cost at every start (a coarse
-        global search: a regime change makes the cost jump, and least squares cannot cross a jump),
-        then least squares from the N_POLISH best starts; the best result.
+    def _fit(self, effect: str, x0s: list[np.ndarray], lo, hi, scale, max_nfev=None) -> Fit:
+        """Least squares over the effect's fit coordinates, mu and dphase (see :meth:`catalogue`):
+        the cost at every start (a coarse global search: a regime change makes the cost jump, and
+        least squares cannot cross a jump), then least squares from the N_POLISH best starts.
 
         The optimiser works on v / scale (each parameter in its natural size: metres of a clearance,
         newtons, N/m of the shaft), so that its finite-difference steps mean the same everywhere.
@@ -299,8 +304,7 @@ class Diagnosis:
 
         def fun(u):
             v = u * scale
-            m, meas = build(v[:-2])
-            return self.residual(replace(m, mu=float(v[-2])), meas, float(v[-1]))[0]
+            return self.residual(*self.model(effect, v[:-1]), float(v[-1]))[0]
 
         tried = []
         for x0 in x0s:
@@ -314,31 +318,51 @@ class Diagnosis:
             if best is None or res.cost < best.cost:
                 best = res
         v = best.x * scale
-        m, meas = build(v[:-2])
-        m = replace(m, mu=float(v[-2]))
-        z, sim = self.residual(m, meas, float(v[-1]))
+        z, sim = self.residual(*self.model(effect, v[:-1]), float(v[-1]))
         chi2 = float(np.sum(z**2))
-        sv = parameter_sigma(best.jac, chi2, len(z)) * scale
-        names = self._names(effect)
-        return Fit(effect, {k: float(v[i]) for k, i in names.items()}, float(m.mu), float(v[-1]), chi2, len(v), z, sim,
-                   {k: float(sv[i]) for k, i in (names | {"mu": len(v) - 2}).items()})
+        params, mu = self.catalogue(effect, v[:-1])
+        # 1-sigma of the catalogue parameters and mu: the fit's covariance through the map's Jacobian
+        cov = parameter_covariance(best.jac, chi2, len(z))[:-1, :-1] * np.outer(scale[:-1], scale[:-1])
+        T = _map_jacobian(lambda w: np.array([*self.catalogue(effect, w)[0].values(), self.catalogue(effect, w)[1]]),
+                          v[:-1], scale[:-1])
+        sd = np.sqrt(np.maximum(np.diag(T @ cov @ T.T), 0.0))
+        return Fit(effect, params, mu, float(v[-1]), chi2, len(v), z, sim,
+                   dict(zip([*params, "mu"], map(float, sd))))
 
-    @staticmethod
-    def _names(effect) -> dict:
-        """Catalogue parameter name -> index in the fitted vector (Stribeck's kinetic value is mu)."""
+    def catalogue(self, effect: str, v) -> tuple[dict, float]:
+        """The catalogue's SI parameters and mu (kinetic) of fit coordinates ``v``: the effect's
+        parameters in catalogue order, then mu; for Stribeck (mu at the test's lowest and highest
+        sliding speed v_a, v_b, and v_stribeck), mu(v) = mu_k + (mu_s - mu_k) exp(-v / v_s) solved
+        for mu_s and mu_k. Friction at the speeds the test slides at is what a recording fixes, so
+        those coordinates are nearly independent where (mu_s, mu_k, v_s) are not."""
+        v = [float(x) for x in v]
         if effect == "none":
-            return {}
+            return {}, v[-1]
         if effect == "stribeck_friction":
-            return {"mu_static": 0, "mu_kinetic": 2, "v_stribeck_m_per_s": 1}
-        return {k: i for i, k in enumerate(E.CATALOGUE[effect].params)}
+            mua, vs, mub = v
+            va, vb = self.sliding_speeds
+            ea, eb = math.exp(-va / vs), math.exp(-vb / vs)
+            drop = (mua - mub) / (ea - eb) if abs(ea - eb) > 1e-12 else 0.0
+            mk = max(mub - drop * eb, 0.0)
+            return {"mu_static": max(mk + drop, 0.0), "mu_kinetic": mk, "v_stribeck_m_per_s": vs}, mk
+        return dict(zip(E.CATALOGUE[effect].params, v[:-1])), v[-1]
+
+    def model(self, effect: str, v) -> tuple[Model, tuple]:
+        """The model and measuring chain of ``effect`` at fit coordinates ``v`` (without dphase)."""
+        params, mu = self.catalogue(effect, v)
+        m0 = replace(self.base_model, mu=mu)
+        if effect == "none":
+            return m0, (None, {})
+        if E.CATALOGUE[effect].kind == "measurement":
+            return m0, (effect, params)
+        return E.apply_dynamic(m0, self.rig, effect, params), (None, {})
 
     def nominal(self) -> Fit:
         """Eq. (1) with only mu and the unbalance phase refitted; mu from a scan of MU_SCAN (the
         recording may be in another regime than the rig's mu gives, e.g. backward whirl) and the
         friction identified from the recording's contact forces."""
         mus = sorted({self.base_model.mu, *MU_SCAN} | ({self.friction.mu} if self.friction else set()))
-        return self._fit("none", lambda v: (self.base_model, (None, {})), [np.array([mu, 0.0]) for mu in mus],
-                         [0.0, -0.3], [1.0, 0.3], [0.1, 0.01])
+        return self._fit("none", [np.array([mu, 0.0]) for mu in mus], [0.0, -0.3], [1.0, 0.3], [0.1, 0.01])
 
     def candidate(self, effect: str, start: Fit) -> Fit:
         """One effect fitted with mu and the phase. The starts: a grid over the effect's physical
@@ -364,12 +388,14 @@ class Diagnosis:
             grid = [(ks * m * (1 + a), ks * m * (1 - a)) for m, a in product((0.97, 1.0, 1.03), np.linspace(-0.2, 0.2, 9))]
             lo, hi, size = [0.3 * ks, 0.3 * ks], [3 * ks, 3 * ks], [0.05 * ks, 0.05 * ks]
         elif effect == "stribeck_friction":
-            # mu_static, v_stribeck; the kinetic value is the refitted mu. Starts: the friction
-            # curve measured from the recording's contact forces, and a grid
+            # fit coordinates (mu at v_a, v_stribeck, mu at v_b: see catalogue). Starts: the
+            # friction curve measured from the recording's contact forces, and a grid
             lo, hi, size = [0.0, 0.01 * vsurf], [1.5, 20 * vsurf], [0.1, vsurf]
             starts = stribeck_starts(self.friction, vsurf) + [
                 (r * m0.mu, v * vsurf, k * mu) for r, v, k, mu in product((1.2, 1.6, 2.2), (0.3, 1.0, 3.0), (0.8, 1.0), mus)]
-            x0s = [np.array([ms, vs, mk, ph0]) for ms, vs, mk in starts]
+            va, vb = self.sliding_speeds
+            x0s = [np.array([mk + (ms - mk) * math.exp(-va / vs), vs, mk + (ms - mk) * math.exp(-vb / vs), ph0])
+                   for ms, vs, mk in starts]
         elif effect == "contact_damping":
             grid = [(f * ccrit,) for f in (0.0, 0.03, 0.1, 0.3, 0.8)]
             lo, hi, size = [0.0], [ccrit], [50.0]
@@ -389,33 +415,31 @@ class Diagnosis:
             lo, hi, size = [0.2 * grid[0][0]], [10 * grid[0][0]], [0.1 * r0]
         else:
             raise InputError(f"no fit for effect {effect}")
-        build = lambda v: _build(m0, rig, effect, v)  # noqa: E731
         if effect != "stribeck_friction":
             x0s = [np.array([*g, mu, ph0]) for g in grid for mu in mus]
-        return self._fit(effect, build, x0s, lo + [0.0, -0.3], hi + [1.0, 0.3], size + [0.1, 0.01], nfev)
+        return self._fit(effect, x0s, lo + [0.0, -0.3], hi + [1.0, 0.3], size + [0.1, 0.01], nfev)
 
 
-def _build(m0: Model, rig, effect: str, v) -> tuple[Model, tuple]:
-    """The model and measuring chain of ``effect`` with fitted values ``v`` (its parameters in
-    catalogue order; Stribeck without mu_kinetic, which is the refitted mu)."""
-    if effect in ("probe_runout", "probe_clipping"):
-        return m0, (effect, dict(zip(E.CATALOGUE[effect].params, map(float, v))))
-    if effect == "stribeck_friction":
-        p = {"mu_static": v[0], "mu_kinetic": m0.mu, "v_stribeck_m_per_s": v[1]}
-    else:
-        p = dict(zip(E.CATALOGUE[effect].params, map(float, v)))
-    return E.apply_dynamic(m0, rig, effect, p), (None, {})
+def _map_jacobian(f, v: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """d f / d v by central differences of 1e-6 of each coordinate's scale."""
+    cols = []
+    for i in range(len(v)):
+        h = 1e-6 * scale[i]
+        up, dn = v.copy(), v.copy()
+        up[i] += h
+        dn[i] -= h
+        cols.append((f(up) - f(dn)) / (2 * h))
+    return np.column_stack(cols)
 
 
-def parameter_sigma(jac: np.ndarray, chi2: float, n: int) -> np.ndarray:
-    """1-sigma of each fitted value from the Jacobian of the normalised residuals at the optimum,
-    (J^T J)^-1, inflated by the reduced chi^2 where the model does not reach the noise. A value the
-    test cannot determine (a flat direction) gets a sigma as large as the value or larger."""
+def parameter_covariance(jac: np.ndarray, chi2: float, n: int) -> np.ndarray:
+    """Covariance of the fitted values from the Jacobian of the normalised residuals at the
+    optimum, (J^T J)^-1, inflated by the reduced chi^2 where the model does not reach the noise.
+    A value the test cannot determine (a flat direction) gets a sigma as large as the value or larger."""
     k = jac.shape[1]
     w, V = np.linalg.eigh(jac.T @ jac)
     w = np.maximum(w, 1e-12 * max(float(w.max()), 1e-300))  # a flat direction: a huge, not a zero, variance
-    cov = (V / w) @ V.T
-    return np.sqrt(np.maximum(np.diag(cov), 0.0) * max(1.0, chi2 / max(n - k, 1)))
+    return (V / w) @ V.T * max(1.0, chi2 / max(n - k, 1))
 
 
 def measured_friction(run, cfg):

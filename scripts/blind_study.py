@@ -90,8 +90,14 @@ def run_case(case: dict) -> dict:
     xt, yt = d.sim.simulate(E.apply_dynamic(m0, rig, effect, params) if effect else m0, meas)
     fn, ft = d.features(xn, yn), d.features(xt, yt)
     visible = float(np.max(np.abs((ft - fn) / d.sig)))
+    curve_error = None
+    if case["effect"] == "stribeck_friction" == rep["verdict"]["effect"]:
+        # what the test can fix: the friction law over the sliding speeds it runs at
+        v = np.linspace(*d.sliding_speeds, 20)
+        law = lambda p: p["mu_kinetic"] + (p["mu_static"] - p["mu_kinetic"]) * np.exp(-v / p["v_stribeck_m_per_s"])  # noqa: E731
+        curve_error = float(np.max(np.abs(law(rep["verdict"]["parameters"]) / law(params) - 1)))
     return {"case": case["k"], "truth": case["effect"], "params": params, "verdict": rep["verdict"]["effect"],
-            "fitted": rep["verdict"]["parameters"], "sigma": rep["verdict"].get("parameter_sigma", {}), "seconds": seconds, "visibility_sigma": visible,
+            "fitted": rep["verdict"]["parameters"], "sigma": rep["verdict"].get("parameter_sigma", {}), "seconds": seconds, "visibility_sigma": visible, "curve_error": curve_error,
             "candidates": rep["candidates"], "nominal": rep["nominal"]}
 
 
@@ -173,6 +179,10 @@ def main() -> None:
         nc = sum(x[2] for x in es)
         print(f"  {eff:20s} {k:22s} median {np.median(e):.3f}  max {np.max(e):.3f}  (n = {len(es)}; "
               f"determined {nd}, truth within 2 sigma {nc})")
+    ce = [r["curve_error"] for r in results if r.get("curve_error") is not None]
+    if ce:
+        print(f"  stribeck_friction    mu(v) over the test's sliding speeds: median {np.median(ce):.3f}  max {np.max(ce):.3f}"
+              f"  (n = {len(ce)})")
     secs = [r["seconds"] for r in results]
     print(f"time per diagnosis: median {np.median(secs):.1f} s, max {np.max(secs):.1f} s (one core each)")
 
