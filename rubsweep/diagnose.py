@@ -2,18 +2,23 @@
 the fit gets with it (``rubsweep diagnose``).
 
 1. The nominal model (the config's ``[rig]``) is simulated through the recording's own speed
-   history, sampled at the recording's sample times, its unbalance angle anchored on the keyphasor.
+   history, sampled at the recording's sample times, its unbalance angle anchored on the keyphasor,
+   and measured like the recording: a fixed realisation of noise at the recording's level (probe
+   noise estimated from 4th differences) is added before the measuring chain's own effects.
 2. Both are reduced to the same features on every constant-speed plateau of the test (the steady
    second half): forward and backward 1X and 2X (complex, along the keyphasor angle), the orbit
-   centre (DC), contact fraction, mean and maximum radius. Each residual is divided by its
-   uncertainty: the probe noise (estimated from the recording's 4th differences) over the
-   plateau's samples, plus a small model floor. The transient after each ramp (the plateau's first
-   half: its radius ripple and maximum) is compared too: contact damping shows mostly there.
-   The largest residuals are the ``mismatch`` list.
+   centre (DC), contact fraction, mean and maximum radius, and the share of saturated samples.
+   The transient after each ramp (the plateau's first half: its radius ripple and maximum) is
+   compared too: contact damping shows mostly there. Each residual is divided by its uncertainty:
+   the noise of two realisations over the plateau's samples, plus a small model floor; on plateaus
+   whose orbit is not synchronous (partial rub, backward whirl), a share of the radius. The
+   largest residuals are the ``mismatch`` list.
 3. Each effect of the catalogue is added to the model and its parameters fitted (with mu and the
-   unbalance phase, which every model refits) by least squares on the normalised residuals, from
-   physics-based starting points. Candidates are ranked by the gain in BIC (chi^2 + k ln n); the
-   verdict is the best, or ``none`` if no candidate gains more than BIC_SIGNIFICANT.
+   unbalance phase, which every model refits) by least squares on the normalised residuals, after
+   a coarse global search over physics-based starts (a regime change makes the cost jump; least
+   squares cannot cross a jump). Candidates are ranked by the gain in BIC (chi^2 + k ln n); the
+   verdict is the best, or ``none`` if no candidate gains more than BIC_SIGNIFICANT. Every fitted
+   parameter comes with its 1-sigma from the fit's covariance.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import numpy as np
 from . import effects as E
 from .config import Config, Model
 from .errors import InputError
+from .spectrum import full_spectrum, relative_velocity
 
 BIC_SIGNIFICANT = 10.0  # "very strong" evidence on the usual scale
 N_POLISH = 2  # least-squares runs per candidate, from its best starts
@@ -39,7 +45,9 @@ PLATEAU_TOL = 0.003  # relative speed variation within a plateau
 MIN_PLATEAU_S = 0.1
 NOISE_SEED = 20250447  # the measuring noise of simulations: fixed, so a diagnosis is repeatable
 FEATURES = ("fwd1_re", "fwd1_im", "bwd1_re", "bwd1_im", "fwd2_re", "fwd2_im", "bwd2_re", "bwd2_im",
-            "dc_x", "dc_y", "r_mean", "r_max", "contact_fraction", "transient_r_std", "transient_r_max", "saturated")
+            "dc_x", "dc_y", "r_mean", "r_max", "contact_fraction", "transient_r_std", "transient_r_max", "saturated",
+            "whirl_frequency", "vrel_ratio")
+J = {name: j for j, name in enumerate(FEATURES)}
 SATURATION_TOL = 0.05  # probe noise sigmas: how near a signal's extreme a sample counts as saturated
 
 
@@ -100,11 +108,14 @@ class FeatureTable:
     with noise of the recording's level added (:meth:`Diagnosis.residual`). ``saturated`` is the
     share of a plateau's samples within SATURATION_TOL noise of the signal's own extreme |x| or
     |y|: a saturated DAQ repeats its full-scale value exactly, so it is near 0 for a signal that
-    is not clipped and the clipped share for one that is.
+    is not clipped and the clipped share for one that is. ``whirl_frequency`` is the strongest line
+    of the full spectrum in multiples of the speed (+1 synchronous, negative for backward whirl);
+    ``vrel_ratio`` the mean sliding speed in contact over the surface speed (Eq. 19: 0 when the
+    rotor rolls on the stator, about 1 when it slides; 1 without contact).
     """
 
-    def __init__(self, theta: np.ndarray, r0: float, pls: list[Plateau], noise: float):
-        self.r0, self.pls, self.tol = r0, pls, SATURATION_TOL * noise
+    def __init__(self, t: np.ndarray, theta: np.ndarray, r0: float, rd: float, pls: list[Plateau], noise: float):
+        self.t, self.r0, self.rd, self.pls, self.tol = t, r0, rd, pls, SATURATION_TOL * noise
         self.e1 = [np.exp(-1j * theta[p.i0:p.i1]) for p in pls]
 
     def __call__(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -121,20 +132,32 @@ class FeatureTable:
             rt = np.hypot(x[p.start:p.i0], y[p.start:p.i0])  # the transient after the ramp into the plateau
             ripple = float(np.std(rt)) if len(rt) else 0.0
             sat = float(np.mean((np.abs(x[p.start:p.i1]) >= top) | (np.abs(y[p.start:p.i1]) >= top)))
+            t = self.t[p.i0:p.i1]
+            freq, amp = full_spectrum(t, z)
+            whirl = float(freq[np.argmax(amp)] / p.speed) if len(amp) else 1.0
+            touch = r > self.r0
+            if touch.any():
+                vx, vy = np.gradient(z.real, t), np.gradient(z.imag, t)
+                vrel = relative_velocity(z.real[touch], z.imag[touch], vx[touch], vy[touch], p.speed, self.rd)
+                vratio = float(np.mean(vrel)) / (p.speed * self.rd)
+            else:
+                vratio = 1.0
             out[k] = [f1.real, f1.imag, b1.real, b1.imag, f2.real, f2.imag, b2.real, b2.imag, dc.real, dc.imag,
-                      r.mean(), _smooth(r).max(), float(np.mean(r > self.r0)), ripple,
-                      _smooth(rt).max() if len(rt) else 0.0, sat]
+                      r.mean(), _smooth(r).max(), float(np.mean(touch)), ripple,
+                      _smooth(rt).max() if len(rt) else 0.0, sat, whirl, vratio]
         return out
 
 
 QUASI_PERIODIC = 0.9  # forward-1X power share below which a plateau's orbit is not synchronous
 QP_SIGMA = 0.03  # uncertainty of every length feature there, as a fraction of the mean radius
 QP_CONTACT = 0.05  # and of the contact fraction
-LENGTHS = [j for j, f in enumerate(FEATURES) if f not in ("contact_fraction", "saturated")]
+LENGTHS = [j for j, f in enumerate(FEATURES)
+           if f not in ("contact_fraction", "saturated", "whirl_frequency", "vrel_ratio")]
 SAT_SIGMA = 0.003  # uncertainty floor of the saturated share
+VREL_SIGMA = 0.01  # of the sliding-speed ratio (its noise from differentiated displacements is far smaller)
 
 
-def sigmas(pls: list[Plateau], noise: float, r0: float, rec: np.ndarray | None = None) -> np.ndarray:
+def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarray | None = None) -> np.ndarray:
     """Uncertainty of each feature: the noise of two independent realisations (the recording's and
     the one the simulation is measured with) over the plateau's samples, plus the model floor.
     On a plateau whose recorded orbit is not synchronous (partial rub, backward whirl, dry whip),
@@ -146,18 +169,20 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, rec: np.ndarray | None =
     for k, p in enumerate(pls):
         n = max(p.i1 - p.i0, 1)
         s = math.hypot(noise / math.sqrt(n), FLOOR * r0)
-        out[k, :11] = s
-        out[k, 11] = math.hypot(noise / math.sqrt(SMOOTH), FLOOR * r0)  # a maximum of the smoothed radius
-        out[k, 12] = 0.02 + 1.0 / math.sqrt(n)
-        out[k, 13] = math.hypot(noise / math.sqrt(max(p.i0 - p.start, 1) / 2.0), FLOOR * r0)
-        out[k, 14] = out[k, 11]
+        out[k, :J["r_max"]] = s  # the phasors, orbit centre and mean radius
+        out[k, J["r_max"]] = math.hypot(noise / math.sqrt(SMOOTH), FLOOR * r0)  # a maximum of the smoothed radius
+        out[k, J["contact_fraction"]] = 0.02 + 1.0 / math.sqrt(n)
+        out[k, J["transient_r_std"]] = math.hypot(noise / math.sqrt(max(p.i0 - p.start, 1) / 2.0), FLOOR * r0)
+        out[k, J["transient_r_max"]] = out[k, J["r_max"]]
         n_all = max(p.i1 - p.start, 1)
-        out[k, 15] = SAT_SIGMA + (3.0 * math.sqrt(rec[k, 15] / n_all) if rec is not None else 0.0)
+        out[k, J["saturated"]] = SAT_SIGMA + (3.0 * math.sqrt(rec[k, J["saturated"]] / n_all) if rec is not None else 0.0)
+        out[k, J["whirl_frequency"]] = 2 * math.pi / (ts * n * p.speed)  # one bin of the full spectrum, in multiples of the speed
+        out[k, J["vrel_ratio"]] = VREL_SIGMA
         if rec is not None:
-            f1sq = rec[k, 0] ** 2 + rec[k, 1] ** 2
-            if f1sq < QUASI_PERIODIC * rec[k, 10] ** 2:
-                out[k, LENGTHS] = np.maximum(out[k, LENGTHS], QP_SIGMA * rec[k, 10])
-                out[k, 12] = max(out[k, 12], QP_CONTACT)
+            f1sq = rec[k, J["fwd1_re"]] ** 2 + rec[k, J["fwd1_im"]] ** 2
+            if f1sq < QUASI_PERIODIC * rec[k, J["r_mean"]] ** 2:
+                out[k, LENGTHS] = np.maximum(out[k, LENGTHS], QP_SIGMA * rec[k, J["r_mean"]])
+                out[k, J["contact_fraction"]] = max(out[k, J["contact_fraction"]], QP_CONTACT)
     return out
 
 
@@ -255,17 +280,17 @@ class Diagnosis:
         self.max_nfev = max_nfev
         r0 = self.rig.clearance_m
         self.noise = noise_sigma(run.x, run.y)
-        self.features = FeatureTable(self.sim.theta, r0, self.sim.pls, self.noise)
+        self.features = FeatureTable(run.t, self.sim.theta, r0, self.rig.contact_radius_m, self.sim.pls, self.noise)
         self.rec = self.features(run.x, run.y)
         # one fixed realisation of the recording's noise level measures every simulation: the noise
         # bias of maxima and ripple is the recording's, and the cost stays smooth in the parameters
         rng = np.random.default_rng(NOISE_SEED)
         self.noise_xy = self.noise * rng.standard_normal((2, len(run.t)))
-        self.sig = sigmas(self.sim.pls, self.noise, r0, self.rec)
+        self.sig = sigmas(self.sim.pls, self.noise, r0, self.sim.ts, self.rec)
         self.friction = measured_friction(run, cfg)
         # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
         # and fastest plateau in contact (or of all plateaus, if none is)
-        touch = [p.speed for p, f in zip(self.sim.pls, self.rec[:, 12]) if f > 0.5] or [p.speed for p in self.sim.pls]
+        touch = [p.speed for p, f in zip(self.sim.pls, self.rec[:, J["contact_fraction"]]) if f > 0.5] or [p.speed for p in self.sim.pls]
         rd = self.rig.contact_radius_m
         self.sliding_speeds = (min(touch) * rd, max(max(touch) * rd, 1.2 * min(touch) * rd))
         self.base_model = cfg.rig.model(cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu)
@@ -376,7 +401,7 @@ class Diagnosis:
         vsurf = vsurf_or(self)
         nfev = None
         if effect == "side_load":
-            dc = complex(np.mean(self.rec[:, 8]), np.mean(self.rec[:, 9]))
+            dc = complex(np.mean(self.rec[:, J["dc_x"]]), np.mean(self.rec[:, J["dc_y"]]))
             f0, ang = abs(dc) * ks, math.degrees(math.atan2(dc.imag, dc.real))
             grid = [(max(f0, 0.05), ang)] + list(product((max(f0, 0.05), 1.0, 3.0), range(-180, 180, 45)))
             lo, hi, size = [0.0, -360.0], [100.0, 360.0], [1.0, 10.0]
@@ -407,7 +432,7 @@ class Diagnosis:
         elif effect == "probe_runout":
             # the recorded minus the simulated forward 1X at the slowest plateau is the runout
             f0 = self.features(*start.sim)
-            d = complex(self.rec[0, 0] - f0[0, 0], self.rec[0, 1] - f0[0, 1])
+            d = complex(*(self.rec[0, [J["fwd1_re"], J["fwd1_im"]]] - f0[0, [J["fwd1_re"], J["fwd1_im"]]]))
             grid = [(abs(d), math.degrees(math.atan2(d.imag, d.real)))]
             lo, hi, size = [0.0, -720.0], [r0, 720.0], [0.05 * r0, 10.0]
         elif effect == "probe_clipping":

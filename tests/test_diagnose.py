@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -11,7 +12,7 @@ from typer.testing import CliRunner
 
 from rubsweep import config
 from rubsweep.cli import app
-from rubsweep.diagnose import diagnose, public
+from rubsweep.diagnose import FEATURES, FeatureTable, Plateau, diagnose, noise_sigma, public
 from rubsweep.io import RunData
 from rubsweep.synth import recording, stepped_plan
 
@@ -56,6 +57,10 @@ def test_concealed_effect_is_named(effect, params, tol):
     # the fit improves by more than 5 sigma of a likelihood ratio (or to a tenth of the nominal cost)
     assert v["cost_after"] < 0.1 * v["cost_before"] or v["cost_before"] - v["cost_after"] > 25
     assert rep["candidates"][0]["effect"] == effect and rep["candidates"][0]["bic_gain"] > 10
+    sg = v["parameter_sigma"]
+    if tol is None:  # a weakly seen effect: the fit's own 1-sigma must own up to it
+        for k, truth in params.items():
+            assert abs(v["parameters"][k] - truth) < 3 * sg[k], (k, v["parameters"][k], sg[k])
     if tol is not None:
         for k, truth in params.items():
             if k == "angle_deg" or k == "phase_deg":
@@ -63,7 +68,40 @@ def test_concealed_effect_is_named(effect, params, tol):
             elif abs(truth) > 0:
                 assert v["parameters"][k] == pytest.approx(truth, rel=tol, abs=0.05 * max(abs(p) for p in params.values() if p))
     assert rep["mismatch"] and all(abs(m["z"]) >= 3 for m in rep["mismatch"])
-    print(effect, v["parameters"], v.get("parameter_sigma"))
+
+
+def test_noise_estimate_ignores_fast_whirl_and_saturation():
+    """The probe noise from 4th differences is not biased by a third of the record in a fast
+    whirl (whose own 4th differences are large) or by a saturated stretch (whose are zero)."""
+    rng = np.random.default_rng(5)
+    fs, n = 10_000.0, 60_000
+    t = np.arange(n) / fs
+    x = 1e-4 * np.cos(300 * t) + rng.normal(0, 1e-6, n)
+    y = 1e-4 * np.sin(300 * t) + rng.normal(0, 1e-6, n)
+    x[:20_000] += 3e-3 * np.cos(-2500 * t[:20_000])  # dry whip: 3 mm at 2500 rad/s
+    y[:20_000] += 3e-3 * np.sin(-2500 * t[:20_000])
+    x[40_000:45_000] = np.clip(x[40_000:45_000], -5e-5, 5e-5)
+    assert noise_sigma(x, y) == pytest.approx(1e-6, rel=0.05)
+
+
+def test_saturation_share_sees_clipping_only():
+    """A clipped channel repeats its full-scale value: the saturated share is the clipped share;
+    an unclipped noisy orbit has (almost) none."""
+    fs = 10_000.0
+    t = np.arange(20_000) / fs
+    rng = np.random.default_rng(2)
+    x = 1e-4 * np.cos(300 * t) + rng.normal(0, 1e-6, len(t))
+    y = 1e-4 * np.sin(300 * t) + rng.normal(0, 1e-6, len(t))
+    pls = [Plateau(10_000, 20_000, 300.0, 0)]
+    table = FeatureTable(t, 300 * t, 2e-4, 0.03, pls, 1e-6)
+    sat = FEATURES.index("saturated")
+    assert table(x, y)[0, sat] < 1e-3
+    lim = 0.9e-4
+    xc, yc = np.clip(x, -lim, lim), np.clip(y, -lim, lim)
+    share = np.mean((np.abs(xc) >= lim) | (np.abs(yc) >= lim))
+    assert table(xc, yc)[0, sat] == pytest.approx(share, rel=0.02)
+    # each channel is beyond 0.9 of its amplitude for 2 arccos(0.9) / pi = 0.287 of the time
+    assert share == pytest.approx(2 * 2 * np.arccos(0.9) / np.pi, abs=0.02)
 
 
 def test_cli_synth_and_diagnose(tmp_path):
