@@ -35,9 +35,13 @@ from .config import Config, Model
 from .errors import InputError
 from .spectrum import full_spectrum, relative_velocity
 
-BIC_SIGNIFICANT = 10.0  # "very strong" evidence on the usual scale
+BIC_SIGNIFICANT = 6.0  # "strong" evidence (Kass & Raftery): a 1-parameter effect needs chi^2 down by 6 + ln n
 N_POLISH = 2  # least-squares runs per candidate, from its best starts
 MU_SCAN = (0.02, 0.05, 0.08, 0.11, 0.14, 0.18, 0.24, 0.32, 0.45)  # nominal mu starts
+MU_MAX = 1.5  # no dry friction coefficient is larger
+PROFILE = (0.25, 0.4, 0.6, 0.8, 1.25, 1.6, 2.5, 4.0)  # multiples of a profiled coordinate's best value
+PROFILE_CHI2 = 4.0  # a profile point this close to the best cost is within 2 sigma
+PROFILE_NFEV = 10
 MOUNT_RIGID = 50.0  # stator-mount stiffness bound, in contact stiffnesses
 AMBIGUOUS = 2.0  # candidates within this BIC of the best explain the data equally
 FLOOR = 2e-4  # model floor of each length feature, as a fraction of the clearance
@@ -265,6 +269,7 @@ class Fit:
     z: np.ndarray = field(repr=False, default=None)
     sim: tuple = field(repr=False, default=None)
     sigma: dict = field(default_factory=dict)  # 1-sigma of each parameter (and mu), SI
+    extra: dict = field(default_factory=dict)  # what the test determines where the parameters are not
 
     def bic(self, n: int) -> float:
         return self.chi2 + self.k * math.log(n)
@@ -315,10 +320,15 @@ class Diagnosis:
 
     # -- fitting -----------------------------------------------------------------------
 
-    def _fit(self, effect: str, x0s: list[np.ndarray], lo, hi, scale, max_nfev=None) -> Fit:
+    def _fit(self, effect: str, x0s: list[np.ndarray], lo, hi, scale, max_nfev=None, profile: int | None = None) -> Fit:
         """Least squares over the effect's fit coordinates, mu and dphase (see :meth:`catalogue`):
         the cost at every start (a coarse global search: a regime change makes the cost jump, and
         least squares cannot cross a jump), then least squares from the N_POLISH best starts.
+
+        ``profile``: a coordinate whose cost is not one quadratic valley (Stribeck's speed: curves
+        that agree over the tested sliding speeds and part beyond them). It is held at PROFILE
+        multiples of its best value while the others are refitted; every point within
+        PROFILE_CHI2 of the best widens the parameters' sigmas to cover it.
 
         The optimiser works on v / scale (each parameter in its natural size: metres of a clearance,
         newtons, N/m of the shaft), so that its finite-difference steps mean the same everywhere.
@@ -351,8 +361,29 @@ class Diagnosis:
         T = _map_jacobian(lambda w: np.array([*self.catalogue(effect, w)[0].values(), self.catalogue(effect, w)[1]]),
                           v[:-1], scale[:-1])
         sd = np.sqrt(np.maximum(np.diag(T @ cov @ T.T), 0.0))
+        if profile is not None:
+            ref = np.array([*params.values(), mu])
+            free = [j for j in range(len(v)) if j != profile]
+            for f in PROFILE:
+                vi = float(np.clip(v[profile] * f, lo[profile], hi[profile]))
+
+                def fun_i(w, vi=vi):
+                    u = np.insert(w, profile, vi / scale[profile])
+                    return fun(u)
+
+                r = least_squares(fun_i, best.x[free], bounds=(lo[free] / scale[free], hi[free] / scale[free]),
+                                  max_nfev=PROFILE_NFEV, diff_step=1e-4)
+                if 2 * r.cost - chi2 <= PROFILE_CHI2:
+                    w = np.insert(r.x, profile, vi / scale[profile]) * scale
+                    p_i, mu_i = self.catalogue(effect, w[:-1])
+                    sd = np.maximum(sd, np.abs(np.array([*p_i.values(), mu_i]) - ref) / 2.0)
+        extra = {}
+        if effect == "stribeck_friction":  # the friction the test slides at, whatever the law beyond it
+            sc = np.sqrt(np.maximum(np.diag(cov), 0.0))
+            extra["friction_at_tested_speeds"] = {"v_m_per_s": list(self.sliding_speeds), "mu": [float(v[0]), float(v[2])],
+                                                  "mu_sigma": [float(sc[0]), float(sc[2])]}
         return Fit(effect, params, mu, float(v[-1]), chi2, len(v), z, sim,
-                   dict(zip([*params, "mu"], map(float, sd))))
+                   dict(zip([*params, "mu"], map(float, sd))), extra)
 
     def catalogue(self, effect: str, v) -> tuple[dict, float]:
         """The catalogue's SI parameters and mu (kinetic) of fit coordinates ``v``: the effect's
@@ -368,8 +399,8 @@ class Diagnosis:
             va, vb = self.sliding_speeds
             ea, eb = math.exp(-va / vs), math.exp(-vb / vs)
             drop = (mua - mub) / (ea - eb) if abs(ea - eb) > 1e-12 else 0.0
-            mk = max(mub - drop * eb, 0.0)
-            return {"mu_static": max(mk + drop, 0.0), "mu_kinetic": mk, "v_stribeck_m_per_s": vs}, mk
+            mk = min(max(mub - drop * eb, 0.0), MU_MAX)
+            return {"mu_static": min(max(mk + drop, 0.0), MU_MAX), "mu_kinetic": mk, "v_stribeck_m_per_s": vs}, mk
         return dict(zip(E.CATALOGUE[effect].params, v[:-1])), v[-1]
 
     def model(self, effect: str, v) -> tuple[Model, tuple]:
@@ -442,7 +473,8 @@ class Diagnosis:
             raise InputError(f"no fit for effect {effect}")
         if effect != "stribeck_friction":
             x0s = [np.array([*g, mu, ph0]) for g in grid for mu in mus]
-        return self._fit(effect, x0s, lo + [0.0, -0.3], hi + [1.0, 0.3], size + [0.1, 0.01], nfev)
+        return self._fit(effect, x0s, lo + [0.0, -0.3], hi + [1.0, 0.3], size + [0.1, 0.01], nfev,
+                         profile=1 if effect == "stribeck_friction" else None)
 
 
 def _map_jacobian(f, v: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -563,7 +595,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     for fit in fits:
         gain = base_bic - fit.bic(n) if math.isfinite(fit.chi2) else -math.inf
         cands.append({"effect": fit.effect, "parameters": fit.parameters, "parameter_sigma": fit.sigma, "mu": fit.mu,
-                      "cost_before": nominal.chi2, "cost_after": fit.chi2, "bic_gain": gain})
+                      "cost_before": nominal.chi2, "cost_after": fit.chi2, "bic_gain": gain, **fit.extra})
         if fit.effect in errors:
             cands[-1]["error"] = errors[fit.effect]
     cands.sort(key=lambda c: -c["bic_gain"])
