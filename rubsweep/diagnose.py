@@ -348,8 +348,9 @@ class Diagnosis:
         tried.sort(key=lambda cu: cu[0])
         best = None
         for _, u0 in tried[:N_POLISH]:
-            res = least_squares(fun, u0, bounds=(lo / scale, hi / scale), max_nfev=max_nfev or self.max_nfev,
-                                diff_step=1e-4)
+            fd = ForwardDifferences(fun, hi / scale)
+            res = least_squares(fd.residual, u0, jac=fd.jacobian, bounds=(lo / scale, hi / scale),
+                                max_nfev=max_nfev or self.max_nfev)
             if best is None or res.cost < best.cost:
                 best = res
         v = best.x * scale
@@ -371,8 +372,9 @@ class Diagnosis:
                     u = np.insert(w, profile, vi / scale[profile])
                     return fun(u)
 
-                r = least_squares(fun_i, best.x[free], bounds=(lo[free] / scale[free], hi[free] / scale[free]),
-                                  max_nfev=PROFILE_NFEV, diff_step=1e-4)
+                fd = ForwardDifferences(fun_i, hi[free] / scale[free])
+                r = least_squares(fd.residual, best.x[free], jac=fd.jacobian,
+                                  bounds=(lo[free] / scale[free], hi[free] / scale[free]), max_nfev=PROFILE_NFEV)
                 if 2 * r.cost - chi2 <= PROFILE_CHI2:
                     w = np.insert(r.x, profile, vi / scale[profile]) * scale
                     p_i, mu_i = self.catalogue(effect, w[:-1])
@@ -429,7 +431,7 @@ class Diagnosis:
         mus = sorted({start.mu, m0.mu})
         ks, kb, r0 = rig.ks_N_per_m, rig.kb_N_per_m, rig.clearance_m
         ccrit = 2.0 * math.sqrt(kb * rig.mass_kg)
-        vsurf = vsurf_or(self)
+        vsurf = typical_sliding_speed(self)
         nfev = None
         if effect == "side_load":
             dc = complex(np.mean(self.rec[:, J["dc_x"]]), np.mean(self.rec[:, J["dc_y"]]))
@@ -450,7 +452,7 @@ class Diagnosis:
             starts = stribeck_starts(self.friction, vsurf) + [
                 (r * m0.mu, v * vsurf, k * mu) for r, v, k, mu in product((1.2, 1.6, 2.2), (0.3, 1.0, 3.0), (0.8, 1.0), mus)]
             va, vb = self.sliding_speeds
-            x0s = [np.array([mk + (ms - mk) * math.exp(-va / vs), vs, mk + (ms - mk) * math.exp(-vb / vs), ph0])
+            x0s = [np.array([E.stribeck_mu(va, ms, mk, vs), vs, E.stribeck_mu(vb, ms, mk, vs), ph0])
                    for ms, vs, mk in starts]
         elif effect == "contact_damping":
             grid = [(f * ccrit,) for f in (0.0, 0.03, 0.1, 0.3, 0.8)]
@@ -475,6 +477,35 @@ class Diagnosis:
             x0s = [np.array([*g, mu, ph0]) for g in grid for mu in mus]
         return self._fit(effect, x0s, lo + [0.0, -0.3], hi + [1.0, 0.3], size + [0.1, 0.01], nfev,
                          profile=1 if effect == "stribeck_friction" else None)
+
+
+FD_STEP = 1e-3  # finite-difference step of the fits, in each coordinate's natural size
+
+
+class ForwardDifferences:
+    """Residuals and their Jacobian for least squares: forward differences of FD_STEP in the
+    scaled coordinates (backward at an upper bound). scipy's own ``diff_step`` is relative to the
+    value, so a parameter that starts at 0 (no offset, no damping) would never move. The residual
+    at the point itself is kept from the call least squares has just made."""
+
+    def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP):
+        self.fun, self.hi, self.h = fun, hi, h
+        self._last = (None, None)
+
+    def residual(self, u: np.ndarray) -> np.ndarray:
+        if self._last[0] != u.tobytes():
+            self._last = (u.tobytes(), self.fun(u))
+        return self._last[1]
+
+    def jacobian(self, u: np.ndarray) -> np.ndarray:
+        f0 = self.residual(u)
+        cols = []
+        for i in range(len(u)):
+            step = self.h if u[i] + self.h <= self.hi[i] else -self.h
+            w = u.copy()
+            w[i] += step
+            cols.append((self.fun(w) - f0) / step)
+        return np.column_stack(cols)
 
 
 def _map_jacobian(f, v: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -533,7 +564,7 @@ def clip_level(x: np.ndarray, y: np.ndarray) -> float:
     return float(max(np.max(np.abs(x)), np.max(np.abs(y))))
 
 
-def vsurf_or(d: "Diagnosis") -> float:
+def typical_sliding_speed(d: "Diagnosis") -> float:
     """A typical sliding speed of the test (m/s): the surface speed at the median plateau."""
     return float(np.median([p.speed for p in d.sim.pls])) * d.rig.contact_radius_m
 

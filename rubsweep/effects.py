@@ -74,6 +74,12 @@ def check(name: str, params: dict, where: str | None = None) -> dict:
     return out
 
 
+def stribeck_mu(v, mu_static: float, mu_kinetic: float, v_stribeck: float):
+    """The Stribeck law of the kernel: mu(v) = mu_k + (mu_s - mu_k) exp(-|v| / v_s) (v, v_s in the
+    same units)."""
+    return mu_kinetic + (mu_static - mu_kinetic) * np.exp(-np.abs(v) / v_stribeck)
+
+
 def apply_dynamic(m: Model, rig: Rig, name: str | None, p: dict) -> Model:
     """The model with a dynamic effect's term switched on (SI parameters made dimensionless)."""
     if name is None or CATALOGUE[name].kind != "dynamic":

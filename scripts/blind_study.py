@@ -94,7 +94,7 @@ def run_case(case: dict) -> dict:
     if case["effect"] == "stribeck_friction" == rep["verdict"]["effect"]:
         # what the test can fix: the friction law over the sliding speeds it runs at
         v = np.linspace(*d.sliding_speeds, 20)
-        law = lambda p: p["mu_kinetic"] + (p["mu_static"] - p["mu_kinetic"]) * np.exp(-v / p["v_stribeck_m_per_s"])  # noqa: E731
+        law = lambda p: E.stribeck_mu(v, p["mu_static"], p["mu_kinetic"], p["v_stribeck_m_per_s"])  # noqa: E731
         curve_error = float(np.max(np.abs(law(rep["verdict"]["parameters"]) / law(params) - 1)))
     return {"case": case["k"], "truth": case["effect"], "params": params, "verdict": rep["verdict"]["effect"],
             "fitted": rep["verdict"]["parameters"], "sigma": rep["verdict"].get("parameter_sigma", {}), "seconds": seconds, "visibility_sigma": visible, "curve_error": curve_error,
