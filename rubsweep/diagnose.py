@@ -283,6 +283,7 @@ class Diagnosis:
         self.cfg = cfg
         self.rig = cfg.rig
         self.max_nfev = max_nfev
+        self._check_units(run)  # before anything is computed from the samples
         r0 = self.rig.clearance_m
         self.noise = noise_sigma(run.x, run.y)
         self.features = FeatureTable(run.t, self.sim.theta, r0, self.rig.contact_radius_m, self.sim.pls, self.noise)
@@ -300,7 +301,6 @@ class Diagnosis:
         self.sliding_speeds = (min(touch) * rd, max(max(touch) * rd, 1.2 * min(touch) * rd))
         self.base_model = cfg.rig.model(cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu)
         self.n = self.rec.size
-        self._check_units(run)
 
     def _check_units(self, run) -> None:
         r = np.hypot(run.x, run.y)
