@@ -161,7 +161,7 @@ SAT_SIGMA = 0.003  # uncertainty floor of the saturated share
 VREL_SIGMA = 0.01  # of the sliding-speed ratio (its noise from differentiated displacements is far smaller)
 
 
-def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarray | None = None) -> np.ndarray:
+def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarray) -> np.ndarray:
     """Uncertainty of each feature: the noise of two independent realisations (the recording's and
     the one the simulation is measured with) over the plateau's samples, plus the model floor.
     On a plateau whose recorded orbit is not synchronous (partial rub, backward whirl, dry whip),
@@ -179,14 +179,13 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
         out[k, J["transient_r_std"]] = math.hypot(noise / math.sqrt(max(p.i0 - p.start, 1) / 2.0), FLOOR * r0)
         out[k, J["transient_r_max"]] = out[k, J["r_max"]]
         n_all = max(p.i1 - p.start, 1)
-        out[k, J["saturated"]] = SAT_SIGMA + (3.0 * math.sqrt(rec[k, J["saturated"]] / n_all) if rec is not None else 0.0)
+        out[k, J["saturated"]] = SAT_SIGMA + 3.0 * math.sqrt(rec[k, J["saturated"]] / n_all)
         out[k, J["whirl_frequency"]] = 2 * math.pi / (ts * n * p.speed)  # one bin of the full spectrum, in multiples of the speed
         out[k, J["vrel_ratio"]] = VREL_SIGMA
-        if rec is not None:
-            f1sq = rec[k, J["fwd1_re"]] ** 2 + rec[k, J["fwd1_im"]] ** 2
-            if f1sq < QUASI_PERIODIC * rec[k, J["r_mean"]] ** 2:
-                out[k, LENGTHS] = np.maximum(out[k, LENGTHS], QP_SIGMA * rec[k, J["r_mean"]])
-                out[k, J["contact_fraction"]] = max(out[k, J["contact_fraction"]], QP_CONTACT)
+        f1sq = rec[k, J["fwd1_re"]] ** 2 + rec[k, J["fwd1_im"]] ** 2
+        if f1sq < QUASI_PERIODIC * rec[k, J["r_mean"]] ** 2:
+            out[k, LENGTHS] = np.maximum(out[k, LENGTHS], QP_SIGMA * rec[k, J["r_mean"]])
+            out[k, J["contact_fraction"]] = max(out[k, J["contact_fraction"]], QP_CONTACT)
     return out
 
 
@@ -299,6 +298,8 @@ class Diagnosis:
         touch = [p.speed for p, f in zip(self.sim.pls, self.rec[:, J["contact_fraction"]]) if f > 0.5] or [p.speed for p in self.sim.pls]
         rd = self.rig.contact_radius_m
         self.sliding_speeds = (min(touch) * rd, max(max(touch) * rd, 1.2 * min(touch) * rd))
+        # a typical sliding speed of the test (m/s): the surface speed at the median plateau
+        self.vsurf = float(np.median([p.speed for p in self.sim.pls])) * rd
         self.base_model = cfg.rig.model(cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu)
         self.n = self.rec.size
 
@@ -359,11 +360,15 @@ class Diagnosis:
         params, mu = self.catalogue(effect, v[:-1])
         # 1-sigma of the catalogue parameters and mu: the fit's covariance through the map's Jacobian
         cov = parameter_covariance(best.jac, chi2, len(z))[:-1, :-1] * np.outer(scale[:-1], scale[:-1])
-        T = _map_jacobian(lambda w: np.array([*self.catalogue(effect, w)[0].values(), self.catalogue(effect, w)[1]]),
-                          v[:-1], scale[:-1])
+
+        def flat(w):
+            p_w, mu_w = self.catalogue(effect, w)
+            return np.array([*p_w.values(), mu_w])
+
+        T = _map_jacobian(flat, v[:-1], scale[:-1])
         sd = np.sqrt(np.maximum(np.diag(T @ cov @ T.T), 0.0))
         if profile is not None:
-            ref = np.array([*params.values(), mu])
+            ref = flat(v[:-1])
             free = [j for j in range(len(v)) if j != profile]
             for f in PROFILE:
                 vi = float(np.clip(v[profile] * f, lo[profile], hi[profile]))
@@ -377,8 +382,7 @@ class Diagnosis:
                                   bounds=(lo[free] / scale[free], hi[free] / scale[free]), max_nfev=PROFILE_NFEV)
                 if 2 * r.cost - chi2 <= PROFILE_CHI2:
                     w = np.insert(r.x, profile, vi / scale[profile]) * scale
-                    p_i, mu_i = self.catalogue(effect, w[:-1])
-                    sd = np.maximum(sd, np.abs(np.array([*p_i.values(), mu_i]) - ref) / 2.0)
+                    sd = np.maximum(sd, np.abs(flat(w[:-1]) - ref) / 2.0)
         extra = {}
         if effect == "stribeck_friction":  # the friction the test slides at, whatever the law beyond it
             sc = np.sqrt(np.maximum(np.diag(cov), 0.0))
@@ -431,7 +435,7 @@ class Diagnosis:
         mus = sorted({start.mu, m0.mu})
         ks, kb, r0 = rig.ks_N_per_m, rig.kb_N_per_m, rig.clearance_m
         ccrit = 2.0 * math.sqrt(kb * rig.mass_kg)
-        vsurf = typical_sliding_speed(self)
+        vsurf = self.vsurf
         nfev = None
         if effect == "side_load":
             dc = complex(np.mean(self.rec[:, J["dc_x"]]), np.mean(self.rec[:, J["dc_y"]]))
@@ -448,7 +452,7 @@ class Diagnosis:
         elif effect == "stribeck_friction":
             # fit coordinates (mu at v_a, v_stribeck, mu at v_b: see catalogue). Starts: the
             # friction curve measured from the recording's contact forces, and a grid
-            lo, hi, size = [0.0, 0.01 * vsurf], [1.5, 20 * vsurf], [0.1, vsurf]
+            lo, hi, size = [0.0, 0.01 * vsurf], [MU_MAX, 20 * vsurf], [0.1, vsurf]
             starts = stribeck_starts(self.friction, vsurf) + [
                 (r * m0.mu, v * vsurf, k * mu) for r, v, k, mu in product((1.2, 1.6, 2.2), (0.3, 1.0, 3.0), (0.8, 1.0), mus)]
             va, vb = self.sliding_speeds
@@ -554,7 +558,7 @@ def stribeck_starts(friction, vsurf: float) -> list[tuple[float, float, float]]:
     for vs in (0.3, 0.6, 1.0, 1.6, 3.0):
         e = np.exp(-v / (vs * vsurf))
         (mk, ms), *_ = np.linalg.lstsq(np.column_stack([1 - e, e]), mu, rcond=None)
-        out.append((float(np.clip(ms, 0.0, 1.5)), vs * vsurf, float(np.clip(mk, 0.0, 1.0))))
+        out.append((float(np.clip(ms, 0.0, MU_MAX)), vs * vsurf, float(np.clip(mk, 0.0, 1.0))))
     return out
 
 
@@ -562,11 +566,6 @@ def clip_level(x: np.ndarray, y: np.ndarray) -> float:
     """Where a probe channel saturates (m): the largest |x| or |y|. A saturated DAQ repeats its
     full-scale value exactly, so that is the limit itself; without clipping it is a start."""
     return float(max(np.max(np.abs(x)), np.max(np.abs(y))))
-
-
-def typical_sliding_speed(d: "Diagnosis") -> float:
-    """A typical sliding speed of the test (m/s): the surface speed at the median plateau."""
-    return float(np.median([p.speed for p in d.sim.pls])) * d.rig.contact_radius_m
 
 
 CANDIDATES = ("side_load", "stator_offset", "anisotropic_support", "stator_mount", "stribeck_friction",
