@@ -1,4 +1,4 @@
-"""Orbit features -> regime label and contact state (labels of shared/spec/interfaces.md).
+"""Orbit features -> regime label and contact state (the table of :mod:`rubsweep.regimes`).
 
 * ``no_rub``: the orbit never reaches the clearance.
 * ``full_annular``: continuous contact, forward synchronous circle (forward 1X carries the power).
@@ -16,14 +16,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-REGIMES = ("no_rub", "full_annular", "partial", "backward_whirl", "other")
-CONTACT_STATES = ("none", "rolling", "slipping", "stick_slip")
+from .regimes import BACKWARD_WHIRL, CONTACT_STATES, FULL_ANNULAR, NO_RUB, OTHER, PARTIAL, REGIMES, contact_state  # noqa: F401
 
 CONTINUOUS_CONTACT = 0.999  # contact fraction above which contact is continuous
 SYNCHRONOUS_POWER = 0.99  # forward-1X share of the orbit power of a synchronous circle
-ROLLING = 0.99  # rolling share of contact time for "rolling"
-SLIPPING = 0.01  # rolling share of contact time below which it is "slipping"
-BACKWARD_WHIRL = -0.5  # mean whirl speed (multiple of Omega) below which contact whirls backward
+BACKWARD_WHIRL_SPEED = -0.5  # mean whirl speed (multiple of Omega) below which contact whirls backward
 
 
 @dataclass(frozen=True)
@@ -35,34 +32,26 @@ class Classification:
     detail: str = ""
 
 
-def contact_state(rolling_fraction: float) -> str:
-    if rolling_fraction >= ROLLING:
-        return "rolling"
-    if rolling_fraction <= SLIPPING:
-        return "slipping"
-    return "stick_slip"
-
-
 def classify(f: dict, *, status: str = "stationary", periods: int | None = None) -> Classification:
     """Decide the regime from the features of :func:`rubsweep.spectrum.orbit_features`."""
     note = "" if status != "cap" else f"not converged after {periods} periods; "
     if status == "diverged" or not f:
-        return Classification("other", "none", "diverged (NaN or unbounded radius)")
+        return Classification(OTHER, "none", "diverged (NaN or unbounded radius)")
     if any(not math.isfinite(f.get(k, 0.0)) for k in ("r_max", "r_mean", "contact_fraction")):
-        return Classification("other", "none", note + "non-finite orbit")
+        return Classification(OTHER, "none", note + "non-finite orbit")
     cf = f["contact_fraction"]
     if cf == 0.0:
-        return Classification("no_rub", "none", note + f"max radius {f['r_max']:.4g} below clearance")
+        return Classification(NO_RUB, "none", note + f"max radius {f['r_max']:.4g} below clearance")
     state = contact_state(f["rolling_fraction"])
     whirl = f.get("whirl_speed", math.nan)
     if cf >= CONTINUOUS_CONTACT:
-        if math.isfinite(whirl) and whirl < BACKWARD_WHIRL:
+        if math.isfinite(whirl) and whirl < BACKWARD_WHIRL_SPEED:
             return Classification(
-                "backward_whirl", state, note + f"continuous contact, mean whirl {whirl:.3g} x Omega, dominant {f['dominant_frequency']:.3g} x Omega"
+                BACKWARD_WHIRL, state, note + f"continuous contact, mean whirl {whirl:.3g} x Omega, dominant {f['dominant_frequency']:.3g} x Omega"
             )
         if f.get("fwd_1x_fraction", 0.0) >= SYNCHRONOUS_POWER:
-            return Classification("full_annular", state, note + "continuous contact, forward synchronous")
+            return Classification(FULL_ANNULAR, state, note + "continuous contact, forward synchronous")
         if math.isfinite(whirl) and whirl > 0:
-            return Classification("partial", state, note + "continuous contact, forward, not synchronous (quasi-periodic)")
-        return Classification("other", state, note + f"continuous contact, unresolved whirl {whirl:.3g} x Omega")
-    return Classification("partial", state, note + f"intermittent contact ({cf:.3f} of the time)")
+            return Classification(PARTIAL, state, note + "continuous contact, forward, not synchronous (quasi-periodic)")
+        return Classification(OTHER, state, note + f"continuous contact, unresolved whirl {whirl:.3g} x Omega")
+    return Classification(PARTIAL, state, note + f"intermittent contact ({cf:.3f} of the time)")

@@ -214,7 +214,7 @@ def simulate(
     """
     import math
 
-    from .io import atomic_write_table, run_table
+    from .io import write, run_table
     from .simulate import simulate as sim
 
     cfg = _load_config(config)
@@ -229,7 +229,7 @@ def simulate(
     m = cfg.model if mu is None else cfg.model.with_mu(mu)
     run = sim(m, omega, cfg.solver, ic=index, seed=seed, keep_transient=transient)
     table, meta = run_table(run, m, cfg.to_dict())
-    atomic_write_table(table, output, meta)
+    write(table, meta, output)
     r = run.result
     typer.echo(
         f"wrote {output}: {len(table)} samples, {run.periods} transient periods ({run.status}); "
@@ -340,7 +340,7 @@ def boundaries(
     Example: rubsweep boundaries configs/paper.toml -o curves.parquet
     """
     from .boundaries import DW_SCAN, DW_TOL, Window, boundaries_table
-    from .io import atomic_write_table, versions
+    from .io import write, versions
 
     cfg = _load_config(config)
     _check_output(output)
@@ -350,7 +350,7 @@ def boundaries(
     meta = {"kind": "boundaries", "config": cfg.to_dict(), "window": vars(w), "versions": versions(),
             "dw": {"method": "scan of mu from rest, then bisection", "scan_points": DW_SCAN, "tolerance_mu": DW_TOL,
                    "integration": "each run to its detected steady state, capped by [solver] max_periods / max_tau"}}
-    atomic_write_table(table, output, meta)
+    write(table, meta, output)
     counts = {}
     for c in table.column("curve").to_pylist():
         counts[c] = counts.get(c, 0) + 1
@@ -389,28 +389,6 @@ plot_app = typer.Typer(help="Figures: regime maps with boundaries, and runs (orb
 app.add_typer(plot_app, name="plot")
 
 
-def _observations(path: Path, omega0: float) -> list[dict]:
-    import tomllib
-
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError("no such file", path) from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"malformed TOML: {exc}", path) from None
-    obs = data.get("observation")
-    if not isinstance(obs, list):
-        raise InputError("has no [[observation]] entries", path)
-    out = []
-    for i, o in enumerate(obs):
-        try:
-            out.append({"omega": float(o["omega"]) / omega0, "mu": float(o["mu"]), "regime": str(o["regime"]),
-                        "label": f"({chr(97 + i)}) {o['omega']:g} rad/s, mu {o['mu']:g}: {o['regime']} [{o.get('source', '')}]"})
-        except (KeyError, TypeError, ValueError):
-            raise InputError(f"observation {i + 1} needs numeric omega, mu and a regime", path) from None
-    return out
-
-
 @plot_app.command("map")
 @guarded
 def plot_map(
@@ -444,7 +422,9 @@ def plot_map(
             curves[name] = (o, u)
     reg = theory.coexistence_regions(cfg.model, om_hi, mu_hi)
     regions = {"0": (*reg["0"], "#e41a1c"), "1": (*reg["1"], "#377eb8")}
-    obs = _observations(observations, omega0) if observations else None
+    from .observations import read_observations
+
+    obs = read_observations(observations, omega0) if observations else None
     m = cfg.model
     title = (f"regime map: zeta = {m.zeta:g}, beta = {m.beta:g}, R0 = {m.R0:g}, Rd = {m.Rd:g}; "
              f"{len(table)} runs, {len(cells)} cells")
@@ -463,54 +443,19 @@ def plot_run(
 
     Example: rubsweep plot run run.parquet -o run.png
     """
-    import numpy as np
-
     from . import plot
     from .io import read_run
-    from .recording import classify_file, steady_window
-    from .spectrum import full_spectrum, relative_velocity
+    from .recording import run_view
 
     for o in output:
         _check_output(o)
     cfg = _load_config(config) if config is not None else None
-    run = read_run(run_file)
-    res = classify_file(run, cfg)
-    sel = steady_window(run)
-    t, x, y = run.t[sel], run.x[sel], run.y[sel]
-    vx = run.extra["vx"][sel] if "vx" in run.extra else np.gradient(x, t)
-    vy = run.extra["vy"][sel] if "vy" in run.extra else np.gradient(y, t)
-    rd = float(run.meta["model"]["Rd"]) if run.units == "dimensionless" else (
-        run.meta.get("contact_radius_m") or cfg.rig.contact_radius_m)
-    vrel = relative_velocity(x, y, vx, vy, res.speed, rd)
-    freq, amp = full_spectrum(t, x + 1j * y)
-    r = res.result
-    unit = "Omega" if run.units == "dimensionless" else "rad/s"
-    title = f"{run_file.name}: {r.regime} ({r.contact_state}) at speed {res.speed:.4g} {unit}"
-    for p in plot.run_figure(t, x, y, vrel, np.hypot(x, y) > res.clearance, freq, amp, clearance=res.clearance,
-                             speed=res.speed, units=run.units, title=title, outputs=output):
+    view = run_view(read_run(run_file), cfg)
+    r = view.result
+    unit = "Omega" if view.units == "dimensionless" else "rad/s"
+    title = f"{run_file.name}: {r.regime} ({r.contact_state}) at speed {view.speed:.4g} {unit}"
+    for p in plot.run_figure(view, title=title, outputs=output):
         typer.echo(f"wrote {p}")
-
-
-def _read_profile(path: Path, omega0: float):
-    """A speed profile CSV: columns t and speed (dimensionless tau, Omega; or SI s, rad/s with a [rig])."""
-    import numpy as np
-
-    from .io import read_table
-
-    table, _ = read_table(path)
-    for col in ("t", "speed"):
-        if col not in table.column_names:
-            raise InputError(f"missing column '{col}' (a profile needs t and speed)", path)
-    try:
-        t = table.column("t").to_numpy(zero_copy_only=False).astype(float)
-        sp = table.column("speed").to_numpy(zero_copy_only=False).astype(float)
-    except (ValueError, TypeError):
-        raise InputError("columns t and speed must be numeric", path) from None
-    if len(t) < 2 or not np.all(np.isfinite(t)) or not np.all(np.isfinite(sp)) or np.any(np.diff(t) <= 0):
-        raise InputError("needs >= 2 finite rows with strictly increasing t", path)
-    if np.any(sp < 0):
-        raise InputError("speed must be >= 0", path)
-    return (t - t[0]) * omega0, sp / omega0
 
 
 def _print_analysis(a, unit: str) -> None:
@@ -547,8 +492,8 @@ def sweep_speed(
     import math
 
     from .config import MAX
-    from .io import atomic_write_table, read_run, run_columns, si_meta, to_si, versions
-    from .speedrun import analyse, profile_run, ramp
+    from .io import read_run, write
+    from .speedrun import analyse, profile_runs, ramp, read_profile
 
     cfg = _load_config(config)
     if si and cfg.rig is None:
@@ -558,7 +503,7 @@ def sweep_speed(
     m = cfg.model if mu is None else cfg.model.with_mu(mu)
     if profile is not None:
         w0 = cfg.rig.omega0 if cfg.rig is not None else 1.0
-        prof_tau, prof_om = _read_profile(profile, w0)
+        prof_tau, prof_om = read_profile(profile, w0)
     else:
         if start is None or stop is None:
             raise InputError("give --from and --to (or --profile)", key="--from/--to")
@@ -570,25 +515,11 @@ def sweep_speed(
     outs = [output] + ([output.with_name(output.stem + "_back" + output.suffix)] if back else [])
     for o in outs + ([plot_out] if plot_out else []):
         _check_output(o)
-    runs = [profile_run(m, prof_tau, prof_om, cfg.solver, ic=index)]
-    if back:
-        rev_tau = prof_tau[-1] - prof_tau[::-1]
-        runs.append(profile_run(m, rev_tau, prof_om[::-1], cfg.solver, y0=runs[0].y_end, theta0=runs[0].theta_end,
-                                settle=False))
-    meta_base = {"kind": "speed_run", "model": vars(m) if not hasattr(m, "__dataclass_fields__") else
-                 {k: getattr(m, k) for k in m.__dataclass_fields__}, "mu": m.mu, "config": cfg.to_dict(),
-                 "versions": versions()}
-    import pyarrow as pa
-
+    runs = profile_runs(m, prof_tau, prof_om, cfg.solver, ic=index, back=back)
     analyses = []
     for o, r, direction in zip(outs, runs, ("forward", "back")):
-        cols = run_columns(r.samples)
-        meta = dict(meta_base, units="dimensionless", direction=direction, status=r.status, step_tau=r.h,
-                    settle_periods=r.settle_periods)
-        if si:
-            cols = to_si(cols, cfg.rig)
-            meta.update(si_meta(cfg.rig))
-        atomic_write_table(pa.table(cols), o, meta)
+        table, meta = r.table(m, cfg, direction, si=si)
+        write(table, meta, o)
         a = analyse(read_run(o), cfg)
         analyses.append(a)
         unit = "rad/s" if si else "Omega"
@@ -597,18 +528,10 @@ def sweep_speed(
     if plot_out is not None:
         from . import plot
 
-        data = [_sweep_plot_data(a, Path(a.path).stem) for a in analyses]
+        data = [a.plot_data(Path(a.path).stem) for a in analyses]
         for p in plot.hysteresis(data, analyses[0].events, [plot_out], title=f"{config.name}: mu = {m.mu:g}",
                                  speed_label="rad/s" if si else "Omega"):
             typer.echo(f"wrote {p}")
-
-
-def _sweep_plot_data(a, label: str) -> dict:
-    d = a.to_dict()
-    w = d["windows"]
-    direction = "run-up" if w and w[-1]["speed"] > w[0]["speed"] else "coast-down"
-    return {"label": f"{label} ({direction})", "speed": [w["speed"] for w in d["windows"]], "r_max": [w["r_max"] for w in d["windows"]],
-            "regime": [w["regime"] for w in d["windows"]], "jumps": d["jumps"], "clearance": a.clearance}
 
 
 @app.command()
@@ -663,7 +586,9 @@ def vrel(
     if as_json:
         typer.echo(json.dumps(d, indent=2))
     else:
-        state = "rolling" if d["rolling_fraction"] >= 0.99 else ("slipping" if d["rolling_fraction"] <= 0.01 else "stick-slip")
+        from .regimes import contact_state
+
+        state = contact_state(d["rolling_fraction"]).replace("_", "-")
         typer.echo(f"{run_file}: {state}; contact {100 * d['contact_fraction']:.1f}% of the time, rolling "
                    f"{100 * d['rolling_fraction']:.1f}% of contact time, {d['transitions']} stick-slip transitions "
                    f"in {d['whirl_periods']:.1f} whirl periods ({d['transitions_per_whirl']:.3g} per whirl period)")
@@ -695,7 +620,7 @@ def plot_sweep(
         _check_output(o)
     cfg = _load_config(config) if config is not None else None
     analyses = [analyse(read_run(f), cfg) for f in run_files]
-    data = [_sweep_plot_data(a, Path(a.path).stem) for a in analyses]
+    data = [a.plot_data(Path(a.path).stem) for a in analyses]
     for p in plot.hysteresis(data, analyses[0].events, output, title=", ".join(f.name for f in run_files),
                              speed_label="rad/s" if analyses[0].units == "SI" else "Omega"):
         typer.echo(f"wrote {p}")
@@ -796,7 +721,8 @@ def synth_recording(
     import pyarrow as pa
 
     from . import effects as E
-    from .io import atomic_write_table, atomic_write_text, versions
+    from .io import write, atomic_write_text, versions
+    from .speedrun import read_profile
     from .synth import stepped_plan, recording
 
     cfg = _load_config(config)
@@ -814,11 +740,11 @@ def synth_recording(
     _check_output(output)
     truth_path = output.with_name(output.stem + ".truth.json")
     m = cfg.rig.model(mu if mu is not None else (cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu))
-    prof = _read_profile(profile, cfg.rig.omega0) if profile is not None else stepped_plan(cfg.rig)
+    prof = read_profile(profile, cfg.rig.omega0) if profile is not None else stepped_plan(cfg.rig)
     cols, meta = recording(m, cfg.rig, *prof, solver=cfg.solver, seed=seed, noise_m=noise, fs_hz=fs,
                            effect=effect, params=params)
     meta.pop("noise_m", None)  # the recording does not say how noisy it is: diagnose estimates it
-    atomic_write_table(pa.table(cols), output, dict(meta, versions=versions()))
+    write(pa.table(cols), dict(meta, versions=versions()), output)
     atomic_write_text(json.dumps({"effect": effect or "none", "parameters": params, "mu": m.mu, "noise_m": noise,
                                   "seed": seed, "rig": cfg.to_dict().get("rig")}, indent=2), truth_path)
     typer.echo(f"wrote {output} ({len(cols['t'])} samples at {fs:g} Hz) and the truth to {truth_path}")
@@ -837,7 +763,7 @@ def diagnose(
 
     Example: rubsweep diagnose rec.parquet --config configs/paper_rig.toml --json report.json --plots diag/
     """
-    from .diagnose import FEATURES, diagnose as run_diagnosis, public
+    from .diagnose import diagnose as run_diagnosis
     from .io import atomic_write_text, read_run
 
     cfg = _load_config(config)
@@ -847,7 +773,7 @@ def diagnose(
         raise InputError("exists and is not a folder", plots)
     run = read_run(recording_file)
     rep = run_diagnosis(run, cfg, jobs=jobs, progress=lambda e: typer.echo(f"  fitted {e}", err=True))
-    pub = public(rep)
+    pub = rep.to_dict()
     v = pub["verdict"]
     typer.echo(f"{recording_file}: verdict {v['effect']}" + (f" {v['parameters']}" if v["parameters"] else ""))
     typer.echo(f"  cost (chi^2 of {pub['residuals']} normalised residuals): nominal {v['cost_before']:.4g} -> {v['cost_after']:.4g}"
@@ -873,22 +799,7 @@ def diagnose(
         from . import plot
 
         plots.mkdir(parents=True, exist_ok=True)
-        d = rep["_diagnosis"]
-        nominal = rep["_fits"]["nominal"]
-        best = rep["_fits"].get(v["effect"], nominal)
-        fn = d.features(*nominal.sim)
-        fc = d.features(*best.sim)
-        speeds = [p.speed for p in d.sim.pls]
-        z = nominal.z.reshape(d.rec.shape)
-        worst = sorted(range(len(d.sim.pls)), key=lambda k: -float(np.max(np.abs(z[k]))))[:3]
-        orbits = []
-        for k in sorted(worst):
-            p = d.sim.pls[k]
-            sl = slice(p.i0, min(p.i1, p.i0 + 3000))
-            orbits.append((p.speed, run.x[sl], run.y[sl], nominal.sim[0][sl], nominal.sim[1][sl], best.sim[0][sl],
-                           best.sim[1][sl], d.rig.clearance_m))
-        for pth in plot.diagnosis_figures(speeds, FEATURES, d.rec, fn, fc, orbits, plots, effect=v["effect"],
-                                          title=f"{recording_file.name}: verdict {v['effect']}"):
+        for pth in plot.diagnosis_figures(rep.figures, plots, title=f"{recording_file.name}: verdict {v['effect']}"):
             typer.echo(f"wrote {pth}")
 
 

@@ -1,6 +1,6 @@
 """Load and validate a rubsweep TOML config into frozen dataclasses.
 
-This is the one place that knows the config keys (see ``shared/spec/interfaces.md``):
+This is the one place that knows the config keys (see ``docs/interfaces.md``):
 ``[model]`` (dimensionless Eq. 4), ``[sweep]`` (the Omega-mu grid and the starts per cell),
 ``[rig]`` (SI parameters of Eq. 1, from which ``[model]`` follows) and ``[solver]`` (ours).
 Every problem is an :class:`~rubsweep.errors.InputError` naming the file and the key.
@@ -15,46 +15,57 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
+from .layout import CORE, TERM, TERMS, term_value
 
 # relative tolerance within which a [model] value agrees with the one derived from [rig]
 RIG_MODEL_RTOL = 2e-3
 # upper limits of the dimensionless parameters: far outside any rig, and where the step plan
 # or the arithmetic would stop making sense
-MAX = {"zeta": 100.0, "beta": 1e6, "R0": 1e9, "Rd": 1e9, "mu": 100.0, "omega": 1000.0}
+MAX = {"zeta": 100.0, "beta": 1e6, "R0": 1e9, "Rd": 1e9, "mu": 100.0, "omega": 1000.0, "term": 1e9}
 
 
 @dataclass(frozen=True)
 class Model:
     """Dimensionless parameters of Eq. (4): damping ratio zeta, stiffness ratio beta = ks/kb,
-    clearance R0 = r0/e, disk (contact) radius Rd = rd/e, friction coefficient mu."""
+    clearance R0 = r0/e, disk (contact) radius Rd = rd/e, friction coefficient mu; and the
+    optional kernel ``terms`` (names and meanings in :data:`rubsweep.layout.TERMS`), which the
+    catalogue's dynamic effects switch on. A term that is not set is absent. Data only."""
 
     zeta: float = 0.042
     beta: float = 0.2927
     R0: float = 1.4967
     Rd: float = 561.25
     mu: float = 0.12
-    # stribeck_friction (off by default): friction falls from mu_static to mu (kinetic) with the
-    # sliding speed, mu(v) = mu + (mu_static - mu) exp(-|v| / v_stribeck), v dimensionless (e omega0)
-    mu_static: float | None = None
-    v_stribeck: float = 0.0
-    # further effects of the catalogue, dimensionless (forces / (kb e), lengths / e), 0 = absent:
-    beta_y: float | None = None  # anisotropic_support: shaft stiffness ratio in y (beta is x)
-    stator_x: float = 0.0  # stator_offset: the stator centre
-    stator_y: float = 0.0
-    contact_damping: float = 0.0  # contact_damping: c_contact / sqrt(kb m)
-    force_x: float = 0.0  # side_load: a constant force
-    force_y: float = 0.0
-    stator_inv_mass: float = 0.0  # stator_mount: m / m_stator (0 = rigid stator) ...
-    mount_stiffness: float = 0.0  # ... k_mount / kb
-    mount_damping: float = 0.0  # ... c_mount / sqrt(kb m)
+    terms: dict = field(default_factory=dict)
 
     def with_mu(self, mu: float) -> "Model":
         return replace(self, mu=float(mu))
 
+    def with_terms(self, **terms: float) -> "Model":
+        """The model with these terms set (on top of the ones it has)."""
+        unknown = set(terms) - set(TERM)
+        if unknown:
+            raise ValueError(f"unknown kernel term(s) {sorted(unknown)}")
+        return replace(self, terms={**self.terms, **{k: float(v) for k, v in terms.items()}})
+
+    def term(self, name: str) -> float:
+        """A term's value: as set, else the value that makes it absent."""
+        return term_value({k: getattr(self, k) for k in CORE}, self.terms, name)
+
     @property
     def mu_s(self) -> float:
         """Static friction: the bound of rolling (mu itself under Coulomb friction)."""
-        return self.mu if self.mu_static is None or self.v_stribeck <= 0 else self.mu_static
+        return self.term("mu_static") if self.term("v_stribeck") > 0 else self.mu
+
+    def to_dict(self) -> dict[str, float]:
+        """The model as the keys of ``[model]``: the core, then the terms that are set."""
+        return {**{k: float(getattr(self, k)) for k in CORE}, **{t.name: self.terms[t.name] for t in TERMS
+                                                                   if t.name in self.terms}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Model":
+        """The inverse of :meth:`to_dict`."""
+        return cls(**{k: float(d[k]) for k in CORE}, terms={k: float(v) for k, v in d.items() if k in TERM})
 
 
 @dataclass(frozen=True)
@@ -136,11 +147,13 @@ class Config:
     rig: Rig | None = None
     path: str | None = None
     effects: dict = field(default_factory=dict)  # [effects]: name -> SI parameters (already in model)
+    nominal: Model | None = None  # the model of [model] / [rig] before [effects] (None: the same as model)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain dict (JSON-able) of the whole config, as stored in output metadata."""
-        model = {k: v for k, v in asdict(self.model).items() if k in ("zeta", "beta", "R0", "Rd", "mu")}
-        d: dict[str, Any] = {"model": model, "solver": asdict(self.solver)}
+        """Plain dict (JSON-able) of the whole config, as stored in output metadata. It reads
+        back (:func:`from_dict`) to the same config: the model is written before its effects,
+        which are written as [effects]."""
+        d: dict[str, Any] = {"model": (self.nominal or self.model).to_dict(), "solver": asdict(self.solver)}
         if self.sweep is not None:
             d["sweep"] = {
                 "omega": list(self.sweep.omega),
@@ -291,15 +304,17 @@ def from_dict(data: dict[str, Any], path: str | None = None) -> Config:
     model = _read_model(path, data.get("model"), rig)
     solver = _read_solver(path, data.get("solver", {}))
     sweep = _read_sweep(path, data["sweep"]) if "sweep" in data else None
-    effects = {}
+    effects, nominal = {}, None
     if "effects" in data:
+        nominal = model
         model, effects = _read_effects(path, data["effects"], model, rig)
-    return Config(model=model, solver=solver, sweep=sweep, rig=rig, path=path, effects=effects)
+    return Config(model=model, solver=solver, sweep=sweep, rig=rig, path=path, effects=effects,
+                  nominal=nominal if effects else None)
 
 
 def _read_effects(path, data, model: Model, rig: Rig | None):
     """[effects]: dynamic effects of the catalogue (SI parameters, needs [rig]) switched on in the model."""
-    from . import effects as E
+    from .effects import CATALOGUE, check
 
     if not isinstance(data, dict):
         raise InputError("must be a table", path, "[effects]")
@@ -311,12 +326,13 @@ def _read_effects(path, data, model: Model, rig: Rig | None):
         if not isinstance(params, dict):
             raise InputError("must be a table of parameters, e.g. { force_N = 3, angle_deg = -90 }", path, key)
         try:
-            p = E.check(name, params, key)
+            p = check(name, params, key)
         except InputError as exc:
             raise InputError(exc.message, path, key) from None
-        if E.CATALOGUE[name].kind != "dynamic":
+        effect = CATALOGUE[name]
+        if effect.kind != "dynamic":
             raise InputError("is a measurement effect: it changes what probes report, not the regimes", path, key)
-        model = E.apply_dynamic(model, rig, name, p)
+        model = effect.apply(model, rig, p)
         out[name] = p
     return model, out
 
@@ -334,37 +350,33 @@ def _read_model(path, data, rig: Rig | None) -> Model:
         "Rd": r.number("Rd", positive=True, maximum=MAX["Rd"]),
         "mu": r.number("mu", minimum=0.0, maximum=MAX["mu"]),
     }
-    stribeck = {"mu_static": r.number("mu_static", minimum=0.0, maximum=MAX["mu"]),
-                "v_stribeck": r.number("v_stribeck", positive=True)}
+    # the kernel's optional terms, dimensionless (rubsweep.layout.TERMS)
+    terms = {t.name: r.number(t.name, minimum=t.minimum, maximum=MAX["mu"] if t.name == "mu_static" else MAX["term"])
+             for t in TERMS}
+    terms = {k: v for k, v in terms.items() if v is not None}
     r.finish()
-    if (stribeck["mu_static"] is None) != (stribeck["v_stribeck"] is None):
-        raise InputError("mu_static and v_stribeck go together (Stribeck friction)", path, "[model]")
+    if ("mu_static" in terms) != ("v_stribeck" in terms) or terms.get("v_stribeck", 1.0) <= 0:
+        raise InputError("mu_static and v_stribeck (> 0) go together (Stribeck friction)", path, "[model]")
     if rig is not None:
-        derived = asdict(rig.model(rig.mu if rig.mu is not None else (vals["mu"] or 0.0)))
+        derived = rig.model(rig.mu if rig.mu is not None else (vals["mu"] or 0.0))
         for k, v in vals.items():
             if v is None:
                 continue
             if rig.mu is None and k == "mu":
                 continue
-            dv = derived[k]
+            dv = getattr(derived, k)
             if not math.isclose(v, dv, rel_tol=RIG_MODEL_RTOL, abs_tol=1e-12):
                 raise InputError(
                     f"{v:g} contradicts {dv:.6g} derived from [rig] (see the rig's keys); remove one", path, f"[model] {k}"
                 )
-        merged = {k: (vals[k] if vals[k] is not None else derived[k]) for k in vals}
-        return _with_stribeck(Model(**merged), stribeck)
+        merged = {k: (vals[k] if vals[k] is not None else getattr(derived, k)) for k in vals}
+        return Model(**merged, terms=terms)
     missing = [k for k in ("zeta", "beta", "R0", "Rd") if vals[k] is None]
     if missing:
         raise InputError("is required (or give a [rig])", path, f"[model] {missing[0]}")
     if vals["mu"] is None:
         vals["mu"] = Model().mu
-    return _with_stribeck(Model(**vals), stribeck)
-
-
-def _with_stribeck(m: Model, st: dict) -> Model:
-    if st["mu_static"] is None:
-        return m
-    return replace(m, mu_static=st["mu_static"], v_stribeck=st["v_stribeck"])
+    return Model(**vals, terms=terms)
 
 
 def _read_rig(path, data) -> Rig:

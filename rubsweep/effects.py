@@ -1,77 +1,254 @@
-"""The effect catalogue (shared/spec/interfaces.md): physics the nominal Eq. (1) leaves out.
+"""The effect catalogue (``docs/interfaces.md``): physics the nominal Eq. (1) leaves out.
 
-Each effect has SI parameters. Dynamic effects become optional terms of the one model in the
-kernel (a :class:`~rubsweep.config.Model` with extra fields; ``stator_mount`` gives the stator two
-degrees of freedom of its own); measurement effects change what the probes report.
+Each effect is one object (as a pysindy feature library is one class) that owns everything the
+rest of rubsweep needs to know about it:
+
+* its SI parameters, with units and the constraints a config or ``--param`` is checked against;
+* what it does: a *dynamic* effect switches on terms of the one kernel (:meth:`Effect.apply`,
+  the term names of :data:`rubsweep.layout.TERMS`); a *measurement* effect changes what the
+  probes report (:meth:`Effect.measure`);
+* how the diagnosis fits it: its fit coordinates with bounds and natural sizes
+  (:meth:`Effect.coordinates`), how they map to the reported parameters
+  (:meth:`Effect.parameters`), and the starts of its coarse global search (:meth:`Effect.starts`);
+* how the blind study draws a random truth (:meth:`Effect.draw`), the parameters at which it
+  vanishes (:meth:`Effect.null`) and an example.
+
+Adding an effect: one class here (registered with ``@register``), its kernel term in
+``layout.TERMS`` / ``integrate.py`` if it is dynamic and needs a new one, and its row in the
+README's table. The config reader, ``synth-recording``, the diagnosis, the blind study and the
+tests loop over :data:`CATALOGUE`.
+
+The diagnosis hands the fitting methods a context ``ctx`` with named attributes (``rig``, ``mu0``,
+``vsurf``, ``sliding_speeds``, ``friction``, ``orbit_centre``, ``fwd1x_excess``, ``peak``): see
+:class:`rubsweep.diagnose.candidates.FitContext`. This module imports nothing of the package but
+the kernel layout and the error type.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from itertools import product
+from typing import ClassVar
 
 import numpy as np
 
-from .config import Model, Rig
 from .errors import InputError
+
+MU_MAX = 1.5  # no dry friction coefficient is larger
+MOUNT_RIGID = 50.0  # stator-mount stiffness bound of a fit, in contact stiffnesses (stiffer is rigid)
 
 
 @dataclass(frozen=True)
-class Effect:
+class Param:
+    """An SI parameter of an effect: its name (with the unit in it), unit, and its constraint:
+    ``minimum`` (None: any sign) and whether it must be strictly positive."""
+
     name: str
-    params: tuple[str, ...]
-    kind: str  # "dynamic" or "measurement"
-    doc: str
+    unit: str
+    minimum: float | None = None
+    positive: bool = False
 
 
-CATALOGUE = {
-    "side_load": Effect("side_load", ("force_N", "angle_deg"), "dynamic", "a constant radial force on the rotor"),
-    "stator_offset": Effect("stator_offset", ("dx_m", "dy_m"), "dynamic", "the stator's centre off the bearing line"),
-    "anisotropic_support": Effect("anisotropic_support", ("ks_x_N_per_m", "ks_y_N_per_m"), "dynamic",
-                                  "different support stiffness in x and y"),
-    "stator_mount": Effect("stator_mount", ("mass_kg", "stiffness_N_per_m", "damping_Ns_per_m"), "dynamic",
-                           "the stator on its own spring and damper"),
-    "stribeck_friction": Effect("stribeck_friction", ("mu_static", "mu_kinetic", "v_stribeck_m_per_s"), "dynamic",
-                                "friction falling from a static to a kinetic value with sliding speed"),
-    "contact_damping": Effect("contact_damping", ("damping_Ns_per_m",), "dynamic", "damping in the normal contact force"),
-    "probe_runout": Effect("probe_runout", ("amplitude_m", "phase_deg"), "measurement",
-                           "a once-per-revolution signal locked to the shaft"),
-    "probe_clipping": Effect("probe_clipping", ("limit_m",), "measurement", "the measuring chain saturates"),
-}
-NOT_IMPLEMENTED: set[str] = set()
+@dataclass(frozen=True)
+class Coord:
+    """A fit coordinate: its name, bounds and natural size (the scale of the optimiser's
+    finite-difference steps). ``nuisance`` coordinates are fitted but not reported."""
+
+    name: str
+    lo: float
+    hi: float
+    scale: float
+    nuisance: bool = False
 
 
-def check(name: str, params: dict, where: str | None = None) -> dict:
-    """Validate an effect's name and SI parameters; returns them as floats."""
-    if name not in CATALOGUE:
-        raise InputError(f"unknown effect {name!r}; the catalogue: {', '.join(CATALOGUE)}", key=where or "--effect")
-    if name in NOT_IMPLEMENTED:
-        raise InputError(f"{name} needs the stator's own degrees of freedom, not in the kernel yet", key=where or "--effect")
-    eff = CATALOGUE[name]
-    out = {}
-    for k, v in params.items():
-        if k not in eff.params:
-            raise InputError(f"unknown parameter {k!r} of {name}; it takes {', '.join(eff.params)}", key=where or "--param")
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-            raise InputError(f"{name}.{k} must be a finite number (got {v!r})", key=where or "--param")
-        out[k] = float(v)
-    missing = [k for k in eff.params if k not in out]
-    if missing:
-        raise InputError(f"{name} needs {', '.join(missing)}", key=where or "--param")
-    for k in ("force_N", "ks_x_N_per_m", "ks_y_N_per_m", "mu_static", "mu_kinetic", "v_stribeck_m_per_s",
-              "damping_Ns_per_m", "amplitude_m", "limit_m"):
-        if k in out and out[k] < 0:
-            raise InputError(f"{name}.{k} must be >= 0 (got {out[k]:g})", key=where or "--param")
-    if name == "anisotropic_support" and min(out.values()) <= 0:
-        raise InputError("anisotropic_support stiffnesses must be > 0", key=where or "--param")
-    if name == "stribeck_friction" and out["v_stribeck_m_per_s"] <= 0:
-        raise InputError("stribeck_friction.v_stribeck_m_per_s must be > 0", key=where or "--param")
-    if name == "stator_mount" and (out["mass_kg"] <= 0 or out["stiffness_N_per_m"] <= 0 or out["damping_Ns_per_m"] < 0):
-        raise InputError("stator_mount needs mass_kg > 0, stiffness_N_per_m > 0, damping_Ns_per_m >= 0",
-                         key=where or "--param")
-    if name == "probe_clipping" and out["limit_m"] <= 0:
-        raise InputError("probe_clipping.limit_m must be > 0", key=where or "--param")
-    return out
+class Effect:
+    """One effect of the catalogue; subclasses set the class attributes and override what differs."""
+
+    name: ClassVar[str]
+    kind: ClassVar[str]  # "dynamic" or "measurement"
+    doc: ClassVar[str]
+    params: ClassVar[tuple[Param, ...]]
+    example: ClassVar[dict[str, float]]  # a clear case on the paper's rig
+    # how closely the default stepped test plan determines the example (relative); None: the plan
+    # sees it only weakly, and the fit's own sigma has to own up to it
+    example_rtol: ClassVar[float | None] = 0.15
+    owns_mu: ClassVar[bool] = False  # its coordinates replace mu (a friction law)
+    max_nfev: ClassVar[int | None] = None  # a cap on the least-squares evaluations (a slow model)
+    profile: ClassVar[str | None] = None  # a coordinate profiled for its sigma (not one quadratic valley)
+    needs_clean_recording: ClassVar[bool] = False  # draw() is finished from an effect-free recording
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.params)
+
+    # -- what it is ---------------------------------------------------------------------
+
+    def check(self, p: dict[str, float]) -> None:
+        """Constraints among the parameters beyond each one's own (raise InputError)."""
+
+    def apply(self, m, rig, p: dict[str, float]):
+        """The model with this effect's kernel terms switched on (SI parameters made dimensionless)."""
+        return m
+
+    def measure(self, x: np.ndarray, y: np.ndarray, theta: np.ndarray, p: dict[str, float]):
+        """What the probes report (SI displacements; theta the shaft angle)."""
+        return x, y
+
+    def null(self, rig, mu: float) -> dict[str, float] | None:
+        """Parameters at which the effect vanishes exactly (None: only as a limit)."""
+        return None
+
+    # -- how the diagnosis fits it ------------------------------------------------------
+
+    def coordinates(self, ctx) -> list[Coord]:
+        """Fit coordinates: by default the parameters themselves."""
+        raise NotImplementedError
+
+    def parameters(self, v: dict[str, float], ctx) -> dict[str, float]:
+        """The catalogue parameters of fit coordinates ``v`` (with ``mu`` if the effect owns it)."""
+        return {p: v[p] for p in self.param_names}
+
+    def starts(self, ctx) -> list[tuple[float, ...]]:
+        """Starts of the coarse global search, in the order of :meth:`coordinates`."""
+        raise NotImplementedError
+
+    def extra(self, v: dict[str, float], sd: dict[str, float], ctx) -> dict:
+        """Further report entries of a fit (what the test determines where the parameters are not)."""
+        return {}
+
+    # -- blind study --------------------------------------------------------------------
+
+    def draw(self, rng: np.random.Generator, rig) -> dict[str, float]:
+        """A random truth of a severity the default plan should see."""
+        raise NotImplementedError
+
+    def finish(self, p: dict[str, float], clean: dict[str, np.ndarray], u: float) -> dict[str, float]:
+        """Complete a draw from an effect-free recording ``clean`` and a uniform number ``u``."""
+        return p
+
+
+CATALOGUE: dict[str, Effect] = {}
+
+
+def register(cls):
+    CATALOGUE[cls.name] = cls()
+    return cls
+
+
+def _critical_damping(rig) -> float:
+    return 2.0 * math.sqrt(rig.kb_N_per_m * rig.mass_kg)
+
+
+@register
+class SideLoad(Effect):
+    name, kind = "side_load", "dynamic"
+    doc = "a constant radial force on the rotor, e.g. gravity on a horizontal rig"
+    params = (Param("force_N", "N", minimum=0.0), Param("angle_deg", "deg"))
+    example = {"force_N": 3.0, "angle_deg": -90.0}
+
+    def apply(self, m, rig, p):
+        a = math.radians(p["angle_deg"])
+        f = p["force_N"] / (rig.kb_N_per_m * rig.eccentricity_m)
+        return m.with_terms(force_x=f * math.cos(a), force_y=f * math.sin(a))
+
+    def null(self, rig, mu):
+        return {"force_N": 0.0, "angle_deg": 0.0}
+
+    def coordinates(self, ctx):
+        return [Coord("force_N", 0.0, 100.0, 1.0), Coord("angle_deg", -360.0, 360.0, 10.0)]
+
+    def starts(self, ctx):
+        # the orbit centre the recording shows, as the static deflection F / ks
+        dc = ctx.orbit_centre
+        f0, ang = abs(dc) * ctx.rig.ks_N_per_m, math.degrees(math.atan2(dc.imag, dc.real))
+        return [(max(f0, 0.05), ang)] + list(product((max(f0, 0.05), 1.0, 3.0), range(-180, 180, 45)))
+
+    def draw(self, rng, rig):
+        return {"force_N": rng.uniform(0.5, 5.0), "angle_deg": rng.uniform(-180, 180)}
+
+
+@register
+class StatorOffset(Effect):
+    name, kind = "stator_offset", "dynamic"
+    doc = "the stator's centre is not on the bearing line"
+    params = (Param("dx_m", "m"), Param("dy_m", "m"))
+    example = {"dx_m": 2e-5, "dy_m": -1e-5}
+
+    def apply(self, m, rig, p):
+        e = rig.eccentricity_m
+        return m.with_terms(stator_x=p["dx_m"] / e, stator_y=p["dy_m"] / e)
+
+    def null(self, rig, mu):
+        return {"dx_m": 0.0, "dy_m": 0.0}
+
+    def coordinates(self, ctx):
+        r0 = ctx.rig.clearance_m
+        return [Coord("dx_m", -r0, r0, 0.1 * r0), Coord("dy_m", -r0, r0, 0.1 * r0)]
+
+    def starts(self, ctx):
+        r0 = ctx.rig.clearance_m
+        return [(0.0, 0.0)] + [(f * r0 * math.cos(a), f * r0 * math.sin(a))
+                               for f, a in product((0.1, 0.2, 0.35), np.linspace(0, 2 * math.pi, 8, endpoint=False))]
+
+    def draw(self, rng, rig):
+        a, d = rng.uniform(0, 2 * math.pi), rng.uniform(5e-6, 3e-5)
+        return {"dx_m": d * math.cos(a), "dy_m": d * math.sin(a)}
+
+
+@register
+class AnisotropicSupport(Effect):
+    name, kind = "anisotropic_support", "dynamic"
+    doc = "different support stiffness in x and y"
+    params = (Param("ks_x_N_per_m", "N/m", positive=True), Param("ks_y_N_per_m", "N/m", positive=True))
+    example = {"ks_x_N_per_m": 94316.0, "ks_y_N_per_m": 77168.0}
+
+    def apply(self, m, rig, p):
+        kb = rig.kb_N_per_m
+        return replace(m, beta=p["ks_x_N_per_m"] / kb).with_terms(beta_y=p["ks_y_N_per_m"] / kb)
+
+    def null(self, rig, mu):
+        return {"ks_x_N_per_m": rig.ks_N_per_m, "ks_y_N_per_m": rig.ks_N_per_m}
+
+    def coordinates(self, ctx):
+        ks = ctx.rig.ks_N_per_m
+        return [Coord("ks_x_N_per_m", 0.3 * ks, 3 * ks, 0.05 * ks), Coord("ks_y_N_per_m", 0.3 * ks, 3 * ks, 0.05 * ks)]
+
+    def starts(self, ctx):
+        ks = ctx.rig.ks_N_per_m
+        return [(ks * m * (1 + a), ks * m * (1 - a)) for m, a in product((0.97, 1.0, 1.03), np.linspace(-0.2, 0.2, 9))]
+
+    def draw(self, rng, rig):
+        s = rng.uniform(0.03, 0.15)
+        return {"ks_x_N_per_m": rig.ks_N_per_m * (1 + s), "ks_y_N_per_m": rig.ks_N_per_m * (1 - s)}
+
+
+@register
+class StatorMount(Effect):
+    name, kind = "stator_mount", "dynamic"
+    doc = "the stator is a mass on its own spring and damper, not rigid"
+    params = (Param("mass_kg", "kg", positive=True), Param("stiffness_N_per_m", "N/m", positive=True),
+              Param("damping_Ns_per_m", "N s/m", minimum=0.0))
+    example = {"mass_kg": 0.01, "stiffness_N_per_m": 3e5, "damping_Ns_per_m": 20.0}
+    max_nfev = 15  # the mounted stator's mode needs a small step: fewer evaluations for it
+
+    def apply(self, m, rig, p):
+        return m.with_terms(stator_inv_mass=rig.mass_kg / p["mass_kg"], mount_stiffness=p["stiffness_N_per_m"] / rig.kb_N_per_m,
+                            mount_damping=p["damping_Ns_per_m"] / math.sqrt(rig.kb_N_per_m * rig.mass_kg))
+
+    def coordinates(self, ctx):
+        kb, cc = ctx.rig.kb_N_per_m, _critical_damping(ctx.rig)
+        # a mount over MOUNT_RIGID x kb is the rigid stator for every purpose (and costs steps)
+        return [Coord("mass_kg", 0.005, 0.5, 0.01), Coord("stiffness_N_per_m", 0.05 * kb, MOUNT_RIGID * kb, kb),
+                Coord("damping_Ns_per_m", 0.0, cc, 10.0)]
+
+    def starts(self, ctx):
+        kb, cc = ctx.rig.kb_N_per_m, _critical_damping(ctx.rig)
+        return list(product((0.005, 0.02), (0.3 * kb, kb, 3 * kb), (0.005 * cc, 0.03 * cc)))
+
+    def draw(self, rng, rig):
+        return {"mass_kg": rng.uniform(0.005, 0.05), "stiffness_N_per_m": rig.kb_N_per_m * rng.uniform(0.3, 3.0),
+                "damping_Ns_per_m": rng.uniform(5.0, 50.0)}
 
 
 def stribeck_mu(v, mu_static: float, mu_kinetic: float, v_stribeck: float):
@@ -80,39 +257,175 @@ def stribeck_mu(v, mu_static: float, mu_kinetic: float, v_stribeck: float):
     return mu_kinetic + (mu_static - mu_kinetic) * np.exp(-np.abs(v) / v_stribeck)
 
 
-def apply_dynamic(m: Model, rig: Rig, name: str | None, p: dict) -> Model:
-    """The model with a dynamic effect's term switched on (SI parameters made dimensionless)."""
-    if name is None or CATALOGUE[name].kind != "dynamic":
-        return m
-    e, kb = rig.eccentricity_m, rig.kb_N_per_m
-    if name == "side_load":
-        a = math.radians(p["angle_deg"])
-        f = p["force_N"] / (kb * e)
-        return replace(m, force_x=f * math.cos(a), force_y=f * math.sin(a))
-    if name == "stator_offset":
-        return replace(m, stator_x=p["dx_m"] / e, stator_y=p["dy_m"] / e)
-    if name == "anisotropic_support":
-        return replace(m, beta=p["ks_x_N_per_m"] / kb, beta_y=p["ks_y_N_per_m"] / kb)
-    if name == "stribeck_friction":
-        return replace(m, mu=p["mu_kinetic"], mu_static=p["mu_static"],
-                       v_stribeck=p["v_stribeck_m_per_s"] / (e * rig.omega0))
-    if name == "contact_damping":
-        return replace(m, contact_damping=p["damping_Ns_per_m"] / math.sqrt(kb * rig.mass_kg))
-    if name == "stator_mount":
-        return replace(m, stator_inv_mass=rig.mass_kg / p["mass_kg"], mount_stiffness=p["stiffness_N_per_m"] / kb,
-                       mount_damping=p["damping_Ns_per_m"] / math.sqrt(kb * rig.mass_kg))
-    raise InputError(f"{name} is not a dynamic effect")
+@register
+class StribeckFriction(Effect):
+    """Fitted in the friction at the test's lowest and highest sliding speed, v_a and v_b (and
+    v_stribeck): friction at the speeds the test slides at is what a recording fixes, so those
+    coordinates are nearly independent where (mu_s, mu_k, v_s) are not. mu(v) = mu_k + (mu_s -
+    mu_k) exp(-v / v_s) is then solved for mu_s and mu_k."""
+
+    name, kind = "stribeck_friction", "dynamic"
+    doc = "friction falls from a static to a kinetic value with sliding speed"
+    params = (Param("mu_static", "-", minimum=0.0), Param("mu_kinetic", "-", minimum=0.0),
+              Param("v_stribeck_m_per_s", "m/s", minimum=0.0, positive=True))
+    example = {"mu_static": 0.2, "mu_kinetic": 0.1, "v_stribeck_m_per_s": 10.0}
+    example_rtol = 0.5  # the plan slides at 10-18 m/s only: the law beyond is extrapolation
+    owns_mu = True
+    profile = "v_stribeck_m_per_s"
+
+    def apply(self, m, rig, p):
+        return replace(m, mu=p["mu_kinetic"]).with_terms(
+            mu_static=p["mu_static"], v_stribeck=p["v_stribeck_m_per_s"] / (rig.eccentricity_m * rig.omega0))
+
+    def coordinates(self, ctx):
+        vs = ctx.vsurf
+        return [Coord("mu_a", 0.0, MU_MAX, 0.1), Coord("v_stribeck_m_per_s", 0.01 * vs, 20 * vs, vs),
+                Coord("mu_b", 0.0, 1.0, 0.1)]
+
+    def parameters(self, v, ctx):
+        mua, vs, mub = v["mu_a"], v["v_stribeck_m_per_s"], v["mu_b"]
+        va, vb = ctx.sliding_speeds
+        ea, eb = math.exp(-va / vs), math.exp(-vb / vs)
+        drop = (mua - mub) / (ea - eb) if abs(ea - eb) > 1e-12 else 0.0
+        mk = min(max(mub - drop * eb, 0.0), MU_MAX)
+        return {"mu_static": min(max(mk + drop, 0.0), MU_MAX), "mu_kinetic": mk, "v_stribeck_m_per_s": vs, "mu": mk}
+
+    def starts(self, ctx):
+        # the friction curve measured from the recording's contact forces, and a grid
+        mus = ctx.mus
+        laws = stribeck_starts(ctx.friction, ctx.vsurf) + [
+            (r * ctx.mu0, v * ctx.vsurf, k * mu) for r, v, k, mu in product((1.2, 1.6, 2.2), (0.3, 1.0, 3.0), (0.8, 1.0), mus)]
+        va, vb = ctx.sliding_speeds
+        return [(stribeck_mu(va, ms, mk, vs), vs, stribeck_mu(vb, ms, mk, vs)) for ms, vs, mk in laws]
+
+    def extra(self, v, sd, ctx):
+        return {"friction_at_tested_speeds": {"v_m_per_s": list(ctx.sliding_speeds), "mu": [v["mu_a"], v["mu_b"]],
+                                              "mu_sigma": [sd["mu_a"], sd["mu_b"]]}}
+
+    def draw(self, rng, rig):
+        return {"mu_static": rig.mu * rng.uniform(1.3, 2.0), "mu_kinetic": rig.mu * rng.uniform(0.7, 0.95),
+                "v_stribeck_m_per_s": rng.uniform(5.0, 20.0)}
 
 
-def apply_measurement(x: np.ndarray, y: np.ndarray, theta: np.ndarray, name: str | None, p: dict):
-    """What the probes report with a measurement effect (SI displacements; theta the shaft angle)."""
-    if name == "probe_runout":
+def stribeck_starts(friction, vsurf: float) -> list[tuple[float, float, float]]:
+    """(mu_static, v_stribeck, mu_kinetic) that follow a measured friction curve: for each
+    v_stribeck of a grid around the test's sliding speeds, mu(v) = mu_k + (mu_s - mu_k) exp(-v/v_s)
+    is linear in mu_k and mu_s, solved by least squares over the curve's bins."""
+    if friction is None or len(friction.curve) < 2:
+        return []
+    v = np.array([b["v_mid"] for b in friction.curve])
+    mu = np.array([b["mu"] for b in friction.curve])
+    out = []
+    for vs in (0.3, 0.6, 1.0, 1.6, 3.0):
+        e = np.exp(-v / (vs * vsurf))
+        (mk, ms), *_ = np.linalg.lstsq(np.column_stack([1 - e, e]), mu, rcond=None)
+        out.append((float(np.clip(ms, 0.0, MU_MAX)), vs * vsurf, float(np.clip(mk, 0.0, 1.0))))
+    return out
+
+
+@register
+class ContactDamping(Effect):
+    name, kind = "contact_damping", "dynamic"
+    doc = "the normal contact force has a damping part"
+    params = (Param("damping_Ns_per_m", "N s/m", minimum=0.0),)
+    example = {"damping_Ns_per_m": 200.0}
+    example_rtol = None  # the default plan sees it in the transients after the ramps only
+
+    def apply(self, m, rig, p):
+        return m.with_terms(contact_damping=p["damping_Ns_per_m"] / math.sqrt(rig.kb_N_per_m * rig.mass_kg))
+
+    def null(self, rig, mu):
+        return {"damping_Ns_per_m": 0.0}
+
+    def coordinates(self, ctx):
+        return [Coord("damping_Ns_per_m", 0.0, _critical_damping(ctx.rig), 50.0)]
+
+    def starts(self, ctx):
+        cc = _critical_damping(ctx.rig)
+        return [(f * cc,) for f in (0.0, 0.03, 0.1, 0.3, 0.8)]
+
+    def draw(self, rng, rig):
+        return {"damping_Ns_per_m": rng.uniform(50.0, 400.0)}
+
+
+@register
+class ProbeRunout(Effect):
+    name, kind = "probe_runout", "measurement"
+    doc = "a once-per-revolution signal locked to the shaft (electrical or mechanical runout)"
+    params = (Param("amplitude_m", "m", minimum=0.0), Param("phase_deg", "deg"))
+    example = {"amplitude_m": 5e-6, "phase_deg": 30.0}
+
+    def measure(self, x, y, theta, p):
         a, ph = p["amplitude_m"], math.radians(p["phase_deg"])
         return x + a * np.cos(theta + ph), y + a * np.sin(theta + ph)
-    if name == "probe_clipping":
+
+    def null(self, rig, mu):
+        return {"amplitude_m": 0.0, "phase_deg": 0.0}
+
+    def coordinates(self, ctx):
+        r0 = ctx.rig.clearance_m
+        return [Coord("amplitude_m", 0.0, r0, 0.05 * r0), Coord("phase_deg", -720.0, 720.0, 10.0)]
+
+    def starts(self, ctx):
+        # the recorded minus the simulated forward 1X at the slowest plateau is the runout
+        d = ctx.fwd1x_excess
+        return [(abs(d), math.degrees(math.atan2(d.imag, d.real)))]
+
+    def draw(self, rng, rig):
+        return {"amplitude_m": rng.uniform(2e-6, 1e-5), "phase_deg": rng.uniform(-180, 180)}
+
+
+@register
+class ProbeClipping(Effect):
+    name, kind = "probe_clipping", "measurement"
+    doc = "the measuring chain saturates (e.g. a DAQ range without the voltage divider)"
+    params = (Param("limit_m", "m", positive=True),)
+    example = {"limit_m": 1.4e-4}
+    needs_clean_recording = True
+
+    def measure(self, x, y, theta, p):
         lim = p["limit_m"]
         return np.clip(x, -lim, lim), np.clip(y, -lim, lim)
-    return x, y
+
+    def coordinates(self, ctx):
+        g = ctx.peak
+        return [Coord("limit_m", 0.2 * g, 10 * g, 0.1 * ctx.rig.clearance_m)]
+
+    def starts(self, ctx):
+        # a saturated DAQ repeats its full-scale value: the largest sample is the limit itself
+        return [(ctx.peak,)]
+
+    def draw(self, rng, rig):
+        return {"limit_m": math.nan}  # set by finish(), as a share of the recording's peak
+
+    def finish(self, p, clean, u):
+        return {"limit_m": u * float(np.max(np.abs(np.concatenate([clean["x"], clean["y"]]))))}
+
+
+def check(name: str, params: dict, where: str | None = None) -> dict:
+    """Validate an effect's name and SI parameters; returns them as floats."""
+    if name not in CATALOGUE:
+        raise InputError(f"unknown effect {name!r}; the catalogue: {', '.join(CATALOGUE)}", key=where or "--effect")
+    eff = CATALOGUE[name]
+    names = eff.param_names
+    out = {}
+    for k, v in params.items():
+        if k not in names:
+            raise InputError(f"unknown parameter {k!r} of {name}; it takes {', '.join(names)}", key=where or "--param")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+            raise InputError(f"{name}.{k} must be a finite number (got {v!r})", key=where or "--param")
+        out[k] = float(v)
+    missing = [k for k in names if k not in out]
+    if missing:
+        raise InputError(f"{name} needs {', '.join(missing)}", key=where or "--param")
+    for p in eff.params:
+        v = out[p.name]
+        if p.positive and v <= 0:
+            raise InputError(f"{name}.{p.name} must be > 0 (got {v:g})", key=where or "--param")
+        if p.minimum is not None and v < p.minimum:
+            raise InputError(f"{name}.{p.name} must be >= {p.minimum:g} (got {v:g})", key=where or "--param")
+    eff.check(out)
+    return out
 
 
 def parse_params(items: list[str]) -> dict:

@@ -1,8 +1,11 @@
-"""Parquet / CSV reading and writing with the ``rubsweep`` metadata key; atomic writes.
+"""Files: Parquet / CSV reading and writing with the ``rubsweep`` metadata key; atomic writes.
 
-Every file is written to a temporary name in the target folder and renamed into place, so a
-reader never sees a half-written file. Reading checks what the spec requires and raises an
-:class:`~rubsweep.errors.InputError` naming the file and the column.
+One :func:`write` and one :func:`read_table` dispatch on the file's suffix (the FORMATS
+registry: a writer and a reader per format; Parquet keeps the metadata in the schema, a CSV as
+JSON on its first line). Every file is written to a temporary name in the target folder and
+renamed into place, so a reader never sees a half-written file. Reading checks what the spec
+(``docs/interfaces.md``) requires and raises an :class:`~rubsweep.errors.InputError` naming the
+file and the column.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import pyarrow as pa
@@ -35,20 +38,76 @@ def versions() -> dict[str, str]:
     return {"rubsweep": __version__, "numba": numba.__version__, "numpy": numpy.__version__}
 
 
-def atomic_write_table(table: pa.Table, path: str | Path, meta: dict[str, Any] | None = None) -> None:
-    """Write ``table`` (with ``meta`` under the ``rubsweep`` key) to ``path`` atomically."""
-    path = Path(path)
+# ---------------------------------------------------------------------------------------
+# formats: a writer and a reader per file suffix, behind write() and read_table()
+
+CSV_META_PREFIX = "# rubsweep: "  # a CSV keeps the metadata as JSON on its first line
+
+
+def _write_parquet(table: pa.Table, meta: dict[str, Any] | None, tmp: str) -> None:
     if meta is not None:
         md = dict(table.schema.metadata or {})
         md[META_KEY] = json.dumps(meta, default=_json_default).encode()
         table = table.replace_schema_metadata(md)
+    pq.write_table(table, tmp)
+
+
+def _read_parquet(p: Path) -> tuple[pa.Table, dict[str, Any]]:
+    try:
+        table = pq.read_table(p)
+    except (pa.ArrowInvalid, pa.ArrowTypeError, OSError, ValueError) as exc:
+        raise InputError(f"not a readable Parquet file ({_first_line(exc)})", p) from None
+    raw = (table.schema.metadata or {}).get(META_KEY)
+    return table, _meta(raw, p) if raw is not None else {}
+
+
+def _write_csv(table: pa.Table, meta: dict[str, Any] | None, tmp: str) -> None:
+    with open(tmp, "wb") as f:
+        if meta is not None:
+            f.write((CSV_META_PREFIX + json.dumps(meta, default=_json_default) + "\n").encode())
+        pacsv.write_csv(table.replace_schema_metadata(None), f)
+
+
+def _read_csv(p: Path) -> tuple[pa.Table, dict[str, Any]]:
+    try:
+        with open(p, "rb") as f:
+            first = f.readline()
+        head = first.decode("utf-8", errors="replace")
+        meta = _meta(head[len(CSV_META_PREFIX):].strip(), p) if head.startswith(CSV_META_PREFIX) else {}
+        table = pacsv.read_csv(p, read_options=pacsv.ReadOptions(skip_rows=1 if head.startswith(CSV_META_PREFIX) else 0))
+    except (pa.ArrowInvalid, pa.ArrowTypeError, UnicodeDecodeError, OSError) as exc:
+        raise InputError(f"not a readable CSV file ({_first_line(exc)})", p) from None
+    return table, meta
+
+
+@dataclass(frozen=True)
+class Format:
+    name: str
+    write: Callable[[pa.Table, dict | None, str], None]
+    read: Callable[[Path], tuple[pa.Table, dict[str, Any]]]
+
+
+PARQUET = Format("Parquet", _write_parquet, _read_parquet)
+FORMATS = {".csv": Format("CSV", _write_csv, _read_csv), ".parquet": PARQUET}
+
+
+def format_of(path: str | Path) -> Format:
+    """The format of a file by its suffix; Parquet for any suffix not in FORMATS."""
+    return FORMATS.get(Path(path).suffix.lower(), PARQUET)
+
+
+def write(table: pa.Table, meta: dict[str, Any] | None, path: str | Path) -> None:
+    """Write ``table`` (with ``meta`` under the ``rubsweep`` key) to ``path`` atomically, in the
+    format its suffix names: a temporary file in the same folder, then a rename, so a reader never
+    sees a half-written file."""
+    path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.exists():
         raise InputError("output folder does not exist", folder)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
     os.close(fd)
     try:
-        pq.write_table(table, tmp)
+        format_of(path).write(table, meta, tmp)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -80,31 +139,23 @@ def _json_default(o):
 
 
 def read_table(path: str | Path) -> tuple[pa.Table, dict[str, Any]]:
-    """Read a Parquet (or CSV) file and its ``rubsweep`` metadata (empty dict if none)."""
+    """Read a Parquet or CSV file and its ``rubsweep`` metadata (empty dict if none)."""
     p = Path(path)
     if not p.exists():
         raise InputError("no such file", p)
     if p.is_dir():
         raise InputError("is a directory, expected a Parquet or CSV file", p)
-    if p.suffix.lower() == ".csv":
-        try:
-            return pacsv.read_csv(p), {}
-        except (pa.ArrowInvalid, pa.ArrowTypeError, UnicodeDecodeError, OSError) as exc:
-            raise InputError(f"not a readable CSV file ({_first_line(exc)})", p) from None
+    return format_of(p).read(p)
+
+
+def _meta(raw, p: Path) -> dict[str, Any]:
     try:
-        table = pq.read_table(p)
-    except (pa.ArrowInvalid, pa.ArrowTypeError, OSError, ValueError) as exc:
-        raise InputError(f"not a readable Parquet file ({_first_line(exc)})", p) from None
-    meta: dict[str, Any] = {}
-    raw = (table.schema.metadata or {}).get(META_KEY)
-    if raw is not None:
-        try:
-            meta = json.loads(raw)
-        except (ValueError, UnicodeDecodeError):
-            raise InputError("metadata key 'rubsweep' is not valid JSON", p) from None
-        if not isinstance(meta, dict):
-            raise InputError("metadata key 'rubsweep' must hold a JSON object", p)
-    return table, meta
+        meta = json.loads(raw)
+    except (ValueError, UnicodeDecodeError):
+        raise InputError("metadata key 'rubsweep' is not valid JSON", p) from None
+    if not isinstance(meta, dict):
+        raise InputError("metadata key 'rubsweep' must hold a JSON object", p)
+    return meta
 
 
 def _first_line(exc: BaseException) -> str:
@@ -224,7 +275,7 @@ def run_table(run, m, config_dict: dict | None = None) -> tuple[pa.Table, dict[s
     table = pa.table(run_columns(run.samples, run.omega))
     meta = {
         "units": "dimensionless",
-        "model": {"zeta": m.zeta, "beta": m.beta, "R0": m.R0, "Rd": m.Rd, "mu": m.mu},
+        "model": m.to_dict(),
         "omega": run.omega,
         "mu": run.mu,
         "ic": run.ic,

@@ -15,20 +15,10 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from matplotlib.path import Path as MPath  # noqa: E402
 
-REGIME_COLORS = {
-    "no_rub": "#4daf4a",
-    "full_annular": "#377eb8",
-    "partial": "#ff7f00",
-    "backward_whirl": "#e41a1c",
-    "other": "#222222",
-}
-REGIME_NAMES = {
-    "no_rub": "no rub",
-    "full_annular": "synchronous full annular rub",
-    "partial": "partial rub",
-    "backward_whirl": "dry friction backward whirl",
-    "other": "other (unresolved / diverged)",
-}
+from .regimes import REGIME_TABLE, REGIMES  # noqa: E402
+
+REGIME_COLORS = {r.name: r.colour for r in REGIME_TABLE}
+REGIME_NAMES = {r.name: r.label for r in REGIME_TABLE}
 CURVE_STYLE = {
     "omega_l": dict(color="k", ls="--", label=r"$\Omega_l$, $\Omega_u$: rub starts / ends"),
     "omega_u": dict(color="k", ls="--", label=None),
@@ -37,7 +27,7 @@ CURVE_STYLE = {
     "df": dict(color="#e41a1c", ls="-", label="DF: backward whirl can exist above"),
     "dw": dict(color="#a65628", ls=":", label="DW: unbalance triggers backward whirl above (numerical)"),
 }
-ORDER = ("no_rub", "full_annular", "partial", "backward_whirl", "other")
+ORDER = REGIMES
 
 
 def _wedge(k: int, n: int) -> MPath:
@@ -149,8 +139,11 @@ REGION_TEXT = {
 }
 
 
-def run_figure(t, x, y, vrel, contact, freq, amp, *, clearance: float, speed: float, units: str, title: str, outputs) -> list[Path]:
-    """Orbit with the clearance circle, full spectrum, and the relative velocity in contact."""
+def run_figure(view, *, title: str, outputs) -> list[Path]:
+    """Orbit with the clearance circle, full spectrum, and the relative velocity in contact
+    (a :class:`rubsweep.recording.RunView`)."""
+    t, x, y, vrel, contact, freq, amp = view.t, view.x, view.y, view.vrel, view.contact, view.freq, view.amp
+    clearance, speed, units = view.clearance, view.speed, view.units
     fig = plt.figure(figsize=(13, 4.4))
     gs = fig.add_gridspec(1, 3, width_ratios=[1.0, 1.25, 1.25])
     ax = fig.add_subplot(gs[0])
@@ -278,10 +271,13 @@ def vrel_figure(t, vrel, surface_speed: float, outputs, *, title: str = "", time
     return _save(fig, outputs)
 
 
-def diagnosis_figures(speeds, names, rec, nominal, corrected, orbits, outdir: Path, *, effect: str, title: str = "") -> list[Path]:
-    """Features against speed (recorded, nominal, corrected) and the orbits at the worst plateaus."""
+def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
+    """Features against speed (recorded, nominal, corrected) and the orbits at the worst plateaus
+    (a :class:`rubsweep.diagnose.report.Figures`)."""
     outdir = Path(outdir)
     written = []
+    names, speeds, effect = fig_data.names, fig_data.speeds, fig_data.effect
+    rec, nominal, corrected = fig_data.recorded, fig_data.nominal, fig_data.corrected
     n = len(names)
     cols = 4
     rows = int(np.ceil(n / cols))
@@ -299,19 +295,20 @@ def diagnosis_figures(speeds, names, rec, nominal, corrected, orbits, outdir: Pa
     fig.suptitle((title + "\n" if title else "") + "features per plateau against speed (rad/s); lengths in m", fontsize=10)
     fig.tight_layout()
     written += _save(fig, [outdir / "features.png"])
-    if orbits:
+    if fig_data.orbits:
+        orbits = fig_data.orbits
         fig, axes = plt.subplots(1, len(orbits), figsize=(4.2 * len(orbits), 4.2), squeeze=False)
-        for ax, (sp, xr, yr, xn, yn, xc, yc, r0) in zip(axes[0], orbits):
+        for ax, o in zip(axes[0], orbits):
             th = np.linspace(0, 2 * np.pi, 300)
             u = 1e6  # micrometres
-            ax.plot(xr * u, yr * u, "k.", ms=1, alpha=0.4, label="recorded")
-            ax.plot(xn * u, yn * u, "-", color="#ff7f00", lw=0.9, label="nominal")
-            ax.plot(xc * u, yc * u, "-", color="#1f4e9c", lw=0.9, label=f"with {effect}")
-            ax.plot(r0 * u * np.cos(th), r0 * u * np.sin(th), "r--", lw=1, label="clearance")
+            ax.plot(o.recorded[0] * u, o.recorded[1] * u, "k.", ms=1, alpha=0.4, label="recorded")
+            ax.plot(o.nominal[0] * u, o.nominal[1] * u, "-", color="#ff7f00", lw=0.9, label="nominal")
+            ax.plot(o.corrected[0] * u, o.corrected[1] * u, "-", color="#1f4e9c", lw=0.9, label=f"with {effect}")
+            ax.plot(o.clearance * u * np.cos(th), o.clearance * u * np.sin(th), "r--", lw=1, label="clearance")
             ax.set_xlabel("x (um)", fontsize=8)
             ax.set_ylabel("y (um)", fontsize=8)
             ax.set_aspect("equal")
-            ax.set_title(f"{sp:.0f} rad/s", fontsize=9)
+            ax.set_title(f"{o.speed:.0f} rad/s", fontsize=9)
             ax.tick_params(labelsize=7)
         axes[0][0].legend(fontsize=7)
         fig.suptitle("orbits at the worst-fitting plateaus of the nominal model", fontsize=10)

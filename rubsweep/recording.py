@@ -102,7 +102,7 @@ def context(run: RunData, config: Config | None = None) -> Context:
         Rd = _positive(md.get("Rd"), "metadata model Rd", run.path)
         beta = md.get("beta")
         try:
-            m = Model(**{k: float(md[k]) for k in ("zeta", "beta", "R0", "Rd", "mu")})
+            m = Model.from_dict(md)
         except (KeyError, TypeError, ValueError):
             m = None
         wf = math.sqrt(1.0 + float(beta)) if isinstance(beta, (int, float)) and beta > 0 else math.sqrt(1.3)
@@ -207,3 +207,37 @@ def vrel_report(run: RunData, config: Config | None = None, whole: bool = False)
         contact_fraction=float(contact.mean()), rolling_fraction=float(sc.sum() / n_c) if n_c else 0.0,
         transitions=transitions, transitions_per_whirl=transitions / periods if periods > 0 else 0.0, whirl_periods=periods,
     )
+
+
+@dataclass
+class RunView:
+    """What the run figure draws (``rubsweep plot run``): the steady window's orbit, the relative
+    velocity at the contact and the full spectrum, in the file's units."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    vrel: np.ndarray
+    contact: np.ndarray
+    freq: np.ndarray
+    amp: np.ndarray
+    clearance: float
+    speed: float
+    units: str
+    result: Classification
+
+
+def run_view(run: RunData, config: Config | None = None) -> RunView:
+    """The steady window of a run or recording, classified, with vrel (Eq. 19) and the full spectrum."""
+    from .spectrum import full_spectrum, relative_velocity
+
+    res = classify_file(run, config)
+    ctx = context(run, config)
+    sel = steady_window(run)
+    t, x, y = run.t[sel], run.x[sel], run.y[sel]
+    vx = run.extra["vx"][sel] if "vx" in run.extra else np.gradient(x, t)
+    vy = run.extra["vy"][sel] if "vy" in run.extra else np.gradient(y, t)
+    vrel = relative_velocity(x, y, vx, vy, res.speed, ctx.Rd)
+    freq, amp = full_spectrum(t, x + 1j * y)
+    return RunView(t, x, y, vrel, np.hypot(x, y) > res.clearance, freq, amp, res.clearance, res.speed, run.units,
+                   res.result)

@@ -18,14 +18,9 @@ from .classify import Classification, classify
 from .config import Model, Solver
 from .errors import InputError
 from .initial import ic_kind, initial_state
+from .layout import STATUS_NAMES, divergence_radius, pack, settings
 from .spectrum import orbit_features
 
-STATUS_NAMES = {
-    K.STATUS_PERIODIC: "periodic",
-    K.STATUS_STATIONARY: "stationary",
-    K.STATUS_CAP: "cap",
-    K.STATUS_DIVERGED: "diverged",
-}
 
 
 @dataclass(frozen=True)
@@ -44,22 +39,11 @@ class StepPlan:
     tol_window: float
 
     def settings(self, m: Model, omega: float, keep_transient: bool = False) -> np.ndarray:
-        """The flat settings vector of the kernel."""
-        s = np.zeros(K.N_SETTINGS)
-        s[K.S_H] = self.h
-        s[K.S_STEPS_PER_PERIOD] = self.steps_per_period
-        s[K.S_SAMPLE_EVERY] = self.sample_every
-        s[K.S_MIN_PERIODS] = self.min_periods
-        s[K.S_MAX_PERIODS] = self.max_periods
-        s[K.S_WINDOW] = self.window
-        s[K.S_RECORD_PERIODS] = self.record_periods
-        s[K.S_TOL_PERIODIC] = self.tol_periodic
-        s[K.S_TOL_WINDOW] = self.tol_window
-        s[K.S_ETA] = 1e-9 * (1.0 + omega * m.Rd)
-        s[K.S_R_DIVERGE] = 100.0 * (omega * m.Rd + m.R0 + 10.0)
-        s[K.S_KEEP_TRANSIENT] = 1.0 if keep_transient else 0.0
-        s[K.S_BLOCK_TAU] = self.period
-        return s
+        """The flat settings vector of the steady kernel."""
+        return settings(self.h, self.sample_every, divergence_radius(m, omega), steps_per_period=self.steps_per_period,
+                        min_periods=self.min_periods, max_periods=self.max_periods, window=self.window,
+                        record_periods=self.record_periods, tol_periodic=self.tol_periodic,
+                        tol_window=self.tol_window, keep_transient=keep_transient, block_tau=self.period)
 
 
 def plan_steps(m: Model, omega: float, solver: Solver) -> StepPlan:
@@ -91,25 +75,6 @@ def plan_steps(m: Model, omega: float, solver: Solver) -> StepPlan:
         period / n_per, period, n_per, every, min_periods, max_periods, window, record,
         solver.tol_periodic, solver.tol_window,
     )
-
-
-def pack_params(m: Model, omega: float) -> np.ndarray:
-    """The flat parameter vector of the kernel."""
-    p = np.zeros(K.N_PARAMS)
-    p[K.P_ZETA] = m.zeta
-    p[K.P_BETA] = m.beta
-    p[K.P_R0] = m.R0
-    p[K.P_RD] = m.Rd
-    p[K.P_MU] = m.mu
-    p[K.P_MU_S] = m.mu_s
-    p[K.P_V_S] = m.v_stribeck if m.mu_static is not None else 0.0
-    p[K.P_BETA_Y] = m.beta_y if m.beta_y is not None else m.beta
-    p[K.P_SX], p[K.P_SY] = m.stator_x, m.stator_y
-    p[K.P_CC] = m.contact_damping
-    p[K.P_FX], p[K.P_FY] = m.force_x, m.force_y
-    p[K.P_INV_MR], p[K.P_KM], p[K.P_CM] = m.stator_inv_mass, m.mount_stiffness, m.mount_damping
-    p[K.P_OMEGA] = omega
-    return p
 
 
 @dataclass
@@ -150,7 +115,7 @@ def simulate(
     if y0 is None:
         y0 = initial_state(m, omega, ic, seed)
     y0 = np.ascontiguousarray(y0, dtype=np.float64)
-    status, periods, samples, _blocks = K.run_steady(pack_params(m, omega), y0, plan.settings(m, omega, keep_transient))
+    status, periods, samples, _blocks = K.run_steady(pack(m, omega), y0, plan.settings(m, omega, keep_transient))
     steady_start = periods * plan.period
     status_name = STATUS_NAMES[int(status)]
     rec = samples[samples[:, K.C_TAU] >= steady_start - 1e-9 * plan.period]

@@ -21,7 +21,8 @@ from .classify import Classification, classify
 from .config import Model, Solver
 from .errors import InputError
 from .initial import initial_state
-from .simulate import pack_params, plan_steps
+from .layout import divergence_radius, pack, settings
+from .simulate import plan_steps
 from .spectrum import full_spectrum, orbit_features
 
 WINDOW_REVOLUTIONS = 6  # a window spans at least this many shaft revolutions ...
@@ -50,6 +51,22 @@ class SpeedRun:
     mu: float
     y_end: np.ndarray = field(default_factory=lambda: np.zeros(4))
     theta_end: float = 0.0
+
+    def table(self, m: Model, cfg, direction: str, *, si: bool = False):
+        """The run as a table (spec "Run / recording") and its metadata; SI units with the rig's
+        ``omega0`` and ``e`` when ``si``."""
+        import pyarrow as pa
+
+        from .io import run_columns, si_meta, to_si, versions
+
+        cols = run_columns(self.samples)
+        meta = {"kind": "speed_run", "model": m.to_dict(), "mu": m.mu, "config": cfg.to_dict(), "versions": versions(),
+                "units": "dimensionless", "direction": direction, "status": self.status, "step_tau": self.h,
+                "settle_periods": self.settle_periods}
+        if si:
+            cols = to_si(cols, cfg.rig)
+            meta.update(si_meta(cfg.rig))
+        return pa.table(cols), meta
 
 
 def profile_run(m: Model, prof_tau, prof_om, solver: Solver | None = None, *, ic: int = 0, seed: int = 0,
@@ -84,19 +101,27 @@ def profile_run(m: Model, prof_tau, prof_om, solver: Solver | None = None, *, ic
     periods = 0
     if settle and prof_om[0] > 0:
         plan = plan_steps(m, float(prof_om[0]), solver)
-        _, periods, _, blocks = K.run_steady(pack_params(m, float(prof_om[0])), np.ascontiguousarray(y0, float),
+        _, periods, _, blocks = K.run_steady(pack(m, float(prof_om[0])), np.ascontiguousarray(y0, float),
                                              plan.settings(m, float(prof_om[0])))
         y0 = blocks[-1, K.B_PX:K.B_PVY + 1].copy()  # state at a whole period: shaft angle 0
-    s = np.zeros(K.N_SETTINGS)
-    s[K.S_H] = h
-    s[K.S_SAMPLE_EVERY] = every
-    s[K.S_ETA] = 1e-9
-    s[K.S_R_DIVERGE] = 100.0 * (om_max * m.Rd + m.R0 + 10.0)
+    s = settings(h, every, divergence_radius(m, om_max))
     status, samples, y_end, theta_end = K.run_profile(
-        pack_params(m, float(prof_om[0])), np.ascontiguousarray(y0, float), s, prof_tau, prof_om, float(theta0)
+        pack(m, float(prof_om[0])), np.ascontiguousarray(y0, float), s, prof_tau, prof_om, float(theta0)
     )
     name = "diverged" if status == K.STATUS_DIVERGED else "done"
     return SpeedRun(samples, name, h, int(periods), m.mu, y_end, float(theta_end))
+
+
+def profile_runs(m: Model, prof_tau, prof_om, solver: Solver | None = None, *, ic: int = 0,
+                 back: bool = False) -> list[SpeedRun]:
+    """The run through the profile and, with ``back``, the profile run backwards from its final
+    state and shaft angle (the way back of a hysteresis loop)."""
+    runs = [profile_run(m, prof_tau, prof_om, solver, ic=ic)]
+    if back:
+        rev_tau = prof_tau[-1] - prof_tau[::-1]
+        runs.append(profile_run(m, rev_tau, prof_om[::-1], solver, y0=runs[0].y_end, theta0=runs[0].theta_end,
+                                settle=False))
+    return runs
 
 
 # ---------------------------------------------------------------------------------------
@@ -245,6 +270,14 @@ class SpeedAnalysis:
     clearance: float
     omega0: float
 
+    def plot_data(self, label: str) -> dict:
+        """What the sweep figure draws of this run: max radius and regime per window, the jumps."""
+        d = self.to_dict()
+        w = d["windows"]
+        direction = "run-up" if w and w[-1]["speed"] > w[0]["speed"] else "coast-down"
+        return {"label": f"{label} ({direction})", "speed": [x["speed"] for x in w], "r_max": [x["r_max"] for x in w],
+                "regime": [x["regime"] for x in w], "jumps": d["jumps"], "clearance": self.clearance}
+
     def to_dict(self) -> dict:
         from .io import finite_or_none
 
@@ -286,3 +319,24 @@ def analyse(run, config=None) -> SpeedAnalysis:
     if ctx.model is not None:
         ev = {k: v * ctx.omega0 for k, v in analytic_events(ctx.model).items()}
     return SpeedAnalysis(run.path, run.units, ws, segments(ws), jumps(ws, ctx.R0), ev, ctx.R0, ctx.omega0)
+
+
+def read_profile(path, omega0: float) -> tuple[np.ndarray, np.ndarray]:
+    """A speed profile file (CSV or Parquet): columns t and speed, in tau and Omega, or in s and
+    rad/s when ``omega0`` (rad/s) is the rig's; returned dimensionless."""
+    from .io import read_table
+
+    table, _ = read_table(path)
+    for col in ("t", "speed"):
+        if col not in table.column_names:
+            raise InputError(f"missing column '{col}' (a profile needs t and speed)", path)
+    try:
+        t = table.column("t").to_numpy(zero_copy_only=False).astype(float)
+        sp = table.column("speed").to_numpy(zero_copy_only=False).astype(float)
+    except (ValueError, TypeError):
+        raise InputError("columns t and speed must be numeric", path) from None
+    if len(t) < 2 or not np.all(np.isfinite(t)) or not np.all(np.isfinite(sp)) or np.any(np.diff(t) <= 0):
+        raise InputError("needs >= 2 finite rows with strictly increasing t", path)
+    if np.any(sp < 0):
+        raise InputError("speed must be >= 0", path)
+    return (t - t[0]) * omega0, sp / omega0

@@ -26,7 +26,7 @@ import pyarrow.parquet as pq
 from .config import Config, Model, Solver
 from .errors import InputError
 from .initial import ic_kind
-from .io import atomic_write_table, versions
+from .io import write, versions
 
 # feature columns of the map, in order (spec "Map (Parquet)" plus ours)
 FEATURES = (
@@ -146,7 +146,7 @@ def run_one(m: Model, solver: Solver, seed: int, task: Task) -> dict[str, Any]:
 
 def run_chunk(model: dict, solver: dict, seed: int, tasks: list[tuple[float, float, int]]) -> list[dict]:
     """A worker's job: run a chunk of tasks (plain data in, plain rows out, for any backend)."""
-    m = Model(**model)
+    m = Model.from_dict(model)
     s = Solver(**solver)
     return [run_one(m, s, seed, Task(*t)) for t in tasks]
 
@@ -265,12 +265,12 @@ def run_map(
 
     chunks = ordered_chunks(cfg.model, todo, cfg.solver.chunk_size)
     part = _next_part(pdir)
-    model = asdict(cfg.model)
+    model = cfg.model.to_dict()
     solver = asdict(cfg.solver)
     seed = cfg.sweep.seed
     try:
         for rows in _execute(chunks, model, solver, seed, jobs, backend, scheduler):
-            atomic_write_table(rows_to_table(rows), pdir / f"part-{part:06d}.parquet")
+            write(rows_to_table(rows), None, pdir / f"part-{part:06d}.parquet")
             part += 1
             n_done += len(rows)
             if progress:
@@ -291,7 +291,7 @@ def run_map(
         "versions": versions(),
         "runs": total,
     }
-    atomic_write_table(table, out, meta)
+    write(table, meta, out)
     shutil.rmtree(pdir, ignore_errors=True)
     regimes = {}
     for r in table.column("regime").to_pylist():

@@ -19,20 +19,20 @@ def recording(m: Model, rig: Rig, profile_tau, profile_omega, *, solver: Solver 
     would give it: t (s), x, y (m, with Gaussian noise of ``noise_m`` RMS), speed (rad/s), keyphasor.
     An ``effect`` of the catalogue (SI ``params``) is built into the dynamics or the measuring chain.
     The state's velocities, contact and rolling flags are not in it: a real recording has none."""
-    from .effects import apply_dynamic, apply_measurement
+    from .effects import CATALOGUE
 
     params = params or {}
-    m = apply_dynamic(m, rig, effect, params)
+    eff = CATALOGUE[effect] if effect is not None else None
+    if eff is not None:
+        m = eff.apply(m, rig, params)
     run = profile_run(m, profile_tau, profile_omega, solver, ic=ic, seed=seed, sample_dt=rig.omega0 / fs_hz)
     cols = to_si(run_columns(run.samples), rig)
     theta = np.unwrap(cols["theta"])
     rng = np.random.default_rng(seed + 7919)
     x = cols["x"] + rng.normal(0.0, noise_m, len(cols["x"]))
     y = cols["y"] + rng.normal(0.0, noise_m, len(cols["y"]))
-    if effect == "probe_runout":
-        x, y = apply_measurement(x, y, theta, effect, params)
-    if effect == "probe_clipping":  # the DAQ saturates after the noise
-        x, y = apply_measurement(x, y, theta, effect, params)
+    if eff is not None:  # the measuring chain, after the noise (a DAQ saturates on the noisy signal)
+        x, y = eff.measure(x, y, theta, params)
     cols["x"], cols["y"] = x, y
     cols["t"] = cols["t"] - cols["t"][0]
     meta = si_meta(rig)

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from .config import Model
+from .regimes import BACKWARD_WHIRL, FULL_ANNULAR, NO_RUB, PARTIAL
 
 
 def coupled_frequency(m: Model) -> float:
@@ -23,10 +24,10 @@ STATOR_STEPS = 24  # RK4 steps per period of a mounted stator's own mode (stable
 def max_step(m: Model, omega: float, steps_per_whirl: int) -> float:
     """The largest step (tau) that resolves the forcing and the coupled rotor mode with
     ``steps_per_whirl`` steps per period, and a mounted stator's mode with STATOR_STEPS."""
-    w = max(math.sqrt(1.0 + max(m.beta, m.beta_y if m.beta_y is not None else m.beta)), omega)
+    w = max(math.sqrt(1.0 + max(m.beta, m.term("beta_y"))), omega)
     h = 2.0 * math.pi / w / steps_per_whirl
-    if m.stator_inv_mass > 0.0:
-        ws = math.sqrt((m.mount_stiffness + 1.0) * m.stator_inv_mass + 1.0 + m.beta)
+    if m.term("stator_inv_mass") > 0.0:
+        ws = math.sqrt((m.term("mount_stiffness") + 1.0) * m.term("stator_inv_mass") + 1.0 + m.beta)
         h = min(h, 2.0 * math.pi / ws / STATOR_STEPS)
     return h
 
@@ -236,13 +237,13 @@ def regimes_expected(m: Model, omega: float, mu_dw: float = math.nan) -> set[str
     """
     out = set()
     if abs(linear_response(m, omega)) < m.R0:
-        out.add("no_rub")
+        out.add(NO_RUB)
     if any(full_annular_stable(m, omega, R) for R in full_annular_radii(m, omega)):
-        out.add("full_annular")
+        out.add(FULL_ANNULAR)
     if omega > 0 and m.mu >= mu_df(m, omega):
-        out.add("backward_whirl")
-    if not out & {"no_rub", "full_annular"} and not (math.isfinite(mu_dw) and m.mu >= mu_dw):
-        out.add("partial")
+        out.add(BACKWARD_WHIRL)
+    if not out & {NO_RUB, FULL_ANNULAR} and not (math.isfinite(mu_dw) and m.mu >= mu_dw):
+        out.add(PARTIAL)
     return out
 
 

@@ -109,7 +109,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from rubsweep import integrate as K
-    from rubsweep.simulate import pack_params
+    from rubsweep.layout import pack as pack_params
 
     m = Model(mu=0.12)
     om = 0.7

@@ -25,8 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from rubsweep import config  # noqa: E402
-from rubsweep import effects as E  # noqa: E402
-from rubsweep.diagnose import CANDIDATES, Diagnosis, diagnose, public  # noqa: E402
+from rubsweep.diagnose import CANDIDATES, Diagnosis, diagnose  # noqa: E402
+from rubsweep.effects import CATALOGUE, stribeck_mu  # noqa: E402
 from rubsweep.io import RunData  # noqa: E402
 from rubsweep.synth import recording, stepped_plan  # noqa: E402
 
@@ -40,61 +40,44 @@ def draw_case(rng: np.random.Generator, k: int) -> dict:
     rig = replace(base, mu=float(rng.uniform(0.10, 0.14)), zeta=float(base.zeta * rng.uniform(0.8, 1.2)),
                   clearance_m=float(base.clearance_m * rng.uniform(0.9, 1.1)),
                   eccentricity_m=float(base.eccentricity_m * rng.uniform(0.9, 1.1)))
-    ks = rig.ks_N_per_m
-    p: dict = {}
-    if effect == "side_load":
-        p = {"force_N": rng.uniform(0.5, 5.0), "angle_deg": rng.uniform(-180, 180)}
-    elif effect == "stator_offset":
-        a, d = rng.uniform(0, 2 * math.pi), rng.uniform(5e-6, 3e-5)
-        p = {"dx_m": d * math.cos(a), "dy_m": d * math.sin(a)}
-    elif effect == "anisotropic_support":
-        s = rng.uniform(0.03, 0.15)
-        p = {"ks_x_N_per_m": ks * (1 + s), "ks_y_N_per_m": ks * (1 - s)}
-    elif effect == "stribeck_friction":
-        p = {"mu_static": rig.mu * rng.uniform(1.3, 2.0), "mu_kinetic": rig.mu * rng.uniform(0.7, 0.95),
-             "v_stribeck_m_per_s": rng.uniform(5.0, 20.0)}
-    elif effect == "contact_damping":
-        p = {"damping_Ns_per_m": rng.uniform(50.0, 400.0)}
-    elif effect == "stator_mount":
-        p = {"mass_kg": rng.uniform(0.005, 0.05), "stiffness_N_per_m": rig.kb_N_per_m * rng.uniform(0.3, 3.0),
-             "damping_Ns_per_m": rng.uniform(5.0, 50.0)}
-    elif effect == "probe_runout":
-        p = {"amplitude_m": rng.uniform(2e-6, 1e-5), "phase_deg": rng.uniform(-180, 180)}
-    elif effect == "probe_clipping":
-        p = {"limit_m": 0.0}  # set from the recording below
+    p = CATALOGUE[effect].draw(rng, rig) if effect != "none" else {}
     return {"k": k, "effect": effect, "params": {k2: float(v) for k2, v in p.items()}, "rig": rig, "seed": int(rng.integers(1 << 30)),
-            "clip_frac": float(rng.uniform(0.6, 0.95))}
+            "u": float(rng.uniform(0.6, 0.95))}
 
 
 def run_case(case: dict) -> dict:
     rig = case["rig"]
     cfg = config.Config(model=rig.model(rig.mu), rig=rig)
     effect = None if case["effect"] == "none" else case["effect"]
+    eff = CATALOGUE.get(effect)
     params = dict(case["params"])
     plan = stepped_plan(rig)
-    if effect == "probe_clipping":
-        cols, _ = recording(rig.model(rig.mu), rig, *plan, seed=case["seed"], noise_m=0.0)
-        params = {"limit_m": case["clip_frac"] * float(np.max(np.abs(np.concatenate([cols["x"], cols["y"]]))))}
+    if eff is not None and eff.needs_clean_recording:
+        clean, _ = recording(rig.model(rig.mu), rig, *plan, seed=case["seed"], noise_m=0.0)
+        params = eff.finish(params, clean, case["u"])
     cols, meta = recording(rig.model(rig.mu), rig, *plan, seed=case["seed"], effect=effect, params=params)
     meta.pop("noise_m", None)
     run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta=meta, path="<blind>", speed=cols["speed"],
                   keyphasor=cols["keyphasor"])
     t0 = time.perf_counter()
-    rep = public(diagnose(run, cfg))
+    rep = diagnose(run, cfg).to_dict()
     seconds = time.perf_counter() - t0
     # how much the effect changes the recording, in noise sigmas (noise-free, same measuring chain)
     d = Diagnosis(run, cfg)
     m0 = rig.model(rig.mu)
     xn, yn = d.sim.simulate(m0)
-    meas = (effect, params) if effect in ("probe_runout", "probe_clipping") else (None, {})
-    xt, yt = d.sim.simulate(E.apply_dynamic(m0, rig, effect, params) if effect else m0, meas)
+    if eff is None:
+        xt, yt = xn, yn
+    else:
+        chain = ((eff, params),) if eff.kind == "measurement" else ()
+        xt, yt = d.sim.simulate(eff.apply(m0, rig, params), chain)
     fn, ft = d.features(xn, yn), d.features(xt, yt)
     visible = float(np.max(np.abs((ft - fn) / d.sig)))
     curve_error = None
     if case["effect"] == "stribeck_friction" == rep["verdict"]["effect"]:
         # what the test can fix: the friction law over the sliding speeds it runs at
         v = np.linspace(*d.sliding_speeds, 20)
-        law = lambda p: E.stribeck_mu(v, p["mu_static"], p["mu_kinetic"], p["v_stribeck_m_per_s"])  # noqa: E731
+        law = lambda p: stribeck_mu(v, p["mu_static"], p["mu_kinetic"], p["v_stribeck_m_per_s"])  # noqa: E731
         curve_error = float(np.max(np.abs(law(rep["verdict"]["parameters"]) / law(params) - 1)))
     return {"case": case["k"], "truth": case["effect"], "params": params, "verdict": rep["verdict"]["effect"],
             "fitted": rep["verdict"]["parameters"], "sigma": rep["verdict"].get("parameter_sigma", {}), "seconds": seconds, "visibility_sigma": visible, "curve_error": curve_error,

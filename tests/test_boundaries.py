@@ -64,6 +64,7 @@ def test_linear_interpolation_within_1e3(paper, curves, name, f):
     assert np.max(np.abs(np.interp(mids[ok], o, u) - exact[ok])) <= 1e-3
 
 
+@pytest.mark.slow
 def test_dw_lies_between_df_and_where_rest_gives_partial(paper):
     om = 0.8
     mu, unc = mu_dw(paper, om, W)

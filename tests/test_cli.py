@@ -152,6 +152,7 @@ def test_simulate_rejects_bad_options(tmp_path):
         assert not out.exists()
 
 
+@pytest.mark.slow
 def test_ctrl_c_then_resume(tmp_path):
     """A real SIGINT to `rubsweep map`: exit 130, finished runs kept, --resume completes the map."""
     import signal
@@ -178,6 +179,7 @@ def test_ctrl_c_then_resume(tmp_path):
     assert len(t) == len(keys) == 60 * 9 * 8
 
 
+@pytest.mark.slow
 def test_boundaries_compare_and_plots(tmp_path):
     curves = tmp_path / "curves.parquet"
     r = runner.invoke(app, ["boundaries", str(SMOKE), "-o", str(curves), "--jobs", "1"])

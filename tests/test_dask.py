@@ -11,6 +11,8 @@ import pytest
 
 from .conftest import ROOT
 
+pytestmark = pytest.mark.slow  # end to end: run in CI, not in the fast tier
+
 distributed = pytest.importorskip("distributed")
 
 

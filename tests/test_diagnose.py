@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from rubsweep import config
 from rubsweep.cli import app
 from rubsweep.diagnose import FEATURES, FeatureTable, Plateau, diagnose, noise_sigma, public
+from rubsweep.effects import CATALOGUE
 from rubsweep.io import RunData
 from rubsweep.synth import recording, stepped_plan
 
@@ -22,18 +23,9 @@ runner = CliRunner()
 CFG = config.load(ROOT / "configs" / "paper_rig.toml")
 RIG = CFG.rig
 
-# (effect, SI parameters, tolerance on the fitted parameters: 15%, or None where the plan sees the
-# effect only weakly and the name is what is asserted)
-CASES = [
-    ("side_load", {"force_N": 3.0, "angle_deg": -90.0}, 0.15),
-    ("stator_offset", {"dx_m": 2e-5, "dy_m": -1e-5}, 0.15),
-    ("anisotropic_support", {"ks_x_N_per_m": 94316.0, "ks_y_N_per_m": 77168.0}, 0.15),
-    ("stribeck_friction", {"mu_static": 0.2, "mu_kinetic": 0.1, "v_stribeck_m_per_s": 10.0}, 0.5),
-    ("contact_damping", {"damping_Ns_per_m": 200.0}, None),
-    ("stator_mount", {"mass_kg": 0.01, "stiffness_N_per_m": 3e5, "damping_Ns_per_m": 20.0}, 0.15),
-    ("probe_runout", {"amplitude_m": 5e-6, "phase_deg": 30.0}, 0.15),
-    ("probe_clipping", {"limit_m": 1.4e-4}, 0.15),
-]
+# every effect of the catalogue with its example and how closely the default plan determines it
+# (None where the plan sees the effect only weakly and the name is what is asserted)
+CASES = [(name, eff.example, eff.example_rtol) for name, eff in CATALOGUE.items()]
 
 
 def rec(effect=None, params=None, seed=1):
@@ -42,6 +34,7 @@ def rec(effect=None, params=None, seed=1):
                    keyphasor=cols["keyphasor"]), cols, meta
 
 
+@pytest.mark.slow
 def test_no_effect_is_none():
     rep = public(diagnose(rec(seed=3)[0], CFG, jobs=2))
     assert rep["verdict"]["effect"] == "none"
@@ -49,6 +42,7 @@ def test_no_effect_is_none():
     assert rep["seconds"] < 120  # the budget per diagnosis
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("effect,params,tol", CASES, ids=[c[0] for c in CASES])
 def test_concealed_effect_is_named(effect, params, tol):
     rep = public(diagnose(rec(effect, params)[0], CFG, jobs=2))
@@ -104,6 +98,7 @@ def test_saturation_share_sees_clipping_only():
     assert share == pytest.approx(2 * 2 * np.arccos(0.9) / np.pi, abs=0.02)
 
 
+@pytest.mark.slow
 def test_cli_synth_and_diagnose(tmp_path):
     cfgp = ROOT / "configs" / "paper_rig.toml"
     out = tmp_path / "rec.parquet"

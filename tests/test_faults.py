@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import math
 import os
 import random
@@ -13,6 +15,8 @@ import time
 import pyarrow.parquet as pq
 
 from .conftest import ROOT
+
+pytestmark = pytest.mark.slow  # end to end: run in CI, not in the fast tier
 
 PAPER = ROOT / "configs" / "paper.toml"
 

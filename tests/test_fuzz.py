@@ -7,6 +7,8 @@ asserted (see README).
 
 from __future__ import annotations
 
+import pytest
+
 import io
 import json
 import math
@@ -21,6 +23,8 @@ from typer.testing import CliRunner
 from rubsweep.cli import app
 
 from .conftest import ROOT
+
+pytestmark = pytest.mark.slow  # end to end: run in CI, not in the fast tier
 
 runner = CliRunner()
 CASES = {"config": 0, "file": 0}

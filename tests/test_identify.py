@@ -97,7 +97,7 @@ def test_friction_from_a_noisy_recording(mu, omega):
 
 def test_stribeck_friction_curve_follows_the_truth():
     """Friction falling from 0.2 to 0.08 with sliding speed, a run-up in full annular rub: mu(|vrel|)."""
-    m = replace(RIG.model(0.08), mu_static=0.2, v_stribeck=300.0)
+    m = RIG.model(0.08).with_terms(mu_static=0.2, v_stribeck=300.0)
     cols, meta = recording(m, RIG, np.array([0.0, 1200.0]), np.array([0.45, 0.8]), noise_m=1e-6)
     run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta=meta, path="<rec>", speed=cols["speed"],
                   keyphasor=cols["keyphasor"])

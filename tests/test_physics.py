@@ -130,10 +130,10 @@ def test_stator_mount_limits(paper):
     m = paper.with_mu(0.05)
     om = 0.6
     rigid = simulate(m, om, ic=0).features["r_mean"]
-    stiff = simulate(replace(m, stator_inv_mass=90.0, mount_stiffness=3000.0, mount_damping=0.2), om, ic=0)
+    stiff = simulate(m.with_terms(stator_inv_mass=90.0, mount_stiffness=3000.0, mount_damping=0.2), om, ic=0)
     assert stiff.features["r_mean"] == pytest.approx(rigid, rel=2e-3)
     km = 1.0
-    soft = simulate(replace(m, stator_inv_mass=900.0, mount_stiffness=km, mount_damping=1e-3), om, ic=0)
+    soft = simulate(m.with_terms(stator_inv_mass=900.0, mount_stiffness=km, mount_damping=1e-3), om, ic=0)
     c = complex(1.0, m.mu)
     lin = complex(m.beta - om**2, 2 * m.zeta * om)
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from rubsweep import integrate as K
+from rubsweep.layout import pack
 from rubsweep import theory
 
 
@@ -50,9 +51,7 @@ def _rotating_jacobian(m, om, W0):
         u, v, du, dv = s
         # inertial state at tau = 0: Z = W, Z' = W' + i Omega W; forcing Omega^2 along x
         vx, vy = du - om * v, dv + om * u
-        g = (m.zeta, m.beta, m.beta, m.R0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        ax, ay, _, _ = K._accel(u, v, vx, vy, 0.0, 0.0, 0.0, 0.0, om * om, 0.0, g, (0.0, 0.0, 0.0), m.Rd,
-                                (m.mu, m.mu, 0.0), om, 0.0, False, 1.0, 1.0)
+        ax, ay = K.acceleration(pack(m, om), np.array([u, v, vx, vy]), om * om, 0.0, om, False, 1.0)
         # W'' = Z'' - 2 i Omega W' + Omega^2 W
         return np.array([du, dv, ax + 2 * om * dv + om * om * u, ay - 2 * om * du + om * om * v])
 

@@ -1,0 +1,178 @@
+"""A generic least-squares fitter over named coordinates; it knows no effect by name.
+
+A :class:`Problem` is a list of :class:`~rubsweep.effects.Coord` (bounds and natural sizes), a
+residual function of the named coordinate values, a map from them to the values it reports
+(parameters with their sigmas), and the starts of a coarse global search. :func:`fit` evaluates
+every start (a regime change makes the cost jump, and least squares cannot cross a jump), runs
+least squares from the best ones, and gives the covariance of the reported values.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..effects import Coord
+
+N_POLISH = 2  # least-squares runs per problem, from its best starts
+FD_STEP = 1e-3  # finite-difference step of the fits, in each coordinate's natural size
+PROFILE = (0.25, 0.4, 0.6, 0.8, 1.25, 1.6, 2.5, 4.0)  # multiples of a profiled coordinate's best value
+PROFILE_CHI2 = 4.0  # a profile point this close to the best cost is within 2 sigma
+PROFILE_NFEV = 10
+
+
+@dataclass
+class Problem:
+    """What to fit: coordinates, the normalised residuals of named coordinate values (and what
+    the model simulated, kept for the report), the reported values of coordinate values, the
+    starts (one dict of coordinate values each), a cap on evaluations and an optional
+    coordinate to profile (its cost is not one quadratic valley)."""
+
+    coords: list[Coord]
+    residual: Callable[[dict[str, float]], tuple[np.ndarray, object]]
+    report: Callable[[dict[str, float]], dict[str, float]]
+    starts: list[dict[str, float]]
+    max_nfev: int = 40
+    profile: str | None = None
+
+    @property
+    def names(self) -> list[str]:
+        return [c.name for c in self.coords]
+
+    def values(self, v: np.ndarray) -> dict[str, float]:
+        return {n: float(x) for n, x in zip(self.names, v)}
+
+
+@dataclass
+class Solution:
+    """The best point of a problem: coordinate values, chi^2, the residuals and simulation
+    there, the reported values with their 1-sigma, and the coordinate covariance."""
+
+    values: dict[str, float]
+    chi2: float
+    z: np.ndarray = field(repr=False)
+    sim: object = field(repr=False)
+    reported: dict[str, float]
+    sigma: dict[str, float]
+    coord_sigma: dict[str, float]
+
+
+class ForwardDifferences:
+    """Residuals and their Jacobian for least squares: forward differences of FD_STEP in the
+    scaled coordinates (backward at an upper bound). scipy's own ``diff_step`` is relative to the
+    value, so a parameter that starts at 0 (no offset, no damping) would never move. The residual
+    at the point itself is kept from the call least squares has just made."""
+
+    def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP):
+        self.fun, self.hi, self.h = fun, hi, h
+        self._last = (None, None)
+
+    def residual(self, u: np.ndarray) -> np.ndarray:
+        if self._last[0] != u.tobytes():
+            self._last = (u.tobytes(), self.fun(u))
+        return self._last[1]
+
+    def jacobian(self, u: np.ndarray) -> np.ndarray:
+        f0 = self.residual(u)
+        cols = []
+        for i in range(len(u)):
+            step = self.h if u[i] + self.h <= self.hi[i] else -self.h
+            w = u.copy()
+            w[i] += step
+            cols.append((self.fun(w) - f0) / step)
+        return np.column_stack(cols)
+
+
+def map_jacobian(f, v: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """d f / d v by central differences of 1e-6 of each coordinate's scale."""
+    cols = []
+    for i in range(len(v)):
+        h = 1e-6 * scale[i]
+        up, dn = v.copy(), v.copy()
+        up[i] += h
+        dn[i] -= h
+        cols.append((f(up) - f(dn)) / (2 * h))
+    return np.column_stack(cols)
+
+
+def parameter_covariance(jac: np.ndarray, chi2: float, n: int) -> np.ndarray:
+    """Covariance of the fitted values from the Jacobian of the normalised residuals at the
+    optimum, (J^T J)^-1, inflated by the reduced chi^2 where the model does not reach the noise.
+    A value the test cannot determine (a flat direction) gets a sigma as large as the value or larger."""
+    k = jac.shape[1]
+    w, V = np.linalg.eigh(jac.T @ jac)
+    w = np.maximum(w, 1e-12 * max(float(w.max()), 1e-300))  # a flat direction: a huge, not a zero, variance
+    return (V / w) @ V.T * max(1.0, chi2 / max(n - k, 1))
+
+
+def fit(problem: Problem) -> Solution:
+    """The cost at every start, then least squares from the N_POLISH best; the reported values'
+    1-sigma from the fit's covariance (nuisance coordinates marginalised) through the Jacobian of
+    the report map, widened by a profile of ``problem.profile`` where one is asked for: it is held
+    at PROFILE multiples of its best value while the others are refitted, and every point within
+    PROFILE_CHI2 of the best widens the sigmas to cover it.
+
+    The optimiser works on v / scale (each coordinate in its natural size: metres of a clearance,
+    newtons, N/m of the shaft), so that its finite-difference steps mean the same everywhere.
+    """
+    from scipy.optimize import least_squares
+
+    coords = problem.coords
+    lo = np.array([c.lo for c in coords], float)
+    hi = np.array([c.hi for c in coords], float)
+    scale = np.array([c.scale for c in coords], float)
+
+    def fun(u):
+        return problem.residual(problem.values(u * scale))[0]
+
+    tried = []
+    for start in problem.starts:
+        x0 = np.array([start[n] for n in problem.names], float)
+        u0 = np.clip(x0, lo, hi) / scale
+        tried.append((float(np.sum(fun(u0) ** 2)), u0))
+    tried.sort(key=lambda cu: cu[0])
+    best = None
+    for _, u0 in tried[:N_POLISH]:
+        fd = ForwardDifferences(fun, hi / scale)
+        res = least_squares(fd.residual, u0, jac=fd.jacobian, bounds=(lo / scale, hi / scale), max_nfev=problem.max_nfev)
+        if best is None or res.cost < best.cost:
+            best = res
+    v = best.x * scale
+    values = problem.values(v)
+    z, sim = problem.residual(values)
+    chi2 = float(np.sum(z**2))
+    # 1-sigma of the reported values: the fit's covariance through the report map's Jacobian
+    keep = [i for i, c in enumerate(coords) if not c.nuisance]
+    cov = parameter_covariance(best.jac, chi2, len(z))[np.ix_(keep, keep)] * np.outer(scale[keep], scale[keep])
+    vk = v[keep]
+
+    def flat(w):
+        full = v.copy()
+        full[keep] = w
+        return np.array(list(problem.report(problem.values(full)).values()))
+
+    reported = problem.report(values)
+    T = map_jacobian(flat, vk, scale[keep])
+    sd = np.sqrt(np.maximum(np.diag(T @ cov @ T.T), 0.0))
+    if problem.profile is not None:
+        j = problem.names.index(problem.profile)
+        ref = flat(vk)
+        free = [i for i in range(len(v)) if i != j]
+        for f in PROFILE:
+            vi = float(np.clip(v[j] * f, lo[j], hi[j]))
+
+            def fun_i(w, vi=vi):
+                return fun(np.insert(w, j, vi / scale[j]))
+
+            fd = ForwardDifferences(fun_i, hi[free] / scale[free])
+            r = least_squares(fd.residual, best.x[free], jac=fd.jacobian,
+                              bounds=(lo[free] / scale[free], hi[free] / scale[free]), max_nfev=PROFILE_NFEV)
+            if 2 * r.cost - chi2 <= PROFILE_CHI2:
+                w = np.insert(r.x, j, vi / scale[j]) * scale
+                sd = np.maximum(sd, np.abs(flat(w[keep]) - ref) / 2.0)
+    coord_sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return Solution(values, chi2, z, sim, reported, dict(zip(reported, map(float, sd))),
+                    {coords[i].name: float(s) for i, s in zip(keep, coord_sd)})

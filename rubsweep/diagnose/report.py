@@ -1,0 +1,95 @@
+"""The diagnosis report: plain data with ``to_dict()`` (the JSON of ``docs/interfaces.md``), and
+the arrays its figures draw, so that neither the CLI nor a plot digs into live fit objects."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .features import FEATURES
+
+
+@dataclass
+class Orbit:
+    """A stretch of one plateau: recorded, nominal and corrected orbits (m)."""
+
+    speed: float  # rad/s
+    recorded: tuple[np.ndarray, np.ndarray]
+    nominal: tuple[np.ndarray, np.ndarray]
+    corrected: tuple[np.ndarray, np.ndarray]
+    clearance: float
+
+
+@dataclass
+class Figures:
+    """What the diagnosis figures draw: features per plateau (recorded, nominal, corrected) and
+    the orbits at the worst-fitting plateaus."""
+
+    speeds: list[float]
+    names: tuple[str, ...]
+    recorded: np.ndarray
+    nominal: np.ndarray
+    corrected: np.ndarray
+    orbits: list[Orbit]
+    effect: str
+
+
+@dataclass
+class Report:
+    """A diagnosis: the mismatch of the nominal model, the candidates, the verdict and context."""
+
+    mismatch: list[dict]
+    candidates: list[dict]
+    verdict: dict
+    nominal: dict
+    plateaus: list[dict]
+    residuals: int
+    noise_m: float
+    seconds: float
+    seconds_by_fit: dict
+    figures: Figures | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict:
+        """The report as JSON-able data; infinities (a candidate that could not be fitted) become
+        null, so the JSON is strict."""
+        d = {"mismatch": self.mismatch, "candidates": self.candidates, "verdict": self.verdict,
+             "nominal": self.nominal, "features": len(FEATURES), "plateaus": self.plateaus,
+             "residuals": self.residuals, "noise_m": self.noise_m, "seconds": self.seconds,
+             "seconds_by_fit": self.seconds_by_fit}
+        return _clean(d)
+
+
+def _clean(v):
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    return v
+
+
+def mismatch(rec: np.ndarray, sig: np.ndarray, z: np.ndarray, pls, speed: np.ndarray, top: int = 10) -> list[dict]:
+    """The largest normalised residuals (|z| >= 3) with the plateau's speed range, the feature,
+    and the recorded and simulated values."""
+    z = z.reshape(rec.shape)
+    sim = rec + z * sig
+    out = []
+    for k, j in sorted(np.ndindex(z.shape), key=lambda kj: -abs(z[kj])):
+        if len(out) >= top or abs(z[k, j]) < 3:
+            break
+        p = pls[k]
+        lo_hi = [float(np.min(speed[p.i0:p.i1])), float(np.max(speed[p.i0:p.i1]))]
+        out.append({"speed_rad_s": lo_hi, "feature": FEATURES[j], "recorded": float(rec[k, j]),
+                    "simulated": float(sim[k, j]), "z": float(z[k, j])})
+    return out
+
+
+def cost_by_feature(shape, before: np.ndarray, after: np.ndarray | None) -> dict:
+    """chi^2 of each feature over the plateaus, before and after."""
+    zb = before.reshape(shape) ** 2
+    za = after.reshape(shape) ** 2 if after is not None else zb
+    return {name: {"before": float(zb[:, j].sum()), "after": float(za[:, j].sum())} for j, name in enumerate(FEATURES)}

@@ -1,0 +1,140 @@
+"""The effect catalogue, effect by effect: what a config may give it, and the physics each term adds
+to the kernel or the measuring chain, against closed-form limits (fast: a few kernel runs each)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rubsweep import config, theory
+from rubsweep.effects import CATALOGUE, check, stribeck_mu
+from rubsweep.errors import InputError
+from rubsweep.layout import pack
+from rubsweep.simulate import simulate
+
+from .conftest import ROOT
+
+RIG = config.load(ROOT / "configs" / "paper_rig.toml").rig
+M0 = RIG.model(0.12)
+NAMES = list(CATALOGUE)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_parameters_are_checked(name):
+    eff = CATALOGUE[name]
+    assert check(name, dict(eff.example)) == eff.example
+    first = eff.param_names[0]
+    with pytest.raises(InputError, match="needs"):
+        check(name, {k: v for k, v in eff.example.items() if k != first})
+    with pytest.raises(InputError, match="unknown parameter"):
+        check(name, dict(eff.example, bogus=1.0))
+    with pytest.raises(InputError, match="finite"):
+        check(name, dict(eff.example, **{first: math.nan}))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_an_effect_changes_only_its_own_part(name):
+    """A dynamic effect changes the kernel's parameter vector and not the measuring chain; a
+    measurement effect the reverse. At its null parameters (where it has them) it vanishes."""
+    eff = CATALOGUE[name]
+    p0 = pack(M0, 0.5)
+    x = np.linspace(-3e-4, 3e-4, 50)  # beyond any example's clipping limit
+    th = np.linspace(0, 10, 50)
+    changed = eff.apply(M0, RIG, eff.example)
+    xm, ym = eff.measure(x, -x, th, eff.example)
+    if eff.kind == "dynamic":
+        assert not np.array_equal(pack(changed, 0.5), p0)
+        assert np.array_equal(xm, x) and np.array_equal(ym, -x)
+    else:
+        assert changed == M0
+        assert not (np.array_equal(xm, x) and np.array_equal(ym, -x))
+    null = eff.null(RIG, M0.mu)
+    if null is not None:
+        assert np.array_equal(pack(eff.apply(M0, RIG, null), 0.5), p0)
+        xn, yn = eff.measure(x, -x, th, null)
+        assert np.allclose(xn, x, atol=1e-18) and np.allclose(yn, -x, atol=1e-18)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_blind_study_draw_is_valid(name):
+    eff = CATALOGUE[name]
+    p = eff.draw(np.random.default_rng(1), RIG)
+    if eff.needs_clean_recording:
+        p = eff.finish(p, {"x": np.array([1e-4, -2e-4]), "y": np.array([0.0, 1e-5])}, 0.8)
+    assert check(name, p) == p
+
+
+def _mean_position(m, omega):
+    run = simulate(m, omega, ic=0)
+    return complex(run.features["x_mean"], run.features["y_mean"])
+
+
+def test_side_load_gives_the_static_deflection_f_over_ks():
+    """Far below resonance and out of contact the orbit centre is the static deflection F / ks."""
+    p = {"force_N": 3.0, "angle_deg": -60.0}
+    m = CATALOGUE["side_load"].apply(M0, RIG, p)
+    c = _mean_position(m, 0.05) * RIG.eccentricity_m
+    expected = p["force_N"] / RIG.ks_N_per_m * complex(math.cos(math.radians(-60)), math.sin(math.radians(-60)))
+    assert abs(c - expected) < 0.005 * abs(expected)
+
+
+def test_anisotropic_support_gives_the_linear_response_on_each_axis():
+    """Out of contact each axis responds as its own oscillator: |X| = Omega^2 / |beta_x - Omega^2 + 2i zeta Omega|."""
+    p = {"ks_x_N_per_m": 94316.0, "ks_y_N_per_m": 77168.0}
+    m = CATALOGUE["anisotropic_support"].apply(M0, RIG, p)
+    om = 0.3
+    run = simulate(m, om, ic=0)
+    s = run.samples[run.samples[:, 0] >= run.steady_start]
+    for col, k in ((1, p["ks_x_N_per_m"]), (2, p["ks_y_N_per_m"])):
+        beta = k / RIG.kb_N_per_m
+        amp = om**2 / abs(complex(beta - om**2, 2 * m.zeta * om))
+        assert 0.5 * (s[:, col].max() - s[:, col].min()) == pytest.approx(amp, rel=2e-3)
+
+
+def test_stator_offset_moves_the_contact_circle():
+    """Full annular rub about an offset stator: the orbit is the concentric state around the
+    stator centre (the offset is small against the orbit), and the no-rub orbit is unchanged."""
+    p = {"dx_m": 2e-5, "dy_m": 0.0}
+    m = CATALOGUE["stator_offset"].apply(M0, RIG, p)
+    assert simulate(m, 0.3, ic=0).features["r_max"] == pytest.approx(simulate(M0, 0.3, ic=0).features["r_max"], rel=1e-9)
+    run = simulate(m, 0.7, ic=0)
+    assert run.result.regime == "full_annular"
+    # the contact force is centred on the stator: the mean position moves towards it
+    assert _mean_position(m, 0.7).real > 0.05 * p["dx_m"] / RIG.eccentricity_m
+
+
+def test_contact_damping_leaves_synchronous_full_annular_rub_unchanged():
+    """Contact damping acts on the radial velocity only: a circular synchronous orbit in full
+    annular rub has none, so its radius is the nominal one (theory), while the model differs."""
+    m = CATALOGUE["contact_damping"].apply(M0, RIG, {"damping_Ns_per_m": 200.0})
+    om = 0.6
+    R = theory.full_annular_radii(M0, om)[0]
+    assert simulate(m, om, ic=2).features["r_mean"] == pytest.approx(R, rel=2e-3)
+
+
+def test_stribeck_friction_gives_full_annular_rub_at_the_friction_of_its_sliding_speed():
+    """Steady full annular rub slides at vrel = Omega (Rd + R): with a Stribeck law its radius is
+    the Coulomb state's at mu(vrel)."""
+    p = {"mu_static": 0.2, "mu_kinetic": 0.08, "v_stribeck_m_per_s": 10.0}
+    m = CATALOGUE["stribeck_friction"].apply(M0, RIG, p)
+    om = 0.6
+    R = simulate(m, om, ic=2).features["r_mean"]
+    vrel_si = om * RIG.omega0 * (RIG.contact_radius_m + R * RIG.eccentricity_m)
+    mu = float(stribeck_mu(vrel_si, p["mu_static"], p["mu_kinetic"], p["v_stribeck_m_per_s"]))
+    assert R == pytest.approx(theory.full_annular_radii(M0.with_mu(mu), om)[0], rel=2e-3)
+
+
+def test_probe_runout_adds_a_shaft_locked_1x():
+    t = np.linspace(0, 1, 2001)
+    th = 300 * t
+    x, y = CATALOGUE["probe_runout"].measure(np.zeros_like(t), np.zeros_like(t), th, {"amplitude_m": 5e-6, "phase_deg": 30})
+    f1 = np.mean((x + 1j * y) * np.exp(-1j * th))
+    assert abs(f1) == pytest.approx(5e-6, rel=1e-3) and math.degrees(np.angle(f1)) == pytest.approx(30, abs=0.1)
+
+
+def test_probe_clipping_saturates_at_its_limit():
+    x = np.linspace(-3e-4, 3e-4, 101)
+    xc, yc = CATALOGUE["probe_clipping"].measure(x, -x, x, {"limit_m": 1e-4})
+    assert xc.max() == 1e-4 and yc.min() == -1e-4 and np.array_equal(xc[40:61], x[40:61])
