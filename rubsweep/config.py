@@ -82,11 +82,22 @@ class Rig:
     cs_Ns_per_m: float | None = None
     mu: float | None = None
     unbalance_phase_deg: float = 0.0
+    uncertainty: dict = field(default_factory=dict)  # [rig.uncertainty]: relative 1-sigma by [rig] key
+    damping_key: str = "zeta"  # how [rig] gives the damping: zeta, or cs_Ns_per_m alone
 
     @property
     def omega0(self) -> float:
         """Reference frequency sqrt(kb/m), rad/s: tau = omega0 t, Omega = omega/omega0."""
         return math.sqrt(self.kb_N_per_m / self.mass_kg)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The rig as the keys of ``[rig]`` (with ``[rig.uncertainty]`` as ``uncertainty``)."""
+        d = {k: v for k, v in asdict(self).items() if v is not None and k not in ("uncertainty", "damping_key")}
+        if self.damping_key == "cs_Ns_per_m":
+            d.pop("zeta")
+        if self.uncertainty:
+            d["uncertainty"] = dict(self.uncertainty)
+        return d
 
     def model(self, mu: float) -> Model:
         e = self.eccentricity_m
@@ -162,7 +173,7 @@ class Config:
                 "seed": self.sweep.seed,
             }
         if self.rig is not None:
-            d["rig"] = {k: v for k, v in asdict(self.rig).items() if v is not None}
+            d["rig"] = self.rig.to_dict()
         if self.effects:
             d["effects"] = {k: dict(v) for k, v in self.effects.items()}
         return d
@@ -380,6 +391,12 @@ def _read_model(path, data, rig: Rig | None) -> Model:
 
 
 def _read_rig(path, data) -> Rig:
+    from .calibration import read_uncertainty
+
+    if not isinstance(data, dict):
+        raise InputError("must be a table", path, "[rig]")
+    data = dict(data)
+    unc = data.pop("uncertainty", {})
     r = _Reader(path, "rig", data)
     m = r.number("mass_kg", positive=True, required=True)
     ks = r.number("ks_N_per_m", positive=True, required=True)
@@ -394,10 +411,11 @@ def _read_rig(path, data) -> Rig:
     r.finish()
     if zeta is None and cs is None:
         raise InputError("is required (or cs_Ns_per_m)", path, "[rig] zeta")
+    damping_key = "zeta" if zeta is not None else "cs_Ns_per_m"
     zeta_cs = None if cs is None else cs / (2.0 * math.sqrt(kb * m))
     if zeta is None:
         zeta = zeta_cs
-    return Rig(m, ks, kb, e, r0, rd, zeta, cs, mu, phase)
+    return Rig(m, ks, kb, e, r0, rd, zeta, cs, mu, phase, read_uncertainty(unc, path, damping_key), damping_key)
 
 
 def rig_warnings(rig: Rig) -> list[str]:

@@ -53,13 +53,20 @@ class Param:
 @dataclass(frozen=True)
 class Coord:
     """A fit coordinate: its name, bounds and natural size (the scale of the optimiser's
-    finite-difference steps). ``nuisance`` coordinates are fitted but not reported."""
+    finite-difference steps). ``nuisance`` coordinates are fitted but not reported. ``prior``:
+    the 1-sigma of a Gaussian prior centred on ``centre`` (None: a free parameter, which counts
+    in the BIC)."""
 
     name: str
     lo: float
     hi: float
     scale: float
     nuisance: bool = False
+    prior: float | None = None
+    centre: float = 0.0
+
+    def named(self, prefix: str) -> "Coord":
+        return replace(self, name=f"{prefix}.{self.name}")
 
 
 class Effect:
@@ -105,13 +112,19 @@ class Effect:
         """Fit coordinates: by default the parameters themselves."""
         raise NotImplementedError
 
-    def parameters(self, v: dict[str, float], ctx) -> dict[str, float]:
-        """The catalogue parameters of fit coordinates ``v`` (with ``mu`` if the effect owns it)."""
+    def parameters(self, v: dict[str, float], ctx, rig) -> dict[str, float]:
+        """The catalogue parameters of fit coordinates ``v`` on the (calibrated) ``rig`` (with
+        ``mu`` if the effect owns it)."""
         return {p: v[p] for p in self.param_names}
 
     def starts(self, ctx) -> list[tuple[float, ...]]:
         """Starts of the coarse global search, in the order of :meth:`coordinates`."""
         raise NotImplementedError
+
+    def nested(self, ctx) -> tuple[float, ...] | None:
+        """Coordinates at which the effect vanishes (the model is then the nominal one it contains),
+        in the order of :meth:`coordinates`; None where it vanishes only as a limit."""
+        return None
 
     def extra(self, v: dict[str, float], sd: dict[str, float], ctx) -> dict:
         """Further report entries of a fit (what the test determines where the parameters are not)."""
@@ -164,6 +177,9 @@ class SideLoad(Effect):
         f0, ang = abs(dc) * ctx.rig.ks_N_per_m, math.degrees(math.atan2(dc.imag, dc.real))
         return [(max(f0, 0.05), ang)] + list(product((max(f0, 0.05), 1.0, 3.0), range(-180, 180, 45)))
 
+    def nested(self, ctx):
+        return (0.0, 0.0)
+
     def draw(self, rng, rig):
         return {"force_N": rng.uniform(0.5, 5.0), "angle_deg": rng.uniform(-180, 180)}
 
@@ -191,6 +207,9 @@ class StatorOffset(Effect):
         return [(0.0, 0.0)] + [(f * r0 * math.cos(a), f * r0 * math.sin(a))
                                for f, a in product((0.1, 0.2, 0.35), np.linspace(0, 2 * math.pi, 8, endpoint=False))]
 
+    def nested(self, ctx):
+        return (0.0, 0.0)
+
     def draw(self, rng, rig):
         a, d = rng.uniform(0, 2 * math.pi), rng.uniform(5e-6, 3e-5)
         return {"dx_m": d * math.cos(a), "dy_m": d * math.sin(a)}
@@ -198,6 +217,9 @@ class StatorOffset(Effect):
 
 @register
 class AnisotropicSupport(Effect):
+    """Fitted as the split a of the support stiffness around the rig's (calibrated) ks:
+    ks_x = ks (1 + a), ks_y = ks (1 - a). An isotropic change of ks is calibration, not this."""
+
     name, kind = "anisotropic_support", "dynamic"
     doc = "different support stiffness in x and y"
     params = (Param("ks_x_N_per_m", "N/m", positive=True), Param("ks_y_N_per_m", "N/m", positive=True))
@@ -211,12 +233,17 @@ class AnisotropicSupport(Effect):
         return {"ks_x_N_per_m": rig.ks_N_per_m, "ks_y_N_per_m": rig.ks_N_per_m}
 
     def coordinates(self, ctx):
-        ks = ctx.rig.ks_N_per_m
-        return [Coord("ks_x_N_per_m", 0.3 * ks, 3 * ks, 0.05 * ks), Coord("ks_y_N_per_m", 0.3 * ks, 3 * ks, 0.05 * ks)]
+        return [Coord("anisotropy", -0.6, 0.6, 0.02)]
+
+    def parameters(self, v, ctx, rig):
+        ks, a = rig.ks_N_per_m, v["anisotropy"]
+        return {"ks_x_N_per_m": ks * (1 + a), "ks_y_N_per_m": ks * (1 - a)}
 
     def starts(self, ctx):
-        ks = ctx.rig.ks_N_per_m
-        return [(ks * m * (1 + a), ks * m * (1 - a)) for m, a in product((0.97, 1.0, 1.03), np.linspace(-0.2, 0.2, 9))]
+        return [(a,) for a in np.linspace(-0.2, 0.2, 9)]
+
+    def nested(self, ctx):
+        return (0.0,)
 
     def draw(self, rng, rig):
         s = rng.uniform(0.03, 0.15)
@@ -282,7 +309,7 @@ class StribeckFriction(Effect):
         return [Coord("mu_a", 0.0, MU_MAX, 0.1), Coord("v_stribeck_m_per_s", 0.01 * vs, 20 * vs, vs),
                 Coord("mu_b", 0.0, 1.0, 0.1)]
 
-    def parameters(self, v, ctx):
+    def parameters(self, v, ctx, rig):
         mua, vs, mub = v["mu_a"], v["v_stribeck_m_per_s"], v["mu_b"]
         va, vb = ctx.sliding_speeds
         ea, eb = math.exp(-va / vs), math.exp(-vb / vs)
@@ -297,6 +324,9 @@ class StribeckFriction(Effect):
             (r * ctx.mu0, v * ctx.vsurf, k * mu) for r, v, k, mu in product((1.2, 1.6, 2.2), (0.3, 1.0, 3.0), (0.8, 1.0), mus)]
         va, vb = ctx.sliding_speeds
         return [(stribeck_mu(va, ms, mk, vs), vs, stribeck_mu(vb, ms, mk, vs)) for ms, vs, mk in laws]
+
+    def nested(self, ctx):
+        return (ctx.mu_fit, ctx.vsurf, ctx.mu_fit)  # the same friction at every sliding speed: Coulomb
 
     def extra(self, v, sd, ctx):
         return {"friction_at_tested_speeds": {"v_m_per_s": list(ctx.sliding_speeds), "mu": [v["mu_a"], v["mu_b"]],
@@ -344,6 +374,9 @@ class ContactDamping(Effect):
         cc = _critical_damping(ctx.rig)
         return [(f * cc,) for f in (0.0, 0.03, 0.1, 0.3, 0.8)]
 
+    def nested(self, ctx):
+        return (0.0,)
+
     def draw(self, rng, rig):
         return {"damping_Ns_per_m": rng.uniform(50.0, 400.0)}
 
@@ -371,6 +404,9 @@ class ProbeRunout(Effect):
         d = ctx.fwd1x_excess
         return [(abs(d), math.degrees(math.atan2(d.imag, d.real)))]
 
+    def nested(self, ctx):
+        return (0.0, 0.0)
+
     def draw(self, rng, rig):
         return {"amplitude_m": rng.uniform(2e-6, 1e-5), "phase_deg": rng.uniform(-180, 180)}
 
@@ -394,6 +430,9 @@ class ProbeClipping(Effect):
     def starts(self, ctx):
         # a saturated DAQ repeats its full-scale value: the largest sample is the limit itself
         return [(ctx.peak,)]
+
+    def nested(self, ctx):
+        return (10 * ctx.peak,)  # far above every sample: nothing is clipped
 
     def draw(self, rng, rig):
         return {"limit_m": math.nan}  # set by finish(), as a share of the recording's peak

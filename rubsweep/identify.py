@@ -278,26 +278,34 @@ def _mechanics(run, config):
 
 
 def unbalance_angle(run, phase_deg: float = 0.0) -> tuple[np.ndarray, str]:
-    """The unbalance angle at each sample: a theta column, else the keyphasor (linear between marks)
-    plus the unbalance phase, else the speed integrated from an angle 0 at the first sample."""
+    """The unbalance angle at each sample: a theta column, else the keyphasor plus the unbalance
+    phase, else the speed integrated from an angle 0 at the first sample.
+
+    Between two keyphasor marks the revolution is shared out in proportion to the integral of the
+    speed column (exact for any speed history the column follows; linear in time at constant
+    speed), and before the first and after the last mark the angle is the speed's integral from
+    the mark: during a run-up, interpolating linearly in time would be off by alpha T^2 / 8 and
+    extrapolating with the local speed by alpha t^2 / 2 (alpha the acceleration)."""
+    from .speedrun import shaft_angle as integrate_speed
+
     t = run.t
     if "theta" in run.extra:
         return np.unwrap(run.extra["theta"]), "theta column"
     if run.keyphasor is not None and np.sum(run.keyphasor > 0.5) >= 2:
         # the mark passed somewhere in the sample interval before the flagged sample: take its middle
         marks = t[run.keyphasor > 0.5] - 0.5 * (t[1] - t[0])
-        turns = np.interp(t, marks, np.arange(len(marks)), left=np.nan, right=np.nan)
-        # extrapolate over the part before the first and after the last mark with the speed
         sp = run.speed if run.speed is not None else np.full(len(t), 2 * math.pi / np.mean(np.diff(marks)))
-        th = 2 * math.pi * turns
-        first, last = np.argmax(~np.isnan(th)), len(th) - 1 - np.argmax(~np.isnan(th[::-1]))
-        th[:first] = th[first] - sp[:first] * (t[first] - t[:first])
-        th[last + 1:] = th[last] + sp[last + 1:] * (t[last + 1:] - t[last])
+        S = integrate_speed(t, sp)  # the speed's integral at the samples
+        Sm = np.interp(marks, t, S)  # ... and at the marks
+        k = np.clip(np.searchsorted(marks, t, side="right") - 1, 0, len(marks) - 2)
+        span = Sm[k + 1] - Sm[k]
+        th = 2 * math.pi * (k + (S - Sm[k]) / np.where(span > 0, span, 1.0))
+        before, after = t < marks[0], t > marks[-1]
+        th[before] = -(Sm[0] - S[before])
+        th[after] = 2 * math.pi * (len(marks) - 1) + (S[after] - Sm[-1])
         return th + math.radians(phase_deg), "keyphasor"
     if run.speed is None:
         raise InputError("needs a keyphasor, a theta column or a speed column for the unbalance phase", run.path)
-    from .speedrun import shaft_angle as integrate_speed
-
     if run.meta.get("units") == "dimensionless":
         return integrate_speed(t, run.speed) + run.speed[0] * t[0], "speed (simulated run: angle 0 at t = 0)"
     return integrate_speed(t, run.speed) + math.radians(phase_deg), "speed (no keyphasor: unbalance angle 0 at the first sample)"

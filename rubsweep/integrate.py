@@ -449,6 +449,19 @@ def run_steady(p, y0, s):
     return status, rec_start, samples[:n_s], blocks[:k]
 
 
+RESYNC = 64  # steps between exact cos/sin of the shaft angle in the profile kernel
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _rotate(c, s, d):
+    """(c, s) turned by the small angle d (|d| < 0.3 rad): cos and sin of d from their series to
+    d^9, which is exact to round-off there (the next term is below 1e-16 d)."""
+    d2 = d * d
+    cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0))))
+    sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (1.0 / 362880.0)))))
+    return c * cd - s * sd, s * cd + c * sd
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def run_profile(p, y0, s, prof_tau, prof_om, theta0):
     """Integrate through a piecewise-linear speed profile Omega(tau) with the state carried along.
@@ -472,6 +485,7 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0):
     sticking = False
     vrel_prev = 0.0
     theta = theta0
+    c0, s0 = math.cos(theta), math.sin(theta)
     seg = 0
     n_s = 0
     status = STATUS_STATIONARY
@@ -484,11 +498,13 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0):
         om0 = prof_om[seg] + slope * (tau - t0)
         omm = om0 + 0.5 * h * slope
         ome = om0 + h * slope
-        th_m = theta + 0.25 * h * (om0 + omm)
-        th_e = theta + 0.5 * h * (om0 + ome)
-        c0, s0 = math.cos(theta), math.sin(theta)
-        cm, sm = math.cos(th_m), math.sin(th_m)
-        ce, se = math.cos(th_e), math.sin(th_e)
+        d_m = 0.25 * h * (om0 + omm)
+        d_e = 0.5 * h * (om0 + ome)
+        th_e = theta + d_e
+        if i % RESYNC == 0:  # the phasor from the accumulated angle itself, now and then
+            c0, s0 = math.cos(theta), math.sin(theta)
+        cm, sm = _rotate(c0, s0, d_m)
+        ce, se = _rotate(c0, s0, d_e)
         f = (om0 * om0 * c0 + slope * s0, om0 * om0 * s0 - slope * c0,
              omm * omm * cm + slope * sm, omm * omm * sm - slope * cm,
              ome * ome * ce + slope * se, ome * ome * se - slope * ce)
@@ -505,6 +521,7 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0):
             samples[n_s, C_THETA] = theta % (2.0 * math.pi)
             n_s += 1
         theta = th_e
+        c0, s0 = ce, se
         tau += h
         if i % 256 == 0:
             if not _finite(z) or z.x * z.x + z.y * z.y > r_div * r_div:

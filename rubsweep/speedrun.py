@@ -69,6 +69,19 @@ class SpeedRun:
         return pa.table(cols), meta
 
 
+def profile_step(m: Model, om_max: float, solver: Solver, sample_dt: float | None = None) -> tuple[float, int]:
+    """Step and steps between samples of a profile run up to speed ``om_max``: the step resolves
+    the forcing, the coupled mode and a mounted stator's mode; with ``sample_dt`` (tau, a
+    recording's sampling rate) the step is that spacing over a whole number."""
+    h = theory.max_step(m, om_max, solver.steps_per_whirl)
+    h_rotor = 2.0 * math.pi / max(theory.coupled_frequency(m), om_max) / solver.steps_per_whirl
+    every = max(1, round(h_rotor / h) * solver.steps_per_whirl // solver.samples_per_whirl)
+    if sample_dt is not None:
+        every = max(1, math.ceil(sample_dt / h))
+        h = sample_dt / every
+    return h, every
+
+
 def profile_run(m: Model, prof_tau, prof_om, solver: Solver | None = None, *, ic: int = 0, seed: int = 0,
                 y0: np.ndarray | None = None, theta0: float = 0.0, settle: bool = True,
                 sample_dt: float | None = None) -> SpeedRun:
@@ -86,12 +99,7 @@ def profile_run(m: Model, prof_tau, prof_om, solver: Solver | None = None, *, ic
     if np.any(prof_om < 0) or not np.all(np.isfinite(prof_om)):
         raise InputError("speed profile must be finite and >= 0")
     om_max = float(np.max(prof_om))
-    h = theory.max_step(m, om_max, solver.steps_per_whirl)
-    h_rotor = 2.0 * math.pi / max(theory.coupled_frequency(m), om_max) / solver.steps_per_whirl
-    every = max(1, round(h_rotor / h) * solver.steps_per_whirl // solver.samples_per_whirl)
-    if sample_dt is not None:
-        every = max(1, math.ceil(sample_dt / h))
-        h = sample_dt / every
+    h, every = profile_step(m, om_max, solver, sample_dt)
     n_steps = (prof_tau[-1] - prof_tau[0]) / h
     if n_steps > solver.max_steps:
         raise InputError(f"the profile needs {n_steps:,.0f} steps, over max_steps = {solver.max_steps:,}; "

@@ -1,11 +1,24 @@
-"""Blind study of `rubsweep diagnose`: recordings with one hidden effect each (or none), random
-severity, random rig variations and noise seeds; the diagnosis sees only the recording and the
-nominal rig. Prints the confusion matrix, parameter errors and the time per diagnosis.
+"""Blind study of `rubsweep diagnose` on recordings whose truth it is not told.
 
-    python scripts/blind_study.py [--n 36] [--jobs 2] [--seed 0] [--cases 6,17] [--json out.json]
+The diagnosis always gets the nominal rig of configs/paper_rig.toml, never the truth. Recordings
+come from the independent simulator of tests/rigsim.py (scipy solve_ivp on the SI equations,
+regularised friction, started from rest) wherever it knows the physics, else from rubsweep's own
+kernel (a stator mount). Classes:
 
-``--cases`` reruns chosen cases of the same draw (the case numbers are stable for a seed);
-``--json`` keeps every case's truth, verdict and candidate table for a closer look.
+* none            the nominal rig, nothing else
+* parameter       one [rig] value (e, zeta, ks, kb, R0) off by 8-30%, nothing else
+* <effect>        each catalogue effect, on a rig varied at random as a real one is (mu 0.10-0.14,
+                  zeta +-20%, clearance and eccentricity +-10%)
+* offset+effect   a catalogue effect on top of a parameter offset of 8-30%
+* two_effects     two catalogue effects at once, on a varied rig
+* run_up          a continuous run-up 100 -> 500 rad/s over 12 s (no plateau), none or one effect
+
+    python scripts/blind_study.py [--seed 0] [--per-class 3] [--classes none,parameter] [--jobs 2] [--json out.json]
+
+"Right": none/parameter: the verdict is none (and for a parameter draw the offset quantity is the
+largest change of verdict.calibration); an effect class: the verdict names exactly the effects that
+change the recording by more than 3 sigma (the others are not counted, as before). Times are per
+diagnosis on one core (cases run side by side); `rubsweep diagnose --jobs 2` is faster.
 """
 
 from __future__ import annotations
@@ -17,157 +30,273 @@ import sys
 import time
 from collections import Counter, defaultdict
 from dataclasses import replace
+from itertools import combinations
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
 
+import rigsim  # noqa: E402
 from rubsweep import config  # noqa: E402
-from rubsweep.diagnose import CANDIDATES, Diagnosis, diagnose  # noqa: E402
+from rubsweep.diagnose import Diagnosis, diagnose  # noqa: E402
 from rubsweep.effects import CATALOGUE, stribeck_mu  # noqa: E402
 from rubsweep.io import RunData  # noqa: E402
 from rubsweep.synth import recording, stepped_plan  # noqa: E402
 
-CLASSES = ("none",) + CANDIDATES
+PARAMETERS = ("eccentricity_m", "zeta", "ks_N_per_m", "kb_N_per_m", "clearance_m")
+CLASSES = ("none", "parameter", *CATALOGUE, "offset+effect", "two_effects", "run_up")
+RUN_UP = (100.0, 500.0, 12.0)  # rad/s from, to, s
 
 
-def draw_case(rng: np.random.Generator, k: int) -> dict:
-    """Case k: effect by turns (so every class appears), severity and rig drawn at random."""
-    effect = CLASSES[k % len(CLASSES)]
-    base = config.load(ROOT / "configs" / "paper_rig.toml").rig
-    rig = replace(base, mu=float(rng.uniform(0.10, 0.14)), zeta=float(base.zeta * rng.uniform(0.8, 1.2)),
-                  clearance_m=float(base.clearance_m * rng.uniform(0.9, 1.1)),
-                  eccentricity_m=float(base.eccentricity_m * rng.uniform(0.9, 1.1)))
-    p = CATALOGUE[effect].draw(rng, rig) if effect != "none" else {}
-    return {"k": k, "effect": effect, "params": {k2: float(v) for k2, v in p.items()}, "rig": rig, "seed": int(rng.integers(1 << 30)),
-            "u": float(rng.uniform(0.6, 0.95))}
+def nominal_rig():
+    return config.load(ROOT / "configs" / "paper_rig.toml").rig
 
 
-def run_case(case: dict) -> dict:
-    rig = case["rig"]
-    cfg = config.Config(model=rig.model(rig.mu), rig=rig)
-    effect = None if case["effect"] == "none" else case["effect"]
-    eff = CATALOGUE.get(effect)
-    params = dict(case["params"])
-    plan = stepped_plan(rig)
-    if eff is not None and eff.needs_clean_recording:
-        clean, _ = recording(rig.model(rig.mu), rig, *plan, seed=case["seed"], noise_m=0.0)
-        params = eff.finish(params, clean, case["u"])
-    cols, meta = recording(rig.model(rig.mu), rig, *plan, seed=case["seed"], effect=effect, params=params)
-    meta.pop("noise_m", None)
-    run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta=meta, path="<blind>", speed=cols["speed"],
+def varied(rng, base):
+    """A rig as real ones differ from their nominal values (as the earlier study drew them)."""
+    return replace(base, mu=float(rng.uniform(0.10, 0.14)), zeta=float(base.zeta * rng.uniform(0.8, 1.2)),
+                   clearance_m=float(base.clearance_m * rng.uniform(0.9, 1.1)),
+                   eccentricity_m=float(base.eccentricity_m * rng.uniform(0.9, 1.1)))
+
+
+def offset(rng, base):
+    """One [rig] value off by 8-30% either way, mu 0.10-0.14."""
+    key = PARAMETERS[int(rng.integers(len(PARAMETERS)))]
+    f = 1.0 + float(rng.choice([-1, 1])) * float(rng.uniform(0.08, 0.30))
+    return replace(base, **{key: getattr(base, key) * f}, mu=float(rng.uniform(0.10, 0.14))), key, f
+
+
+def draw_case(rng: np.random.Generator, k: int, klass: str) -> dict:
+    base = nominal_rig()
+    effects, key, factor, plan = {}, None, None, "stepped"
+    if klass == "none":
+        rig = base
+    elif klass == "parameter":
+        rig, key, factor = offset(rng, base)
+    elif klass in CATALOGUE:
+        rig = varied(rng, base)
+        effects[klass] = CATALOGUE[klass].draw(rng, rig)
+    elif klass == "offset+effect":
+        rig, key, factor = offset(rng, base)
+        e = list(CATALOGUE)[int(rng.integers(len(CATALOGUE)))]
+        effects[e] = CATALOGUE[e].draw(rng, rig)
+    elif klass == "two_effects":
+        rig = varied(rng, base)
+        pairs = list(combinations(CATALOGUE, 2))
+        for e in pairs[int(rng.integers(len(pairs)))]:
+            effects[e] = CATALOGUE[e].draw(rng, rig)
+    elif klass == "run_up":
+        rig = varied(rng, base)
+        plan = "run_up"
+        names = ["none", *[e for e in CATALOGUE if e != "stator_mount"]]
+        e = names[int(rng.integers(len(names)))]
+        if e != "none":
+            effects[e] = CATALOGUE[e].draw(rng, rig)
+    else:
+        raise ValueError(klass)
+    return {"k": k, "class": klass, "rig": rig, "effects": {e: {a: float(b) for a, b in p.items()} for e, p in effects.items()},
+            "key": key, "factor": factor, "plan": plan, "seed": int(rng.integers(1 << 30)), "u": float(rng.uniform(0.6, 0.95))}
+
+
+def make_recording(case: dict):
+    """The recording (and the effects' final parameters), by the independent simulator where it
+    knows every effect, else by the kernel."""
+    rig, effects = case["rig"], dict(case["effects"])
+    for e, p in list(effects.items()):
+        if CATALOGUE[e].needs_clean_recording:  # clipping: a share of the clean recording's peak
+            clean = _record(rig, {k: v for k, v in effects.items() if k != e}, case, noise=0.0)
+            effects[e] = CATALOGUE[e].finish(p, clean, case["u"])
+    return _record(rig, effects, case), effects
+
+
+def _record(rig, effects, case, noise=1e-6):
+    independent = all(e in rigsim.DYNAMIC | rigsim.MEASUREMENT for e in effects)
+    if case["plan"] == "run_up":
+        prof = rigsim.run_up_si(*RUN_UP)
+    else:
+        prof = rigsim.stepped_plan_si(rig.omega0)
+    if independent:
+        cols = rigsim.record(rigsim.from_config_rig(rig, effects), *prof, seed=case["seed"], noise_m=noise)
+        cols["source"] = "rigsim"
+        return cols
+    # the kernel (the stator mount's own degrees of freedom): effects stacked on the model
+    m = rig.model(rig.mu)
+    dyn = [(CATALOGUE[e], p) for e, p in effects.items() if CATALOGUE[e].kind == "dynamic"]
+    for eff, p in dyn:
+        m = eff.apply(m, rig, p)
+    meas = [(e, p) for e, p in effects.items() if CATALOGUE[e].kind == "measurement"]
+    tau, om = (prof[0] * rig.omega0, prof[1] / rig.omega0)
+    cols, _ = recording(m, rig, tau, om, seed=case["seed"], noise_m=noise)
+    theta = None
+    for e, p in meas:
+        if theta is None:
+            from rubsweep.identify import unbalance_angle
+
+            run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta={"units": "SI"}, path="", speed=cols["speed"],
+                          keyphasor=cols["keyphasor"])
+            theta = unbalance_angle(run, rig.unbalance_phase_deg)[0]
+        cols["x"], cols["y"] = CATALOGUE[e].measure(cols["x"], cols["y"], theta, p)
+    cols["source"] = "kernel"
+    return cols
+
+
+def visibility(d: Diagnosis, rig, effects: dict) -> dict:
+    """How much each effect alone changes the recording's features, in their sigmas (noise-free,
+    the kernel through the recording's speed history, on the true rig)."""
+    m0 = rig.model(rig.mu)
+    xn, yn = d.sim.simulate(rig, m0)
+    fn = d.features(xn, yn)
+    out = {}
+    for e, p in effects.items():
+        eff = CATALOGUE[e]
+        chain = ((eff, p),) if eff.kind == "measurement" else ()
+        xt, yt = d.sim.simulate(rig, eff.apply(m0, rig, p), chain)
+        out[e] = float(np.max(np.abs(((d.features(xt, yt) - fn) / d.sig)[d.active])))
+    return out
+
+
+def run_case(case: dict, jobs: int = 1) -> dict:
+    cfg = config.load(ROOT / "configs" / "paper_rig.toml")  # the nominal rig: never the truth
+    cols, effects = make_recording(case)
+    run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta={"units": "SI"}, path="<blind>", speed=cols["speed"],
                   keyphasor=cols["keyphasor"])
     t0 = time.perf_counter()
-    rep = diagnose(run, cfg).to_dict()
+    rep = diagnose(run, cfg, jobs=jobs).to_dict()
     seconds = time.perf_counter() - t0
-    # how much the effect changes the recording, in noise sigmas (noise-free, same measuring chain)
     d = Diagnosis(run, cfg)
-    m0 = rig.model(rig.mu)
-    xn, yn = d.sim.simulate(m0)
-    if eff is None:
-        xt, yt = xn, yn
+    vis = visibility(d, case["rig"], effects)
+    v = rep["verdict"]
+    named = [e["effect"] for e in v["effects"]]
+    visible = sorted(e for e, s in vis.items() if s > 3)
+    out = {"case": case["k"], "class": case["class"], "source": cols["source"], "effects": effects, "visibility": vis,
+           "key": case["key"], "factor": case["factor"], "verdict": v["effect"], "named": named, "model": v["model"],
+           "adequate": v["adequate"], "reduced_chi2": v["reduced_chi2"], "calibration_named": v["calibration"],
+           "calibration": rep["calibration"], "fitted": {e["effect"]: e["parameters"] for e in v["effects"]},
+           "sigma": {e["effect"]: e["parameter_sigma"] for e in v["effects"]}, "seconds": seconds,
+           "candidates": [{k: c.get(k) for k in ("effect", "bic_gain", "reduced_chi2", "error")} for c in rep["candidates"]],
+           "nominal": rep["nominal"]}
+    truth_rig = case["rig"]
+    out["truth_rig"] = {k: getattr(truth_rig, k) for k in PARAMETERS + ("mu",)}
+    if case["class"] in ("none", "parameter"):
+        right = v["effect"] == "none"
+        if case["class"] == "parameter":
+            cal = v["calibration"]
+            right = right and bool(cal) and next(iter(cal)) == case["key"]
+        out["counted"] = True
     else:
-        chain = ((eff, params),) if eff.kind == "measurement" else ()
-        xt, yt = d.sim.simulate(eff.apply(m0, rig, params), chain)
-    fn, ft = d.features(xn, yn), d.features(xt, yt)
-    visible = float(np.max(np.abs((ft - fn) / d.sig)))
-    curve_error = None
-    if case["effect"] == "stribeck_friction" == rep["verdict"]["effect"]:
-        # what the test can fix: the friction law over the sliding speeds it runs at
-        v = np.linspace(*d.sliding_speeds, 20)
-        law = lambda p: stribeck_mu(v, p["mu_static"], p["mu_kinetic"], p["v_stribeck_m_per_s"])  # noqa: E731
-        curve_error = float(np.max(np.abs(law(rep["verdict"]["parameters"]) / law(params) - 1)))
-    return {"case": case["k"], "truth": case["effect"], "params": params, "verdict": rep["verdict"]["effect"],
-            "fitted": rep["verdict"]["parameters"], "sigma": rep["verdict"].get("parameter_sigma", {}), "seconds": seconds, "visibility_sigma": visible, "curve_error": curve_error,
-            "candidates": rep["candidates"], "nominal": rep["nominal"]}
-
-
-def param_error(truth: dict, fitted: dict) -> dict:
-    out = {}
-    for k, v in truth.items():
-        if k not in fitted:
-            continue
-        if k.endswith("_deg"):
-            out[k] = abs((fitted[k] - v + 180) % 360 - 180)  # degrees
-        elif k in ("dx_m", "dy_m"):
-            norm = math.hypot(truth["dx_m"], truth["dy_m"])
-            out[k] = abs(fitted[k] - v) / norm
-        else:
-            out[k] = abs(fitted[k] / v - 1) if v else abs(fitted[k])
+        out["counted"] = bool(visible) or not effects
+        right = (v["effect"] == "none" and not visible) if not effects else (v["effect"] != "unexplained"
+                                                                            and sorted(named) == visible)
+    out["right"] = bool(right)
+    st = effects.get("stribeck_friction")
+    if st and "stribeck_friction" in out["fitted"]:
+        vv = np.linspace(*d.sliding_speeds, 20)
+        law = lambda p: stribeck_mu(vv, p["mu_static"], p["mu_kinetic"], p["v_stribeck_m_per_s"])  # noqa: E731
+        out["curve_error"] = float(np.max(np.abs(law(out["fitted"]["stribeck_friction"]) / law(st) - 1)))
     return out
+
+
+def param_error(k: str, truth: dict, fitted: dict) -> float:
+    v = truth[k]
+    if k.endswith("_deg"):
+        return abs((fitted[k] - v + 180) % 360 - 180)
+    if k in ("dx_m", "dy_m"):
+        return abs(fitted[k] - v) / math.hypot(truth["dx_m"], truth["dy_m"])
+    return abs(fitted[k] / v - 1) if v else abs(fitted[k])
+
+
+def report(results: list[dict], seed: int, wall: float, jobs: int) -> None:
+    print(f"blind study: {len(results)} recordings (seed {seed}), {wall:.0f} s on {jobs} jobs; "
+          f"{sum(r['source'] == 'rigsim' for r in results)} by the independent simulator")
+    by = defaultdict(list)
+    for r in results:
+        by[r["class"]].append(r)
+    print(f"{'class':22s} {'right':>9s}  verdicts")
+    for klass in CLASSES:
+        rs = by.get(klass)
+        if not rs:
+            continue
+        counted = [r for r in rs if r["counted"]]
+        right = sum(r["right"] for r in counted)
+        verdicts = Counter("+".join(sorted(r["named"])) or r["verdict"] for r in rs)
+        print(f"{klass:22s} {right:3d} of {len(counted):2d}  " + ", ".join(f"{k} {n}" for k, n in verdicts.most_common()))
+    counted = [r for r in results if r["counted"]]
+    print(f"all classes: {sum(r['right'] for r in counted)} of {len(counted)} right "
+          f"({100 * sum(r['right'] for r in counted) / max(len(counted), 1):.0f}%)")
+    par = [r for r in results if r["class"] == "parameter"]
+    conf = [r for r in par if r["named"]]
+    print(f"parameter-only recordings with a catalogue verdict: {len(conf)} of {len(par)}")
+    noeff = [r for r in results if not r["effects"]]
+    print(f"recordings without an effect that pass the adequacy test: {sum(r['adequate'] for r in noeff)} of {len(noeff)}")
+    wrong = [r for r in counted if not r["right"]]
+    for r in wrong:
+        print(f"  miss: case {r['case']} {r['class']} {list(r['effects']) or ''} key {r['key']} x{r['factor'] or 1:.2f} -> "
+              f"{r['verdict']} named {r['named']} cal {list(r['calibration_named'])} rchi2 {r['reduced_chi2']:.2f} "
+              f"vis {{{', '.join(f'{e}: {s:.1f}' for e, s in r['visibility'].items())}}}")
+    # calibration: the truth's quantities against the fit where the recording determines them
+    errs = defaultdict(list)
+    for r in results:
+        for k in PARAMETERS:
+            c = r["calibration"].get(k)
+            if c and c.get("determined"):
+                errs[k].append(abs(c["fitted"] / r["truth_rig"][k] - 1))
+    print("calibrated values where determined, against the truth (relative error):")
+    for k, e in errs.items():
+        e = np.array(e)
+        print(f"  {k:18s} median {np.median(e):.3f}  max {np.max(e):.3f}  within 15%: {np.sum(e < 0.15)} of {len(e)}")
+    perrs = defaultdict(list)
+    for r in results:
+        for e, fitted in r["fitted"].items():
+            if e in r["effects"]:
+                for k in fitted:
+                    if k in r["effects"][e]:
+                        sg = r["sigma"][e].get(k)
+                        v = r["effects"][e][k]
+                        rel = None if sg is None else (sg if k.endswith("_deg") else sg / max(abs(v), 1e-300))
+                        det = rel is not None and rel < (10.0 if k.endswith("_deg") else 0.15)
+                        perrs[(e, k)].append((param_error(k, r["effects"][e], fitted), det))
+    print("effect parameters of named effects (relative; angles in degrees; offsets relative to |d|):")
+    for (e, k), es in sorted(perrs.items()):
+        a = np.array([x[0] for x in es])
+        det = [x[0] for x in es if x[1]]
+        print(f"  {e:20s} {k:20s} median {np.median(a):.3f} max {np.max(a):.3f} (n = {len(a)}; determined {len(det)}"
+              + (f", of those within 15%: {sum(x < (10 if k.endswith('_deg') else 0.15) for x in det)})" if det else ")"))
+    ce = [r["curve_error"] for r in results if r.get("curve_error") is not None]
+    if ce:
+        print(f"  stribeck_friction    mu(v) over the test's sliding speeds: median {np.median(ce):.3f} max {np.max(ce):.3f}")
+    secs = np.array([r["seconds"] for r in results])
+    print(f"time per diagnosis (one core): median {np.median(secs):.1f} s, max {np.max(secs):.1f} s; "
+          f"run-ups median {np.median([r['seconds'] for r in by.get('run_up', [])] or [0]):.1f} s")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=36)
-    ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--per-class", type=int, default=3)
+    ap.add_argument("--classes", default="", help="comma-separated classes (default: all)")
     ap.add_argument("--cases", default="", help="comma-separated case numbers to run (of the same draw)")
+    ap.add_argument("--jobs", type=int, default=2, help="cases side by side")
     ap.add_argument("--json", default="", help="write every case's result here")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
-    cases = [draw_case(rng, k) for k in range(args.n)]
+    classes = args.classes.split(",") if args.classes else list(CLASSES)
+    schedule = [c for _ in range(args.per_class) for c in CLASSES]
+    cases = [draw_case(rng, k, c) for k, c in enumerate(schedule)]  # every class drawn: stable case numbers
+    cases = [c for c in cases if c["class"] in classes]
     if args.cases:
-        cases = [cases[int(k)] for k in args.cases.split(",")]
+        keep = {int(k) for k in args.cases.split(",")}
+        cases = [c for c in cases if c["k"] in keep]
     from joblib import Parallel, delayed
 
     t0 = time.perf_counter()
     results = Parallel(n_jobs=args.jobs)(delayed(run_case)(c) for c in cases)
     wall = time.perf_counter() - t0
-    conf = defaultdict(Counter)
-    for r in results:
-        conf[r["truth"]][r["verdict"]] += 1
-    labels = list(CLASSES)
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1, default=float))
-    print(f"blind study: {len(results)} recordings (seed {args.seed}), {wall:.0f} s on {args.jobs} jobs")
-    print("confusion matrix (rows: hidden effect, columns: verdict)")
-    short = {c: c[:8] for c in labels}
-    print(f"{'':20s}" + "".join(f"{short[c]:>9s}" for c in labels))
-    for t in labels:
-        print(f"{t:20s}" + "".join(f"{conf[t][v]:9d}" for v in labels))
-    vis = [r for r in results if r["truth"] == "none" or r["visibility_sigma"] > 3]
-    right = sum(r["verdict"] == r["truth"] for r in vis)
-    false_pos = sum(r["verdict"] != "none" for r in results if r["truth"] == "none")
-    n_none = sum(r["truth"] == "none" for r in results)
-    print(f"right effect (or none) where the effect changes the recording by > 3 sigma: {right} of {len(vis)} "
-          f"({100 * right / max(len(vis), 1):.0f}%)")
-    print(f"false effects on the no-effect recordings: {false_pos} of {n_none}")
-    missed = [r for r in vis if r["verdict"] != r["truth"]]
-    if missed:
-        print("missed: " + ", ".join(f"case {r['case']} {r['truth']} ({r['visibility_sigma']:.0f} sigma) -> {r['verdict']}"
-                                     for r in missed))
-    hidden = [r for r in results if r["truth"] != "none" and r["visibility_sigma"] <= 3]
-    if hidden:
-        print(f"effects below 3 sigma (not counted): {len(hidden)}: " + ", ".join(
-            f"{r['truth']} ({r['visibility_sigma']:.1f} sigma -> {r['verdict']})" for r in hidden))
-    print("parameter errors of correct verdicts (relative; angles in degrees; offsets relative to |d|):")
-    errs = defaultdict(list)
-    for r in results:
-        if r["verdict"] == r["truth"] != "none":
-            for k, e in param_error(r["params"], r["fitted"]).items():
-                sg = (r.get("sigma") or {}).get(k)
-                v = r["params"][k]
-                # determined: the fit's own 1-sigma is under 15% of the value (angles: 10 deg)
-                rel = None if sg is None else (sg if k.endswith("_deg") else sg / max(abs(v), 1e-300))
-                det = rel is not None and rel < (10.0 if k.endswith("_deg") else 0.15)
-                miss = e if k.endswith("_deg") else abs(r["fitted"][k] - v)
-                covered = sg is not None and miss <= 2 * sg
-                errs[(r["truth"], k)].append((e, det, covered))
-    for (eff, k), es in sorted(errs.items()):
-        e = np.array([x[0] for x in es])
-        nd = sum(x[1] for x in es)
-        nc = sum(x[2] for x in es)
-        print(f"  {eff:20s} {k:22s} median {np.median(e):.3f}  max {np.max(e):.3f}  (n = {len(es)}; "
-              f"determined {nd}, truth within 2 sigma {nc})")
-    ce = [r["curve_error"] for r in results if r.get("curve_error") is not None]
-    if ce:
-        print(f"  stribeck_friction    mu(v) over the test's sliding speeds: median {np.median(ce):.3f}  max {np.max(ce):.3f}"
-              f"  (n = {len(ce)})")
-    secs = [r["seconds"] for r in results]
-    print(f"time per diagnosis: median {np.median(secs):.1f} s, max {np.max(secs):.1f} s (one core each)")
+    report(results, args.seed, wall, args.jobs)
 
 
 if __name__ == "__main__":

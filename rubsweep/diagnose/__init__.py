@@ -2,15 +2,21 @@
 the fit gets with it (``rubsweep diagnose``).
 
 1. The nominal model (the config's ``[rig]``) is simulated through the recording's own speed
-   history (:mod:`.forward`), and both are reduced to the same features on every constant-speed
-   plateau, each residual divided by its uncertainty (:mod:`.features`). The largest residuals
-   are the ``mismatch`` list.
-2. Each effect of the catalogue is added to the model and fitted with mu and the unbalance phase,
-   which every model refits (:mod:`.candidates`, through the generic fitter :mod:`.fit`).
-   Candidates are ranked by the gain in BIC (chi^2 + k ln n); the verdict is the best, or
-   ``none`` if no candidate gains more than BIC_SIGNIFICANT. Every fitted parameter comes with
-   its 1-sigma from the fit's covariance.
-3. The report (:mod:`.report`) is plain data with ``to_dict()``.
+   history, started from the state the recording shows (:mod:`.forward`), and both are reduced
+   to the same features on every constant-speed plateau (or speed window of a run-up), each
+   residual divided by its uncertainty (:mod:`.features`).
+2. Calibration before explanation: every model fits the rig's uncertain quantities with their
+   priors (:mod:`rubsweep.calibration`), mu and the unbalance phase. The calibrated nominal model
+   comes first; its largest residuals are the ``mismatch`` list.
+3. Each effect of the catalogue is added and fitted (:mod:`.candidates`, through the generic
+   fitter :mod:`.fit`), starting from the calibrated nominal fit among its starts, so that it never
+   ends above the model it contains. A second effect is added to the best few (forward selection)
+   where one is not enough. Models are ranked by BIC gain; an effect is named on strong evidence
+   (BIC_SIGNIFICANT), a second one only on strong evidence over the first.
+4. Adequacy: the verdict's model must reach the noise (chi^2 within ADEQUATE_SIGMAS of its degrees
+   of freedom). The verdict is ``none`` when the calibrated nominal model does, the effect(s) when
+   they do, and ``unexplained`` when no model does, with where the remaining mismatch sits.
+5. The report (:mod:`.report`) is plain data with ``to_dict()``.
 """
 
 from __future__ import annotations
@@ -20,92 +26,231 @@ import time
 
 import numpy as np
 
+from ..calibration import NAMES, QUANTITIES
 from ..config import Config
 from ..effects import CATALOGUE
 from ..errors import InputError
-from .candidates import Diagnosis, Fit
+from .candidates import ADEQUATE_SIGMAS, SIGNIFICANT, Diagnosis, Fit
 from .features import FEATURES, FeatureTable, Plateau, noise_sigma, plateaus  # noqa: F401
 from .report import Figures, Orbit, Report, cost_by_feature, mismatch
 
 BIC_SIGNIFICANT = 6.0  # "strong" evidence (Kass & Raftery): a 1-parameter effect needs chi^2 down by 6 + ln n
 AMBIGUOUS = 2.0  # candidates within this BIC of the best explain the data equally
+PAIR_TOP = 3  # pairs are built from the best singles
+FIT_ERROR = 10.0  # a model this far (BIC) above the nominal model it contains is a fitter failure
 CANDIDATES = tuple(CATALOGUE)
 ORBIT_PLATEAUS = 3  # orbits drawn: the worst-fitting plateaus of the nominal model
 ORBIT_SAMPLES = 3000
+ADEQUACY_TEST = (f"chi^2 <= dof + {ADEQUATE_SIGMAS:g} sqrt(2 dof), dof = noise_chi2 - fitted coordinates: the "
+                 f"residuals are within {ADEQUATE_SIGMAS:g} sigma of what noise alone gives; noise_chi2 is measured by "
+                 "adding two independent noise realisations of the recording's level to the model's own simulation")
 
 
-def _fit_candidate(d: Diagnosis, effect: str, nominal: Fit) -> tuple[Fit, str | None, float]:
-    """One candidate's fit, its error (a candidate that cannot be fitted is reported, not fatal)
-    and its seconds."""
+def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], grid: bool = True) -> tuple[Fit, float]:
+    """One candidate's fit (a candidate that cannot be fitted is reported, not fatal) and its seconds."""
     t0 = time.perf_counter()
     try:
-        fit, err = d.candidate(effect, nominal), None
+        fit = d.candidate(names, nominal, parts, grid)
     except InputError:
         raise
     except Exception as exc:
-        fit, err = Fit(effect, {}, nominal.mu, nominal.dphase, math.inf, 0), f"{type(exc).__name__}: {exc}"
-    return fit, err, time.perf_counter() - t0
+        fit = Fit(names, mu=nominal.mu, dphase=nominal.dphase, error=f"{type(exc).__name__}: {exc}")
+    return fit, time.perf_counter() - t0
+
+
+def _fit_all(d, jobs, tasks, nominal, progress, seconds, grid: bool = True) -> list[Fit]:
+    from joblib import Parallel, delayed
+
+    # the slowest candidates (a capped evaluation count: the mounted stator's small step) first
+    tasks = sorted(tasks, key=lambda t: all(CATALOGUE[n].max_nfev is None for n in t[0]))
+    done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, nominal, parts, grid)
+                                                                   for names, parts in tasks)
+    fits = []
+    for fit, sec in done:
+        if progress:
+            progress(fit.name)
+        fits.append(fit)
+        seconds[fit.name] = sec
+    order = [t[0] for t in tasks]
+    return sorted(fits, key=lambda f: order.index(f.effects))  # the finishing order is not repeatable
+
+
+def _gain(base: Fit, fit: Fit, n: int) -> float:
+    return base.bic(n) - fit.bic(n) if math.isfinite(fit.chi2) else -math.inf
+
+
+def _candidate_row(fit: Fit, nominal: Fit, n: int) -> dict:
+    row = {"effect": fit.name, "parameters": fit.flat_parameters, "parameter_sigma": fit.flat_sigma, "mu": fit.mu,
+           "cost_before": nominal.cost, "cost_after": fit.cost, "chi2": fit.chi2, "bic_gain": _gain(nominal, fit, n),
+           "reduced_chi2": fit.reduced_chi2, "adequate": fit.adequate, **fit.extra}
+    if len(fit.effects) > 1:
+        row["effects"] = [{"effect": e, "parameters": fit.parameters[e], "parameter_sigma": fit.sigma[e]} for e in fit.effects]
+    if fit.error:
+        row["error"] = fit.error
+    elif row["bic_gain"] < -(FIT_ERROR + (fit.k - nominal.k) * math.log(n)):
+        row["error"] = (f"fitter failure: ended at cost {fit.cost:.4g}, above the nominal model it contains "
+                        f"({nominal.cost:.4g}); this is not evidence against the effect")
+    return row
+
+
+def calibration_changes(fit: Fit) -> tuple[dict, list[str]]:
+    """The calibrated quantities that differ significantly from the config (values as fitted), and
+    each in words: "eccentricity 8.3e-5 m, 25% above the config"."""
+    named, words = {}, []
+    for key, c in fit.calibration.items():
+        if key not in QUANTITIES or not c.get("determined") or abs(c["z"]) < SIGNIFICANT:
+            continue
+        named[key] = c["fitted"]
+        q = QUANTITIES[key]
+        words.append(f"{NAMES[key]} {c['fitted']:.4g} {q.unit}, {100 * abs(c['change']):.0f}% "
+                     f"{'above' if c['change'] > 0 else 'below'} the config ({c['nominal']:.4g} {q.unit})")
+    order = sorted(named, key=lambda k: -abs(fit.calibration[k]["change"]))
+    return {k: named[k] for k in order}, [w for _, w in sorted(zip([abs(fit.calibration[k]["change"]) for k in named], words),
+                                                              key=lambda t: -t[0])]
+
+
+def _remaining(d: Diagnosis, fit: Fit, nominal: Fit) -> dict:
+    """Where the mismatch of the best model sits: features and plateaus by their share of chi^2,
+    and the share of the nominal model's excess chi^2 that it removed."""
+    z2 = fit.z**2
+    by_feature = sorted(((FEATURES[j], float(z2[:, j].sum())) for j in range(len(FEATURES))), key=lambda t: -t[1])
+    by_plateau = sorted(((k, float(z2[k].sum())) for k in range(len(d.sim.pls))), key=lambda t: -t[1])
+    total = float(z2.sum()) or 1.0
+    excess = nominal.chi2 - nominal.dof
+    return {
+        "features": [{"feature": f, "chi2": c, "share": c / total} for f, c in by_feature[:5]],
+        "speed_ranges": [{"speed_rad_s": [float(np.min(d.run.speed[d.sim.pls[k].i0:d.sim.pls[k].i1])),
+                                          float(np.max(d.run.speed[d.sim.pls[k].i0:d.sim.pls[k].i1]))],
+                          "chi2": c, "share": c / total} for k, c in by_plateau[:4]],
+        "best_model": fit.name,
+        "removed": (nominal.chi2 - fit.chi2) / excess if excess > 0 else 0.0,
+    }
 
 
 def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: int = 1) -> Report:
     """The diagnosis report of docs/interfaces.md (plus timings, the noise and ambiguities).
     ``jobs`` processes fit the candidates side by side (joblib)."""
-    from joblib import Parallel, delayed
-
     t0 = time.perf_counter()
     d = Diagnosis(run, cfg)
     nominal = d.nominal()
-    fits, errors, seconds = [], {}, {"nominal": time.perf_counter() - t0}
-    # the slowest candidate (the mounted stator's small step) first, so that it does not finish last alone
-    order = sorted(candidates, key=lambda e: CATALOGUE[e].max_nfev is None)
-    done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit_candidate)(d, e, nominal) for e in order)
-    for fit, err, sec in done:
-        if progress:
-            progress(fit.effect)
-        fits.append(fit)
-        seconds[fit.effect] = sec
-        if err:
-            errors[fit.effect] = err
-    fits.sort(key=lambda f: order.index(f.effect))  # the finishing order is not repeatable
+    if progress:
+        progress("none")
     n = d.n
-    base_bic = nominal.bic(n)
-    cands = []
-    for fit in fits:
-        gain = base_bic - fit.bic(n) if math.isfinite(fit.chi2) else -math.inf
-        cands.append({"effect": fit.effect, "parameters": fit.parameters, "parameter_sigma": fit.sigma, "mu": fit.mu,
-                      "cost_before": nominal.chi2, "cost_after": fit.chi2, "bic_gain": gain, **fit.extra})
-        if fit.effect in errors:
-            cands[-1]["error"] = errors[fit.effect]
-    cands.sort(key=lambda c: -c["bic_gain"])
-    best = cands[0] if cands else None
-    if best is not None and best["bic_gain"] > BIC_SIGNIFICANT:
-        verdict = {"effect": best["effect"], "parameters": best["parameters"], "parameter_sigma": best["parameter_sigma"],
-                   "cost_before": nominal.chi2, "cost_after": best["cost_after"]}
-        close = [c["effect"] for c in cands[1:] if best["bic_gain"] - c["bic_gain"] < AMBIGUOUS]
+    seconds = {"none": time.perf_counter() - t0}
+    singles = _fit_all(d, jobs, [((e,), []) for e in candidates], nominal, progress, seconds)
+    t1 = time.perf_counter()
+    better = d.renominal(nominal, singles)  # where a model containing the nominal one found a better basin
+    seconds["none (refit)"] = time.perf_counter() - t1
+    if better is not None:
+        nominal = better
+        # the candidates that ended above the better nominal fit, again from it
+        redo = [f for f in singles if not f.error and f.cost > nominal.cost]
+        if redo:
+            again = {f.effects: f for f in _fit_all(d, jobs, [(f.effects, [f]) for f in redo], nominal, progress,
+                                                   seconds, grid=False)}
+            singles = [again.get(f.effects, f) for f in singles]
+    ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
+    best1 = ranked[0] if ranked else None
+    pairs = []
+    if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT:
+        strong = [f for f in ranked[1:PAIR_TOP] if _gain(nominal, f, n) > BIC_SIGNIFICANT]
+        if not best1.adequate or strong:
+            top = ranked[:PAIR_TOP]
+            tasks = [((a.effects[0], b.effects[0]), [a, b]) for i, a in enumerate(top) for b in top[i + 1:]]
+            pairs = _fit_all(d, jobs, tasks, nominal, progress, seconds)
+    chosen = nominal
+    if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT:
+        chosen = best1
+        best2 = max((p for p in pairs if not p.error), key=lambda p: -p.bic(n), default=None)
+        if best2 is not None and _gain(best1, best2, n) > BIC_SIGNIFICANT:
+            chosen = best2
+    cands = sorted((_candidate_row(f, nominal, n) for f in singles + pairs), key=lambda c: -c["bic_gain"])
+    named, words = calibration_changes(chosen)
+    adequate = chosen.adequate
+    if not adequate:
+        effect = "unexplained"
+    else:
+        effect = chosen.effects[0] if chosen.effects else "none"
+    verdict = {
+        "effect": effect,
+        "effects": [{"effect": e, "parameters": chosen.parameters[e], "parameter_sigma": chosen.sigma[e]}
+                    for e in chosen.effects] if adequate else [],
+        "parameters": chosen.flat_parameters if adequate and chosen.effects else {},
+        "parameter_sigma": chosen.flat_sigma if adequate and chosen.effects else {},
+        "calibration": named,
+        "calibration_in_words": words,
+        "adequate": adequate,
+        "reduced_chi2": chosen.reduced_chi2,
+        "chi2": chosen.chi2,
+        "dof": chosen.dof,
+        "noise_chi2": d.noise_chi2,
+        "adequacy_test": ADEQUACY_TEST,
+        "model": chosen.name,
+        "cost_before": nominal.cost,
+        "cost_after": chosen.cost,
+    }
+    if adequate and chosen.effects:
+        close = [c["effect"] for c in cands if c["effect"] != chosen.name and "error" not in c
+                 and _gain(nominal, chosen, n) - c["bic_gain"] < AMBIGUOUS]
         if close:
             verdict["equally_good"] = close
+    if not adequate:
+        best = min([nominal] + [f for f in singles + pairs if not f.error], key=lambda f: f.bic(n))
+        verdict["unexplained"] = _remaining(d, best, nominal)
+        verdict["sentence"] = _sentence_unexplained(best, nominal, verdict["unexplained"])
     else:
-        verdict = {"effect": "none", "parameters": {}, "cost_before": nominal.chi2, "cost_after": nominal.chi2}
-    chosen = next((f for f in fits if f.effect == verdict["effect"]), nominal)
+        verdict["sentence"] = _sentence(chosen, words)
+    for extra in chosen.extra.items() if adequate else ():
+        verdict[extra[0]] = extra[1]
     verdict["cost_by_feature"] = cost_by_feature(d.rec.shape, nominal.z, chosen.z)
     return Report(
         mismatch=mismatch(d.rec, d.sig, nominal.z, d.sim.pls, run.speed),
         candidates=cands,
         verdict=verdict,
-        nominal={"mu": nominal.mu, "unbalance_phase_correction_deg": math.degrees(nominal.dphase), "chi2": nominal.chi2},
+        nominal={"mu": nominal.mu, "unbalance_phase_correction_deg": math.degrees(nominal.dphase), "chi2": nominal.chi2,
+                 "prior_chi2": nominal.prior_chi2, "cost": nominal.cost, "reduced_chi2": nominal.reduced_chi2,
+                 "adequate": nominal.adequate},
+        calibration=chosen.calibration,
+        segments=d.sim.kind,
         plateaus=[{"speed_rad_s": p.speed, "samples": p.i1 - p.i0} for p in d.sim.pls],
         residuals=n,
         noise_m=d.noise,
         seconds=time.perf_counter() - t0,
         seconds_by_fit=seconds,
-        figures=_figures(d, nominal, chosen if chosen.sim is not None else nominal, verdict["effect"]),
+        figures=_figures(d, nominal, chosen, verdict["model"]),
+        corrected=_corrected(d, chosen) if adequate else None,
     )
+
+
+def _sentence(fit: Fit, words: list[str]) -> str:
+    cal = ("; calibrated: " + "; ".join(words)) if words else "; the config's rig needs no significant change"
+    if not fit.effects:
+        return f"The calibrated nominal model explains the recording to the noise (reduced chi^2 {fit.reduced_chi2:.2f}){cal}."
+    eff = " and ".join(f"{e} ({', '.join(f'{k} = {v:.4g}' for k, v in fit.parameters[e].items())})" for e in fit.effects)
+    return f"The recording shows {eff}; with it the model reaches the noise (reduced chi^2 {fit.reduced_chi2:.2f}){cal}."
+
+
+def _sentence_unexplained(best: Fit, nominal: Fit, rem: dict) -> str:
+    feats = ", ".join(f["feature"] for f in rem["features"][:3])
+    sp = ", ".join(f"{s['speed_rad_s'][0]:.0f}-{s['speed_rad_s'][1]:.0f} rad/s" for s in rem["speed_ranges"][:2])
+    return (f"No model the tool can fit explains the recording to the noise: the best ({best.name}) leaves a reduced "
+            f"chi^2 of {best.reduced_chi2:.3g} (it removed {100 * rem['removed']:.0f}% of the nominal model's excess); "
+            f"the remaining mismatch sits in {feats}, at {sp}.")
+
+
+def _corrected(d: Diagnosis, fit: Fit) -> dict:
+    """The calibrated rig with the verdict's effects: the data of a config (``--corrected-config``)."""
+    rig = d.calibrated_rig(fit.values)
+    return {"rig": rig.to_dict(), "effects": {e: fit.parameters[e] for e in fit.effects if CATALOGUE[e].kind == "dynamic"},
+            "mu": fit.mu, "measurement_effects": {e: fit.parameters[e] for e in fit.effects if CATALOGUE[e].kind != "dynamic"}}
 
 
 def _figures(d: Diagnosis, nominal: Fit, best: Fit, effect: str) -> Figures:
     """Features of the recording, the nominal and the chosen model per plateau, and the orbits at
     the nominal model's worst plateaus."""
-    z = nominal.z.reshape(d.rec.shape)
+    if best.sim is None:
+        best = nominal
+    z = nominal.z
     worst = sorted(range(len(d.sim.pls)), key=lambda k: -float(np.max(np.abs(z[k]))))[:ORBIT_PLATEAUS]
     orbits = []
     for k in sorted(worst):

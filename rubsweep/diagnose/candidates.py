@@ -1,48 +1,122 @@
-"""The models a diagnosis fits to a recording: the nominal one, and the nominal one with each
-effect of the catalogue. A model is a :class:`~rubsweep.diagnose.fit.Problem` built from an
-effect object (its coordinates, starts and parameter map) plus the coordinates every model
-refits (mu and a small unbalance-phase correction), so that neither can pass for an effect.
+"""The models a diagnosis fits to a recording: the calibrated nominal one, and the calibrated
+nominal one with one or two effects of the catalogue.
+
+Every model is a :class:`~rubsweep.diagnose.fit.Problem` over named coordinates:
+
+* ``cal.<key>``: ln(value / nominal) of each calibrated ``[rig]`` quantity
+  (:mod:`rubsweep.calibration`), with a Gaussian prior of the rig's relative uncertainty;
+* ``<effect>.<coordinate>``: each effect's own coordinates (its object says which, with its
+  bounds, starts and the map to its catalogue parameters);
+* ``mu`` (unless an effect's friction law owns it) and ``dphase``, a small correction of the
+  keyphasor's unbalance angle, which every model refits so that neither can pass for an effect.
+
+Its cost is the MAP objective chi^2 + prior chi^2; it is ranked by BIC (cost + k ln n, with k the
+coordinates without a prior); it is adequate when its chi^2 reaches the noise (:data:`ADEQUATE_SIGMAS`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..calibration import MAX_LOG, NAMES, calibrated, prior
 from ..config import Config, Model
 from ..effects import CATALOGUE, Coord, Effect
 from ..errors import InputError
-from .features import J, FeatureTable, clip_level, noise_sigma, sigmas
+from .features import FEATURES, QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, noise_sigma, sigmas, unlocked_share
 from .fit import Problem, Solution, fit
 from .forward import Simulator
 
 MU_SCAN = (0.02, 0.05, 0.08, 0.11, 0.14, 0.18, 0.24, 0.32, 0.45)  # nominal mu starts
+CAL_SCAN = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)  # calibration starts, one quantity at a time, in prior sigmas
 NOISE_SEED = 20250447  # the measuring noise of simulations: fixed, so a diagnosis is repeatable
 MU = Coord("mu", 0.0, 1.0, 0.1)
 DPHASE = Coord("dphase", -0.3, 0.3, 0.01, nuisance=True)  # rad: what a keyphasor sampled at ts leaves open
+CAL = "cal"
+# a model is adequate when chi^2 <= dof + ADEQUATE_SIGMAS sqrt(2 dof): within 3 sigma of what
+# noise alone gives. dof is measured, not counted: the chi^2 that two independent noise
+# realisations of the recording's level give on the model's own simulation (NOISE_REALISATIONS
+# pairs), less the fitted coordinates. Counting the features instead would overstate it: the
+# discrete ones (contact fraction, saturation, whirl frequency) match exactly, and the model floor
+# of every length feature lowers the others' share of noise.
+ADEQUATE_SIGMAS = 3.0
+NOISE_REALISATIONS = 12
+NOISE_REFERENCE_SEED = 4471
+SIGNIFICANT = 3.0  # a calibrated value this many posterior sigmas from the config's differs from it
+DETERMINED = 0.5  # ... and is determined by the recording when its posterior sigma is under this share of its prior's
+LINEAR_SHARE = 0.7  # plateaus whose recorded radius stays under this share of the clearance: the rotor alone
+TRANSIENT = ("transient_r_std", "transient_r_max")
 
 
 @dataclass
 class Fit:
-    """A fitted model: the effect (or "none"), its catalogue parameters and their 1-sigma, mu,
-    the phase correction, chi^2 and the number of fitted coordinates, the residuals and the
-    simulated (x, y) at the best point."""
+    """A fitted model: its effects (none: the nominal model), their catalogue parameters and
+    1-sigma, mu, the phase correction, the calibration, chi^2 of the data and of the priors, the
+    coordinate counts, the residuals (full feature table, 0 where a feature is not compared) and
+    the simulated (x, y) at the best point, and its coordinate values (to start other fits from)."""
 
-    effect: str
-    parameters: dict
-    mu: float
-    dphase: float
-    chi2: float
-    k: int  # fitted coordinates
+    effects: tuple[str, ...]
+    parameters: dict = field(default_factory=dict)  # effect -> catalogue parameters (SI)
+    sigma: dict = field(default_factory=dict)  # effect -> their 1-sigma
+    mu: float = math.nan
+    mu_sigma: float = math.nan
+    dphase: float = 0.0
+    calibration: dict = field(default_factory=dict)  # [rig] key -> nominal, fitted, sigma, prior_rel, ...
+    chi2: float = math.inf
+    prior_chi2: float = 0.0
+    k: int = 0  # coordinates without a prior (the BIC's parameters)
+    n_coords: int = 0
+    n: int = 0  # residuals compared
     z: np.ndarray = field(repr=False, default=None)
     sim: tuple = field(repr=False, default=None)
-    sigma: dict = field(default_factory=dict)  # 1-sigma of each parameter (and mu), SI
+    values: dict = field(repr=False, default_factory=dict)
     extra: dict = field(default_factory=dict)  # what the test determines where the parameters are not
+    start_cost: float | None = None  # the cost at the nested start (the nominal fit it contains)
+    error: str | None = None
+    noise_chi2: float | None = None  # the chi^2 noise alone gives on these features (Diagnosis.noise_reference)
+
+    @property
+    def name(self) -> str:
+        return "+".join(self.effects) if self.effects else "none"
+
+    @property
+    def cost(self) -> float:
+        """The MAP objective: chi^2 of the data plus chi^2 of the calibration priors."""
+        return self.chi2 + self.prior_chi2
 
     def bic(self, n: int) -> float:
-        return self.chi2 + self.k * math.log(n)
+        return self.cost + self.k * math.log(n)
+
+    @property
+    def dof(self) -> float:
+        """What noise alone leaves of chi^2 after the fit: the measured noise chi^2 less the fitted
+        coordinates (the compared residuals less them, where the noise was not measured)."""
+        ref = self.noise_chi2 if self.noise_chi2 is not None else self.n
+        return max(ref - self.n_coords, 1.0)
+
+    @property
+    def reduced_chi2(self) -> float:
+        return self.chi2 / self.dof
+
+    @property
+    def adequate(self) -> bool:
+        """chi^2 within ADEQUATE_SIGMAS of what noise alone gives."""
+        return math.isfinite(self.chi2) and self.chi2 <= self.dof + ADEQUATE_SIGMAS * math.sqrt(2.0 * self.dof)
+
+    @property
+    def flat_parameters(self) -> dict:
+        """The parameters of one effect as they are; of two, as ``<effect>.<parameter>``."""
+        if len(self.effects) == 1:
+            return dict(self.parameters[self.effects[0]])
+        return {f"{e}.{k}": v for e in self.effects for k, v in self.parameters[e].items()}
+
+    @property
+    def flat_sigma(self) -> dict:
+        if len(self.effects) == 1:
+            return {**self.sigma[self.effects[0]], "mu": self.mu_sigma}
+        return {**{f"{e}.{k}": v for e in self.effects for k, v in self.sigma[e].items()}, "mu": self.mu_sigma}
 
 
 @dataclass
@@ -50,8 +124,9 @@ class FitContext:
     """What an effect's coordinates and starts may read of the recording and the nominal fit
     (lengths m, speeds m/s)."""
 
-    rig: object
+    rig: object  # the config's (nominal) rig: the scale of bounds and grids
     mu0: float  # the rig's friction
+    mu_fit: float  # the nominal fit's
     mus: list[float]  # friction starts: the nominal fit's and the rig's
     vsurf: float  # a typical sliding speed of the test: the surface speed at the median plateau
     sliding_speeds: tuple[float, float]  # the lowest and highest sliding speed of the test
@@ -87,11 +162,17 @@ class Diagnosis:
         self.noise = noise_sigma(run.x, run.y)
         self.features = FeatureTable(run.t, self.sim.theta, r0, self.rig.contact_radius_m, self.sim.pls, self.noise)
         self.rec = self.features(run.x, run.y)
+        # what is compared: every feature of every plateau, but a speed window's transient (it has none)
+        self.active = np.ones(self.rec.shape, bool)
+        for k, p in enumerate(self.sim.pls):
+            if p.start >= p.i0:
+                self.active[k, [J[f] for f in TRANSIENT]] = False
         # one fixed realisation of the recording's noise level measures every simulation: the noise
         # bias of maxima and ripple is the recording's, and the cost stays smooth in the parameters
         rng = np.random.default_rng(NOISE_SEED)
         self.noise_xy = self.noise * rng.standard_normal((2, len(run.t)))
-        self.sig = sigmas(self.sim.pls, self.noise, r0, self.sim.ts, self.rec)
+        self.unlocked = unlocked_share(run.x, run.y, self.sim.theta, self.sim.pls, self.noise)
+        self.sig = sigmas(self.sim.pls, self.noise, r0, self.sim.ts, self.rec, self.unlocked)
         self.friction = measured_friction(run, cfg)
         # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
         # and fastest plateau in contact (or of all plateaus, if none is)
@@ -100,8 +181,31 @@ class Diagnosis:
         self.sliding_speeds = (min(touch) * rd, max(max(touch) * rd, 1.2 * min(touch) * rd))
         # a typical sliding speed of the test (m/s): the surface speed at the median plateau
         self.vsurf = float(np.median([p.speed for p in self.sim.pls])) * rd
-        self.base_model = cfg.rig.model(cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu)
-        self.n = self.rec.size
+        self.mu0 = cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu
+        self.quantities = calibrated(self.rig)
+        self.n = int(self.active.sum())
+        self.noise_chi2: float | None = None  # set by noise_reference()
+        self.noise_chi2_sd: float | None = None
+
+    def noise_reference(self, fit: "Fit") -> None:
+        """The chi^2 that noise alone gives on the compared features: the model of ``fit``
+        simulated without noise, measured with two independent noise realisations of the
+        recording's level, NOISE_REALISATIONS times; its mean and standard deviation."""
+        effects = tuple(CATALOGUE[n] for n in fit.effects)
+        rig, m, chain, dphase, _ = self.build(effects, fit.values, None)
+        x, y = self.sim.simulate(rig, m, (), dphase)
+        th = self.sim.theta + dphase
+        rng = np.random.default_rng(NOISE_REFERENCE_SEED)
+        chis = []
+        for _ in range(NOISE_REALISATIONS):
+            fs = []
+            for _ in range(2):
+                xn, yn = x + self.noise * rng.standard_normal(len(x)), y + self.noise * rng.standard_normal(len(y))
+                for effect, params in chain:
+                    xn, yn = effect.measure(xn, yn, th, params)
+                fs.append(self.features(xn, yn))
+            chis.append(float(np.sum((((fs[0] - fs[1]) / self.sig)[self.active]) ** 2)))
+        self.noise_chi2, self.noise_chi2_sd = float(np.mean(chis)), float(np.std(chis))
 
     def _check_units(self, run) -> None:
         r = np.hypot(run.x, run.y)
@@ -112,83 +216,276 @@ class Diagnosis:
             raise InputError("never comes within half the clearance of the stator: there is no rub to diagnose "
                              "(the speed never reaches contact)", run.path)
 
-    def residual(self, m: Model, chain=(), dphase: float = 0.0):
-        """Normalised feature residuals of model ``m`` (measured through ``chain``), and its (x, y)."""
-        x, y = self.sim.simulate(m, chain, dphase, self.noise_xy)
+    # -- the model at coordinate values --------------------------------------------------
+
+    def cal_coords(self) -> list[Coord]:
+        """ln(value / nominal) of each calibrated quantity, with its prior."""
+        out = []
+        for q in self.quantities:
+            s = prior(self.rig, q.key)
+            out.append(Coord(f"{CAL}.{q.key}", -min(5 * s, MAX_LOG), min(5 * s, MAX_LOG), s, prior=s))
+        return out
+
+    def calibrated_rig(self, v: dict[str, float]):
+        """The rig at calibration coordinates ``v`` (the damping set last: a cs gives zeta with kb)."""
+        rig = self.rig
+        for q in sorted(self.quantities, key=lambda q: q.key in ("zeta", "cs_Ns_per_m")):
+            c = v.get(f"{CAL}.{q.key}", 0.0)
+            if c:
+                rig = q.set(rig, q.value(self.rig) * math.exp(c))
+        return rig
+
+    def build(self, effects: tuple[Effect, ...], v: dict[str, float], ctx):
+        """The rig, model, measuring chain and phase correction at coordinate values ``v``."""
+        rig = self.calibrated_rig(v)
+        params = {e.name: e.parameters({k.split(".", 1)[1]: x for k, x in v.items() if k.startswith(e.name + ".")}, ctx, rig)
+                  for e in effects}
+        owner = next((e for e in effects if e.owns_mu), None)
+        mu = params[owner.name].pop("mu") if owner is not None else v["mu"]
+        m = rig.model(mu)
+        chain = []
+        for e in effects:
+            if e.kind == "measurement":
+                chain.append((e, params[e.name]))
+            else:
+                m = e.apply(m, rig, params[e.name])
+        return rig, m, tuple(chain), v["dphase"], params
+
+    def residual(self, rig, m: Model, chain=(), dphase: float = 0.0):
+        """Normalised feature residuals of model ``m`` (measured through ``chain``), over the
+        compared features, and its (x, y)."""
+        x, y = self.sim.simulate(rig, m, chain, dphase, self.noise_xy)
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             return np.full(self.n, 1e6), (x, y)
         f = self.features(x, y)
-        return ((f - self.rec) / self.sig).ravel(), (x, y)
+        return ((f - self.rec) / self.sig)[self.active], (x, y)
+
+    def table(self, z: np.ndarray) -> np.ndarray:
+        """Residuals back into the (plateau, feature) table, 0 where not compared."""
+        out = np.zeros(self.rec.shape)
+        out[self.active] = z
+        return out
 
     def context(self, nominal: "Fit") -> FitContext:
         """What the effects' starts read: the recording's features and the nominal fit's."""
         f0 = self.features(*nominal.sim)
         fwd = [J["fwd1_re"], J["fwd1_im"]]
         return FitContext(
-            rig=self.rig, mu0=self.base_model.mu, mus=sorted({nominal.mu, self.base_model.mu}), vsurf=self.vsurf,
+            rig=self.rig, mu0=self.mu0, mu_fit=nominal.mu, mus=sorted({nominal.mu, self.mu0}), vsurf=self.vsurf,
             sliding_speeds=self.sliding_speeds, friction=self.friction,
             orbit_centre=complex(np.mean(self.rec[:, J["dc_x"]]), np.mean(self.rec[:, J["dc_y"]])),
             fwd1x_excess=complex(*(self.rec[0, fwd] - f0[0, fwd])), peak=clip_level(self.run.x, self.run.y))
 
-    # -- the models --------------------------------------------------------------------
+    # -- problems and fits ---------------------------------------------------------------
 
-    def model(self, effect: Effect | None, v: dict[str, float], ctx: FitContext | None):
-        """The model, its measuring chain and the phase correction at coordinate values ``v``."""
-        params = effect.parameters(v, ctx) if effect is not None else {}
-        mu = params.pop("mu") if effect is not None and effect.owns_mu else v["mu"]
-        m0 = replace(self.base_model, mu=mu)
-        if effect is None:
-            return m0, (), v["dphase"]
-        if effect.kind == "measurement":
-            return m0, ((effect, params),), v["dphase"]
-        return effect.apply(m0, self.rig, params), (), v["dphase"]
+    def coordinates(self, effects: tuple[Effect, ...], ctx) -> list[Coord]:
+        coords = self.cal_coords()
+        for e in effects:
+            coords += [c.named(e.name) for c in e.coordinates(ctx)]
+        if not any(e.owns_mu for e in effects):
+            coords.append(MU)
+        return coords + [DPHASE]
 
-    def problem(self, effect: Effect | None, ctx: FitContext | None, starts: list[dict]) -> Problem:
-        """The fit problem of ``effect`` (None: the nominal model) from ``starts``."""
-        coords = (effect.coordinates(ctx) if effect is not None else []) + \
-                 ([] if effect is not None and effect.owns_mu else [MU]) + [DPHASE]
+    def problem(self, effects: tuple[Effect, ...], ctx, starts: list[dict]) -> Problem:
+        """The fit problem of a model with ``effects`` (none: the nominal model) from ``starts``."""
 
         def residual(v):
-            m, chain, dphase = self.model(effect, v, ctx)
-            return self.residual(m, chain, dphase)
+            rig, m, chain, dphase, _ = self.build(effects, v, ctx)
+            return self.residual(rig, m, chain, dphase)
 
         def report(v):
-            if effect is None:
-                return {"mu": v["mu"]}
-            params = effect.parameters(v, ctx)
-            if not effect.owns_mu:
-                params["mu"] = v["mu"]
-            return params
+            rig, _, _, _, params = self.build(effects, v, ctx)
+            out = {f"{e.name}.{k}": x for e in effects for k, x in params[e.name].items()}
+            owner = next((e for e in effects if e.owns_mu), None)
+            out["mu"] = params[owner.name]["mu_kinetic"] if owner is not None else v["mu"]
+            for q in self.quantities:
+                out[f"{CAL}.{q.key}"] = q.value(rig)
+            return out
 
-        return Problem(coords, residual, report, starts, max_nfev=(effect.max_nfev if effect is not None and
-                                                                    effect.max_nfev else self.max_nfev),
-                       profile=effect.profile if effect is not None else None)
+        nfev = min([e.max_nfev for e in effects if e.max_nfev] or [self.max_nfev])
+        profile = next((f"{e.name}.{e.profile}" for e in effects if e.profile), None)
+        return Problem(self.coordinates(effects, ctx), residual, report, starts, max_nfev=nfev, profile=profile)
 
-    def _result(self, name: str, effect: Effect | None, ctx, sol: Solution, k: int) -> Fit:
-        params = dict(sol.reported)
-        mu = params.pop("mu")
-        extra = effect.extra(sol.values, sol.coord_sigma, ctx) if effect is not None else {}
-        return Fit(name, params, mu, sol.values["dphase"], sol.chi2, k, sol.z, sol.sim, sol.sigma, extra)
+    def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None) -> Fit:
+        """Fit the model with effects ``names`` from ``starts`` (``nested``: the index of the start
+        that is the nominal fit it contains)."""
+        effects = tuple(CATALOGUE[n] for n in names)
+        prob = self.problem(effects, ctx, starts)
+        sol = fit(prob)
+        return self._result(names, effects, ctx, prob, sol, nested)
+
+    def _result(self, names, effects, ctx, prob: Problem, sol: Solution, nested) -> Fit:
+        rep, sd = sol.reported, sol.sigma
+        parameters = {e.name: {k: rep[f"{e.name}.{k}"] for k in e.param_names} for e in effects}
+        sigma = {e.name: {k: sd[f"{e.name}.{k}"] for k in e.param_names} for e in effects}
+        extra = {}
+        for e in effects:
+            own = {k.split(".", 1)[1]: x for k, x in sol.values.items() if k.startswith(e.name + ".")}
+            own_sd = {k.split(".", 1)[1]: x for k, x in sol.coord_sigma.items() if k.startswith(e.name + ".")}
+            extra.update(e.extra(own, own_sd, ctx))
+        cal = {}
+        for q in self.quantities:
+            c, sc = sol.values[f"{CAL}.{q.key}"], sol.coord_sigma[f"{CAL}.{q.key}"]
+            s0 = prior(self.rig, q.key)
+            fitted = rep[f"{CAL}.{q.key}"]
+            cal[q.key] = {"nominal": q.value(self.rig), "fitted": fitted, "sigma": fitted * sc, "prior_rel": s0,
+                          "change": math.exp(c) - 1.0, "z": c / sc if sc > 0 else 0.0,
+                          "determined": bool(sc < DETERMINED * s0)}
+        cal["mass_kg"] = {"nominal": self.rig.mass_kg, "fitted": self.rig.mass_kg, "sigma": prior(self.rig, "mass_kg") * self.rig.mass_kg,
+                          "prior_rel": prior(self.rig, "mass_kg"), "change": 0.0, "z": 0.0, "determined": False,
+                          "note": "not determined by a displacement recording under unbalance forcing: ks, kb and "
+                                  "the damping are calibrated at this mass"}
+        cal["mu"] = {"nominal": self.mu0, "fitted": rep["mu"], "sigma": sd["mu"], "prior_rel": None}
+        cal["unbalance_phase_deg"] = {"nominal": self.rig.unbalance_phase_deg,
+                                      "fitted": self.rig.unbalance_phase_deg + math.degrees(sol.values["dphase"]),
+                                      "sigma": None, "prior_rel": None}
+        start_cost = sol.start_costs[nested] if nested is not None else None
+        return Fit(tuple(names), parameters, sigma, rep["mu"], sd["mu"], sol.values["dphase"], cal, sol.chi2,
+                   sol.prior_chi2, prob.free, len(prob.coords), self.n, self.table(sol.z), sol.sim, sol.values,
+                   extra, start_cost, noise_chi2=self.noise_chi2)
+
+    def synchronous(self) -> np.ndarray:
+        """The plateaus whose recorded orbit is synchronous (forward 1X carries the power)."""
+        f1sq = self.rec[:, J["fwd1_re"]] ** 2 + self.rec[:, J["fwd1_im"]] ** 2
+        return (f1sq >= QUASI_PERIODIC * self.rec[:, J["r_mean"]] ** 2) & (self.unlocked <= UNLOCKED)
+
+    def linear_start(self) -> dict[str, float] | None:
+        """Calibration coordinates from the plateaus where the rotor runs free (recorded radius
+        under LINEAR_SHARE of the clearance): their forward 1X is the linear response
+        e w^2 e^(i dphase) / (ks/m - w^2 + i (c/m) w), which gives e, ks and zeta (and the phase)
+        in closed form but for a small least squares. None with fewer than two such plateaus."""
+        from scipy.optimize import least_squares
+
+        rig = self.rig
+        free = [k for k, p in enumerate(self.sim.pls) if self.rec[k, J["r_max"]] < LINEAR_SHARE * rig.clearance_m
+                and self.active[k, J["transient_r_max"]]]
+        if len(free) < 2:
+            return None
+        w = np.array([self.sim.pls[k].speed for k in free])
+        f1 = self.rec[free, J["fwd1_re"]] + 1j * self.rec[free, J["fwd1_im"]]
+        m, w0 = rig.mass_kg, rig.omega0
+
+        def resid(u):
+            e, ks, zeta, ph = rig.eccentricity_m * math.exp(u[0]), rig.ks_N_per_m * math.exp(u[1]), rig.zeta * math.exp(u[2]), u[3]
+            a = e * w**2 * np.exp(1j * ph) / (ks / m - w**2 + 2j * zeta * w0 * w)
+            r = (a - f1) / (self.sig[free, J["fwd1_re"]])
+            return np.concatenate([r.real, r.imag, [u[0] / 0.3, u[1] / 0.1, u[2] / 0.5, u[3] / 0.3]])
+
+        res = least_squares(resid, np.zeros(4), bounds=([-1.5, -1.0, -2.0, -0.3], [1.5, 1.0, 2.0, 0.3]))
+        out = {f"{CAL}.eccentricity_m": float(res.x[0]), f"{CAL}.ks_N_per_m": float(res.x[1]), "dphase": float(res.x[3])}
+        if rig.damping_key == "zeta":
+            out[f"{CAL}.zeta"] = float(res.x[2])
+        return {k: v for k, v in out.items() if k in {c.name for c in self.cal_coords()} | {"dphase"}}
 
     def nominal(self) -> Fit:
-        """Eq. (1) with only mu and the unbalance phase refitted; mu from a scan of MU_SCAN (the
-        recording may be in another regime than the rig's mu gives, e.g. backward whirl) and the
-        friction identified from the recording's contact forces."""
-        mus = sorted({self.base_model.mu, *MU_SCAN} | ({self.friction.mu} if self.friction else set()))
-        prob = self.problem(None, None, [{"mu": mu, "dphase": 0.0} for mu in mus])
-        return self._result("none", None, None, fit(prob), len(prob.coords))
+        """The calibrated Eq. (1) with mu and the unbalance phase: the calibration starts at the
+        config's values and at the rotor's linear response on the free plateaus; mu from a scan of
+        MU_SCAN (the recording may be in another regime than the rig's mu gives, e.g. backward
+        whirl) and the friction identified from the recording's contact forces."""
+        mus = sorted({self.mu0, *MU_SCAN} | ({self.friction.mu} if self.friction else set()))
+        cal0 = {c.name: 0.0 for c in self.cal_coords()}
+        cals = [dict(cal0, dphase=0.0)]
+        lin = self.linear_start()
+        if lin is not None:
+            cals.append({**cal0, **lin})
+        starts = [dict(c, mu=mu) for c in cals for mu in mus]
+        # one quantity at a time across its prior: a regime change (backward whirl entered at a
+        # lower damping, contact at a smaller clearance) makes the cost jump, and least squares
+        # cannot cross a jump
+        for c in self.cal_coords():
+            for f in CAL_SCAN:
+                for mu in sorted({self.mu0} | ({self.friction.mu} if self.friction else set())):
+                    starts.append(dict(cal0, **{c.name: float(np.clip(f * c.prior, c.lo, c.hi))}, mu=mu, dphase=0.0))
+        # staged: the synchronous plateaus alone first (no regime jump in their cost), then all from there
+        sync = self.synchronous()
+        if sync.sum() >= 3 and not sync.all():
+            saved = self.active
+            self.active = saved & sync[:, None]
+            self.n = int(self.active.sum())
+            stage = self._fit((), None, starts)
+            self.active = saved
+            self.n = int(saved.sum())
+            starts = [stage.values] + starts
+        fit = self._fit((), None, starts)
+        self.noise_reference(fit)
+        fit.noise_chi2 = self.noise_chi2
+        return fit
 
-    def candidate(self, name: str, start: Fit) -> Fit:
-        """One effect fitted with mu and the phase. The starts: the effect's own (a grid over its
-        physical range, or an estimate read off the recording), each with the nominal fit's mu and
-        the rig's, so that a broken nominal fit cannot drag every candidate with it."""
-        effect = CATALOGUE[name]
-        ctx = self.context(start)
-        names = [c.name for c in effect.coordinates(ctx)]
-        grid = [dict(zip(names, g)) for g in effect.starts(ctx)]
-        if effect.owns_mu:
-            starts = [dict(g, dphase=start.dphase) for g in grid]
-        else:
-            starts = [dict(g, mu=mu, dphase=start.dphase) for g in grid for mu in ctx.mus]
-        prob = self.problem(effect, ctx, starts)
-        return self._result(name, effect, ctx, fit(prob), len(prob.coords))
+    def candidate(self, names: tuple[str, ...], nominal: Fit, parts: list[Fit] = (), grid: bool = True) -> Fit:
+        """A model with one or two effects, calibrated, with mu and the phase. The starts: the
+        nested one (the nominal fit, or a part's fit, with the other effect vanishing), the parts'
+        own fits, and each effect's grid (over its physical range, or an estimate read off the
+        recording) with the nominal fit's calibration and its mu or the rig's, so that a broken
+        nominal fit cannot drag every candidate with it (``grid=False``: the nested start and the
+        parts only, to refit from a better nominal fit)."""
+        effects = tuple(CATALOGUE[n] for n in names)
+        ctx = self.context(nominal)
+        base = {k: v for k, v in nominal.values.items()}
+        own = {e.name: [c.name for c in e.coordinates(ctx)] for e in effects}
+        owns_mu = any(e.owns_mu for e in effects)
+        starts, nested = [], None
+
+        def start(values: dict, fill: dict) -> dict:
+            """base values with the effects' coordinates from ``fill`` (effect -> tuple or dict)."""
+            s = {k: v for k, v in values.items() if k.startswith(CAL) or k == "dphase"}
+            if not owns_mu:
+                s["mu"] = values.get("mu", nominal.mu)
+            for e in effects:
+                f = fill[e.name]
+                for i, c in enumerate(own[e.name]):
+                    s[f"{e.name}.{c}"] = f[c] if isinstance(f, dict) else f[i]
+            return s
+
+        nulls = {e.name: e.nested(ctx) for e in effects}
+        if all(v is not None for v in nulls.values()):
+            nested = len(starts)
+            starts.append(start(base, nulls))
+        for p in parts:  # a fit of a model with one of these effects: start from it, the other vanishing
+            fill = {}
+            for e in effects:
+                if e.name in p.effects:
+                    fill[e.name] = {k.split(".", 1)[1]: v for k, v in p.values.items() if k.startswith(e.name + ".")}
+                else:
+                    fill[e.name] = nulls[e.name]
+            if all(v is not None for v in fill.values()):
+                starts.append(start(p.values, fill))
+        if not grid:
+            pass
+        elif len(effects) == 1:
+            e = effects[0]
+            for g in e.starts(ctx):
+                for mu in ([None] if owns_mu else ctx.mus):
+                    s = start(base, {e.name: g})
+                    if mu is not None:
+                        s["mu"] = mu
+                    starts.append(s)
+        elif len(parts) >= 2:  # each effect from its own single fit, together
+            fill = {e.name: {k.split(".", 1)[1]: v for p in parts if e.name in p.effects for k, v in p.values.items()
+                             if k.startswith(e.name + ".")} for e in effects}
+            for p in parts:
+                starts.append(start(p.values, fill))
+            # each part's fit with the other effect across its own grid
+            for p in parts:
+                (mine,) = [e for e in effects if e.name in p.effects]
+                (other,) = [e for e in effects if e.name not in p.effects]
+                for g in other.starts(ctx):
+                    starts.append(start(p.values, {mine.name: fill[mine.name], other.name: g}))
+        return self._fit(names, ctx, starts, nested)
+
+    def renominal(self, nominal: Fit, fits: list[Fit]) -> Fit | None:
+        """The nominal model refitted from the calibration, mu and phase that the fits of models
+        containing it reached (their effects switched off): each such model contains the nominal
+        one, so where one of them found a basin the nominal fit missed, the nominal fit can start
+        there. The better nominal fit, or None if none is better."""
+        starts = [{k: v for k, v in nominal.values.items()}]
+        for f in fits:
+            if f.error or not f.values:
+                continue
+            s = {k: v for k, v in f.values.items() if k.startswith(CAL) or k == "dphase"}
+            s["mu"] = f.values.get("mu", f.mu)
+            starts.append(s)
+        refit = self._fit((), None, starts)
+        if refit.cost < nominal.cost - 0.5:
+            refit.noise_chi2 = self.noise_chi2
+            return refit
+        return None

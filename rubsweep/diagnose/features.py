@@ -12,8 +12,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from ..spectrum import full_spectrum, relative_velocity
+from ..spectrum import full_spectrum
 
 PLATEAU_TOL = 0.003  # relative speed variation within a plateau
 MIN_PLATEAU_S = 0.1
@@ -59,6 +60,45 @@ def plateaus(t: np.ndarray, speed: np.ndarray) -> list[Plateau]:
     return out
 
 
+PLATEAU_COVER = 0.5  # plateaus covering less of the record than this: the record is read in speed windows
+WINDOW_S = 0.2  # a speed window lasts at least this long ...
+WINDOW_REVOLUTIONS = 8  # ... and this many revolutions at its speed ...
+WINDOW_WHIRLS = 12  # ... and this many periods of the coupled rotor/stator mode
+MIN_WINDOWS = 6  # a record too short for this many windows is too short to diagnose
+
+
+def speed_windows(t: np.ndarray, speed: np.ndarray, w_fast: float) -> list[Plateau]:
+    """A record without (enough) constant-speed plateaus, a run-up say, read in consecutive
+    windows: each at least WINDOW_S long, WINDOW_REVOLUTIONS revolutions and WINDOW_WHIRLS periods of
+    the coupled mode ``w_fast`` (rad/s). A window has no transient part (start = i0)."""
+    out = []
+    n = len(t)
+    i0 = 0
+    while i0 < n:
+        sp = max(abs(float(speed[i0])), 1e-9)
+        dur = max(WINDOW_S, WINDOW_REVOLUTIONS * 2 * math.pi / sp, WINDOW_WHIRLS * 2 * math.pi / w_fast)
+        i1 = int(np.searchsorted(t, t[i0] + dur))
+        if i1 > n:
+            break
+        if i1 >= n and out and (t[-1] - t[i0]) < 0.5 * dur:
+            break
+        i1 = min(i1, n)
+        if float(np.mean(speed[i0:i1])) > 0:
+            out.append(Plateau(i0, i1, float(np.mean(speed[i0:i1])), i0))
+        i0 = i1
+    return out if len(out) >= MIN_WINDOWS else []
+
+
+def segments(t: np.ndarray, speed: np.ndarray, w_fast: float) -> tuple[list[Plateau], str]:
+    """The stretches a recording is compared on: its constant-speed plateaus where they cover at
+    least PLATEAU_COVER of the record (a stepped test plan), else speed windows (a run-up)."""
+    pls = plateaus(t, speed)
+    cover = sum(p.i1 - p.start for p in pls) / max(len(t), 1)
+    if pls and cover >= PLATEAU_COVER:
+        return pls, "plateaus"
+    return speed_windows(t, speed, w_fast), "windows"
+
+
 def noise_sigma(x: np.ndarray, y: np.ndarray) -> float:
     """Probe noise (m) from 4th differences, which take out motion that is smooth at the sampling
     rate. The median over windows of NOISE_WINDOW samples: stretches of fast whirl (dry whip), whose
@@ -71,12 +111,6 @@ def noise_sigma(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.median(np.sqrt(np.mean(w**2, axis=(0, 2)))) / math.sqrt(70.0))
 
 
-def _smooth(r: np.ndarray) -> np.ndarray:
-    if len(r) < SMOOTH:
-        return r
-    return np.convolve(r, np.ones(SMOOTH) / SMOOTH, mode="valid")
-
-
 def clip_level(x: np.ndarray, y: np.ndarray) -> float:
     """Where a probe channel saturates (m): the largest |x| or |y|. A saturated DAQ repeats its
     full-scale value exactly, so that is the limit itself; without clipping it is a start."""
@@ -86,7 +120,8 @@ def clip_level(x: np.ndarray, y: np.ndarray) -> float:
 class FeatureTable:
     """The features of every plateau of one recording, for the recording and for any simulation
     of it: (n_plateaus, len(FEATURES)), columns named by :data:`FEATURES`. The shaft-locked
-    phasors are computed once.
+    phasors are computed once; all but the whirl frequency come from one compiled pass over the
+    samples (:func:`_segment_features`).
 
     The radius maxima, ripple and saturation carry the probe noise, so a simulation is compared
     with noise of the recording's level added. ``saturated`` is the share of a plateau's samples
@@ -100,55 +135,144 @@ class FeatureTable:
 
     def __init__(self, t: np.ndarray, theta: np.ndarray, r0: float, rd: float, pls: list[Plateau], noise: float):
         self.t, self.r0, self.rd, self.pls, self.tol = t, r0, rd, pls, SATURATION_TOL * noise
-        self.e1 = [np.exp(-1j * theta[p.i0:p.i1]) for p in pls]
-
-    def plateau(self, x: np.ndarray, y: np.ndarray, p: Plateau, e1: np.ndarray, top: float) -> dict[str, float]:
-        """The features of one plateau, by name."""
-        z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
-        f1 = np.mean(z * e1)
-        b1 = np.mean(z * e1.conj())
-        f2 = np.mean(z * e1 * e1)
-        b2 = np.mean(z * (e1 * e1).conj())
-        dc = np.mean(z)
-        r = np.abs(z)
-        rt = np.hypot(x[p.start:p.i0], y[p.start:p.i0])  # the transient after the ramp into the plateau
-        t = self.t[p.i0:p.i1]
-        freq, amp = full_spectrum(t, z)
-        touch = r > self.r0
-        if touch.any():
-            vx, vy = np.gradient(z.real, t), np.gradient(z.imag, t)
-            vrel = relative_velocity(z.real[touch], z.imag[touch], vx[touch], vy[touch], p.speed, self.rd)
-            vratio = float(np.mean(vrel)) / (p.speed * self.rd)
-        else:
-            vratio = 1.0
-        return {
-            "fwd1_re": f1.real, "fwd1_im": f1.imag, "bwd1_re": b1.real, "bwd1_im": b1.imag,
-            "fwd2_re": f2.real, "fwd2_im": f2.imag, "bwd2_re": b2.real, "bwd2_im": b2.imag,
-            "dc_x": dc.real, "dc_y": dc.imag, "r_mean": r.mean(), "r_max": _smooth(r).max(),
-            "contact_fraction": float(np.mean(touch)),
-            "transient_r_std": float(np.std(rt)) if len(rt) else 0.0,
-            "transient_r_max": _smooth(rt).max() if len(rt) else 0.0,
-            "saturated": float(np.mean((np.abs(x[p.start:p.i1]) >= top) | (np.abs(y[p.start:p.i1]) >= top))),
-            "whirl_frequency": float(freq[np.argmax(amp)] / p.speed) if len(amp) else 1.0,
-            "vrel_ratio": vratio,
-        }
+        self.cos, self.sin = np.cos(theta), np.sin(theta)
+        self.seg = np.array([[p.i0, p.i1, p.start] for p in pls], dtype=np.int64).reshape(-1, 3)
+        self.speed = np.array([p.speed for p in pls], float)
+        self.dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
 
     def __call__(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         out = np.zeros((len(self.pls), len(FEATURES)))
         top = max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - self.tol
-        for k, (p, e1) in enumerate(zip(self.pls, self.e1)):
-            for name, value in self.plateau(x, y, p, e1, top).items():
-                out[k, J[name]] = value
+        _segment_features(np.ascontiguousarray(x, float), np.ascontiguousarray(y, float), self.cos, self.sin, self.seg,
+                          self.speed, self.r0, self.rd, top, self.dt, out)
+        for k, p in enumerate(self.pls):
+            z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
+            freq, amp = full_spectrum(self.t[p.i0:p.i1], z)
+            out[k, J["whirl_frequency"]] = float(freq[np.argmax(amp)] / p.speed) if len(amp) else 1.0
         return out
 
 
-def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarray) -> np.ndarray:
+_F = {name: j for j, name in enumerate(FEATURES)}
+F1R, F1I, B1R, B1I, F2R, F2I, B2R, B2I = (_F[k] for k in ("fwd1_re", "fwd1_im", "bwd1_re", "bwd1_im", "fwd2_re",
+                                                          "fwd2_im", "bwd2_re", "bwd2_im"))
+DCX, DCY, RMEAN, RMAX, CF, TSTD, TMAX, SAT, VREL = (_F[k] for k in ("dc_x", "dc_y", "r_mean", "r_max",
+                                                                    "contact_fraction", "transient_r_std",
+                                                                    "transient_r_max", "saturated", "vrel_ratio"))
+
+
+@njit(cache=True, inline="always")
+def _smoothed_max(x, y, a, b):
+    """The largest SMOOTH-sample moving average of the radius over samples a .. b (the plain
+    maximum where there are fewer)."""
+    n = b - a
+    if n <= 0:
+        return 0.0
+    if n < SMOOTH:
+        m = 0.0
+        for i in range(a, b):
+            m = max(m, math.sqrt(x[i] * x[i] + y[i] * y[i]))
+        return m
+    s = 0.0
+    for i in range(a, a + SMOOTH):
+        s += math.sqrt(x[i] * x[i] + y[i] * y[i])
+    best = s
+    for i in range(a + SMOOTH, b):
+        s += math.sqrt(x[i] * x[i] + y[i] * y[i]) - math.sqrt(x[i - SMOOTH] * x[i - SMOOTH] + y[i - SMOOTH] * y[i - SMOOTH])
+        if s > best:
+            best = s
+    return best / SMOOTH
+
+
+@njit(cache=True)
+def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
+    """All features but the whirl frequency, for every segment (i0, i1, start) of ``seg``: the
+    steady part i0 .. i1, the transient start .. i0. c1, s1: cos and sin of the shaft angle."""
+    for k in range(seg.shape[0]):
+        i0, i1, st = seg[k, 0], seg[k, 1], seg[k, 2]
+        n = i1 - i0
+        f1r = f1i = b1r = b1i = f2r = f2i = b2r = b2i = dcx = dcy = rsum = vsum = 0.0
+        touch = 0
+        for i in range(i0, i1):
+            zx, zy = x[i], y[i]
+            c, s = c1[i], s1[i]
+            c2, s2 = c * c - s * s, 2.0 * c * s
+            f1r += zx * c + zy * s
+            f1i += zy * c - zx * s
+            b1r += zx * c - zy * s
+            b1i += zy * c + zx * s
+            f2r += zx * c2 + zy * s2
+            f2i += zy * c2 - zx * s2
+            b2r += zx * c2 - zy * s2
+            b2i += zy * c2 + zx * s2
+            dcx += zx
+            dcy += zy
+            r = math.sqrt(zx * zx + zy * zy)
+            rsum += r
+            if r > r0:
+                touch += 1
+                # velocity: central differences inside, one-sided at the ends (as numpy.gradient)
+                if i == i0:
+                    vx, vy = (x[i + 1] - x[i]) / dt, (y[i + 1] - y[i]) / dt
+                elif i == i1 - 1:
+                    vx, vy = (x[i] - x[i - 1]) / dt, (y[i] - y[i - 1]) / dt
+                else:
+                    vx, vy = (x[i + 1] - x[i - 1]) / (2.0 * dt), (y[i + 1] - y[i - 1]) / (2.0 * dt)
+                vsum += speed[k] * rd + (zx * vy - zy * vx) / r
+        o = out[k]
+        o[F1R], o[F1I], o[B1R], o[B1I] = f1r / n, f1i / n, b1r / n, b1i / n
+        o[F2R], o[F2I], o[B2R], o[B2I] = f2r / n, f2i / n, b2r / n, b2i / n
+        o[DCX], o[DCY], o[RMEAN] = dcx / n, dcy / n, rsum / n
+        o[RMAX] = _smoothed_max(x, y, i0, i1)
+        o[CF] = touch / n
+        o[VREL] = (vsum / touch) / (speed[k] * rd) if touch > 0 else 1.0
+        m = i0 - st
+        if m > 0:
+            s1_ = 0.0
+            s2_ = 0.0
+            for i in range(st, i0):
+                r = math.sqrt(x[i] * x[i] + y[i] * y[i])
+                s1_ += r
+                s2_ += r * r
+            mean = s1_ / m
+            o[TSTD] = math.sqrt(max(s2_ / m - mean * mean, 0.0))
+            o[TMAX] = _smoothed_max(x, y, st, i0)
+        sat = 0
+        for i in range(st, i1):
+            if abs(x[i]) >= top or abs(y[i]) >= top:
+                sat += 1
+        o[SAT] = sat / max(i1 - st, 1)
+
+
+SYNC_ORDERS = 8  # harmonics of the shaft angle in the synchronous part of an orbit: -8X .. 8X
+UNLOCKED = 0.02  # RMS of the orbit not locked to the shaft above this share of the mean radius: not synchronous
+
+
+def unlocked_share(x: np.ndarray, y: np.ndarray, theta: np.ndarray, pls: list[Plateau], noise: float) -> np.ndarray:
+    """Per plateau, the RMS of the orbit that is not locked to the shaft (the orbit less its
+    shaft-locked part, the harmonics -8X .. 8X of the shaft angle, with the noise taken out), as a
+    share of the mean radius. A synchronous orbit, circular or not (full annular rub, period-1
+    partial rub), has none; quasi-periodic partial rub, backward whirl and dry whip have much."""
+    out = np.zeros(len(pls))
+    orders = np.arange(-SYNC_ORDERS, SYNC_ORDERS + 1)
+    for k, p in enumerate(pls):
+        z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
+        e = np.exp(1j * np.outer(theta[p.i0:p.i1], orders))
+        c, *_ = np.linalg.lstsq(e, z, rcond=None)
+        res = np.mean(np.abs(z - e @ c) ** 2) - 2.0 * noise**2
+        out[k] = math.sqrt(max(res, 0.0)) / max(float(np.mean(np.abs(z))), 1e-300)
+    return out
+
+
+def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarray,
+           unlocked: np.ndarray | None = None) -> np.ndarray:
     """Uncertainty of each feature: the noise of two independent realisations (the recording's and
     the one the simulation is measured with) over the plateau's samples, plus the model floor.
     On a plateau whose recorded orbit is not synchronous (partial rub, backward whirl, dry whip),
     the averages over a finite window depend on where in its beat or whirl the window falls, which
     a tiny parameter change moves: every length feature there gets QP_SIGMA of the mean radius, and
-    the plateau counts by its regime and rough size rather than sample by sample."""
+    the plateau counts by its regime and rough size rather than sample by sample. Not synchronous:
+    forward 1X under QUASI_PERIODIC of the power, or more than UNLOCKED of the orbit not locked
+    to the shaft (:func:`unlocked_share`)."""
     out = np.zeros((len(pls), len(FEATURES)))
     noise = math.sqrt(2.0) * noise
     for k, p in enumerate(pls):
@@ -164,7 +288,7 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
         out[k, J["whirl_frequency"]] = 2 * math.pi / (ts * n * p.speed)  # one bin of the full spectrum, in multiples of the speed
         out[k, J["vrel_ratio"]] = VREL_SIGMA
         f1sq = rec[k, J["fwd1_re"]] ** 2 + rec[k, J["fwd1_im"]] ** 2
-        if f1sq < QUASI_PERIODIC * rec[k, J["r_mean"]] ** 2:
+        if f1sq < QUASI_PERIODIC * rec[k, J["r_mean"]] ** 2 or (unlocked is not None and unlocked[k] > UNLOCKED):
             out[k, LENGTHS] = np.maximum(out[k, LENGTHS], QP_SIGMA * rec[k, J["r_mean"]])
             out[k, J["contact_fraction"]] = max(out[k, J["contact_fraction"]], QP_CONTACT)
     return out

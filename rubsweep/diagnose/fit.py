@@ -42,6 +42,15 @@ class Problem:
     def names(self) -> list[str]:
         return [c.name for c in self.coords]
 
+    @property
+    def free(self) -> int:
+        """Coordinates without a prior: the parameters a BIC counts."""
+        return sum(c.prior is None for c in self.coords)
+
+    def prior_residual(self, v: np.ndarray) -> np.ndarray:
+        """(v - centre) / prior of every coordinate with a prior."""
+        return np.array([(x - c.centre) / c.prior for x, c in zip(v, self.coords) if c.prior is not None])
+
     def values(self, v: np.ndarray) -> dict[str, float]:
         return {n: float(x) for n, x in zip(self.names, v)}
 
@@ -52,12 +61,18 @@ class Solution:
     there, the reported values with their 1-sigma, and the coordinate covariance."""
 
     values: dict[str, float]
-    chi2: float
+    chi2: float  # of the data residuals
+    prior_chi2: float  # of the prior residuals: the MAP cost is chi2 + prior_chi2
     z: np.ndarray = field(repr=False)
     sim: object = field(repr=False)
     reported: dict[str, float]
     sigma: dict[str, float]
     coord_sigma: dict[str, float]
+    start_costs: list[float] = field(default_factory=list)  # the MAP cost at every start, in order
+
+    @property
+    def cost(self) -> float:
+        return self.chi2 + self.prior_chi2
 
 
 class ForwardDifferences:
@@ -98,11 +113,12 @@ def map_jacobian(f, v: np.ndarray, scale: np.ndarray) -> np.ndarray:
     return np.column_stack(cols)
 
 
-def parameter_covariance(jac: np.ndarray, chi2: float, n: int) -> np.ndarray:
-    """Covariance of the fitted values from the Jacobian of the normalised residuals at the
-    optimum, (J^T J)^-1, inflated by the reduced chi^2 where the model does not reach the noise.
-    A value the test cannot determine (a flat direction) gets a sigma as large as the value or larger."""
-    k = jac.shape[1]
+def parameter_covariance(jac: np.ndarray, chi2: float, n: int, k: int | None = None) -> np.ndarray:
+    """Covariance of the fitted values from the Jacobian of the normalised residuals (and the
+    priors' rows) at the optimum, (J^T J)^-1, inflated by the reduced chi^2 of the n data residuals
+    where the model does not reach the noise (k fitted coordinates). A value the test cannot
+    determine (a flat direction) gets a sigma as large as the value or larger, or its prior's."""
+    k = jac.shape[1] if k is None else k
     w, V = np.linalg.eigh(jac.T @ jac)
     w = np.maximum(w, 1e-12 * max(float(w.max()), 1e-300))  # a flat direction: a huge, not a zero, variance
     return (V / w) @ V.T * max(1.0, chi2 / max(n - k, 1))
@@ -125,14 +141,18 @@ def fit(problem: Problem) -> Solution:
     hi = np.array([c.hi for c in coords], float)
     scale = np.array([c.scale for c in coords], float)
 
+    has_prior = any(c.prior is not None for c in coords)
+
     def fun(u):
-        return problem.residual(problem.values(u * scale))[0]
+        z = problem.residual(problem.values(u * scale))[0]
+        return np.concatenate([z, problem.prior_residual(u * scale)]) if has_prior else z
 
     tried = []
     for start in problem.starts:
         x0 = np.array([start[n] for n in problem.names], float)
         u0 = np.clip(x0, lo, hi) / scale
         tried.append((float(np.sum(fun(u0) ** 2)), u0))
+    start_costs = [c for c, _ in tried]
     tried.sort(key=lambda cu: cu[0])
     best = None
     for _, u0 in tried[:N_POLISH]:
@@ -144,9 +164,10 @@ def fit(problem: Problem) -> Solution:
     values = problem.values(v)
     z, sim = problem.residual(values)
     chi2 = float(np.sum(z**2))
+    prior_chi2 = float(np.sum(problem.prior_residual(v) ** 2)) if has_prior else 0.0
     # 1-sigma of the reported values: the fit's covariance through the report map's Jacobian
     keep = [i for i, c in enumerate(coords) if not c.nuisance]
-    cov = parameter_covariance(best.jac, chi2, len(z))[np.ix_(keep, keep)] * np.outer(scale[keep], scale[keep])
+    cov = parameter_covariance(best.jac, chi2, len(z), len(coords))[np.ix_(keep, keep)] * np.outer(scale[keep], scale[keep])
     vk = v[keep]
 
     def flat(w):
@@ -170,9 +191,9 @@ def fit(problem: Problem) -> Solution:
             fd = ForwardDifferences(fun_i, hi[free] / scale[free])
             r = least_squares(fd.residual, best.x[free], jac=fd.jacobian,
                               bounds=(lo[free] / scale[free], hi[free] / scale[free]), max_nfev=PROFILE_NFEV)
-            if 2 * r.cost - chi2 <= PROFILE_CHI2:
+            if 2 * r.cost - (chi2 + prior_chi2) <= PROFILE_CHI2:
                 w = np.insert(r.x, j, vi / scale[j]) * scale
                 sd = np.maximum(sd, np.abs(flat(w[keep]) - ref) / 2.0)
     coord_sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    return Solution(values, chi2, z, sim, reported, dict(zip(reported, map(float, sd))),
-                    {coords[i].name: float(s) for i, s in zip(keep, coord_sd)})
+    return Solution(values, chi2, prior_chi2, z, sim, reported, dict(zip(reported, map(float, sd))),
+                    {coords[i].name: float(s) for i, s in zip(keep, coord_sd)}, start_costs)

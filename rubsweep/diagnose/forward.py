@@ -1,6 +1,7 @@
-"""The forward simulator of a diagnosis: a model through a recording's own speed history, at its
-sample times, its unbalance angle anchored on the keyphasor, measured as the recording was (noise
-added before the measuring chain's own effects, as a DAQ adds it). SI in, SI out."""
+"""The forward simulator of a diagnosis: a model of a (calibrated) rig through a recording's own
+speed history, at its sample times, its unbalance angle anchored on the keyphasor, started from
+the state the recording shows, and measured as the recording was (noise added before the
+measuring chain's own effects, as a DAQ adds it). SI in, SI out."""
 
 from __future__ import annotations
 
@@ -8,13 +9,22 @@ import math
 
 import numpy as np
 
+from .. import integrate as K
 from ..config import Config, Model
 from ..errors import InputError
-from .features import MIN_PLATEAU_S, plateaus
+from ..layout import divergence_radius, pack, settings
+from ..speedrun import profile_step
+from .features import MIN_PLATEAU_S, segments
+
+START_SAMPLES = 300  # samples of the start window (30 ms at 10 kHz: 1.5 periods of the free rotor)
+START_MIN = 24  # fewer samples before the first contact: the start from a local polynomial instead
+START_CONTACT = 0.7  # the start window ends where the recorded radius first reaches this share of the clearance
+START_POLY = 21  # samples of the local cubic fit of a start in contact
+START_DELTA = 1e-3  # the perturbation of the start state (of the clearance, dimensionless) for its linear response
 
 
 class Simulator:
-    """The model through a recording's speed history, at its sample times, measured like it."""
+    """Models through a recording's speed history, at its sample times, measured like it."""
 
     def __init__(self, run, cfg: Config):
         from ..identify import unbalance_angle
@@ -28,31 +38,90 @@ class Simulator:
                              run.path)
         self.run, self.cfg, self.rig = run, cfg, cfg.rig
         t = run.t
+        self.n = len(t)
         self.ts = float(t[1] - t[0])
         self.theta, self.phase_source = unbalance_angle(run, self.rig.unbalance_phase_deg)
         if self.phase_source not in ("keyphasor", "theta column"):
             raise InputError("has no keyphasor: the unbalance phase is unknown (a dropped keyphasor?)", run.path)
-        w0 = self.rig.omega0
         # one sample past the end, so the run covers every recorded sample
-        self.prof_tau = np.append((t - t[0]) * w0, (t[-1] - t[0] + 2 * self.ts) * w0)
-        self.prof_om = np.append(np.maximum(run.speed, 0.0), max(run.speed[-1], 0.0)) / w0
-        self.pls = plateaus(t, run.speed)
+        self.t_rel = np.append(t - t[0], t[-1] - t[0] + 2 * self.ts)
+        self.speed = np.append(np.maximum(run.speed, 0.0), max(run.speed[-1], 0.0))
+        w_fast = self.rig.omega0 * math.sqrt(1.0 + self.rig.ks_N_per_m / self.rig.kb_N_per_m)
+        self.pls, self.kind = segments(t, run.speed, w_fast)
         if not self.pls:
-            raise InputError(f"has no constant-speed plateau of {MIN_PLATEAU_S} s or longer to compare on", run.path)
+            raise InputError(f"is too short for any plateau of {MIN_PLATEAU_S} s or window of its speed to compare on",
+                             run.path)
+        # the start window: the first samples before the recording nears the stator
+        r = np.hypot(run.x, run.y)
+        near = np.flatnonzero(r[:START_SAMPLES] > START_CONTACT * self.rig.clearance_m)
+        self.n_start = int(near[0]) if len(near) else min(START_SAMPLES, self.n)
+        self.start_poly = None
+        if self.n_start < START_MIN:
+            self.start_poly = self._polynomial_start()
 
-    def simulate(self, m: Model, chain=(), dphase: float = 0.0, noise=None):
-        """x, y (m) of model ``m`` at the recording's samples, noise-free or with ``noise`` (x and y
-        arrays, m) added before the measuring ``chain`` ((effect, parameters) pairs of the
-        catalogue's measurement effects); ``dphase`` (rad) turns the unbalance."""
-        from ..io import run_columns, to_si
-        from ..speedrun import profile_run
+    def _polynomial_start(self) -> np.ndarray:
+        """x, y, vx, vy (SI) at the first sample from a local cubic fit of the first START_POLY samples."""
+        k = min(START_POLY, self.n)
+        tt = self.run.t[:k] - self.run.t[0]
+        out = []
+        for c in (self.run.x[:k], self.run.y[:k]):
+            p = np.polyfit(tt, c, 3)
+            out.append((p[-1], p[-2]))
+        return np.array([out[0][0], out[1][0], out[0][1], out[1][1]])
 
+    def _run(self, rig, m: Model, y0: np.ndarray, theta0: float, n_samples: int | None = None):
+        """The kernel through the recording's speed profile (the first n_samples of it), sampled at
+        the recording's times: dimensionless samples."""
+        w0 = rig.omega0
+        end = len(self.t_rel) if n_samples is None else min(n_samples + 1, len(self.t_rel))
+        prof_tau = self.t_rel[:end] * w0
+        prof_om = self.speed[:end] / w0
+        om_max = float(np.max(prof_om))
+        h, every = profile_step(m, om_max, self.cfg.solver, self.ts * w0)
+        s = settings(h, every, divergence_radius(m, om_max))
+        _, samples, _, _ = K.run_profile(pack(m, float(prof_om[0])), y0, s, prof_tau, prof_om, theta0)
+        return samples
+
+    def start_state(self, rig, m: Model, chain=(), dphase: float = 0.0) -> np.ndarray:
+        """The rotor state (dimensionless) the recording starts in, for this model: the initial state
+        whose response over the start window best fits the recorded samples there (least squares on
+        the response's linear dependence on the state, which is exact out of contact), the
+        measuring chain's own change of the samples taken out. A recording that starts in contact
+        gives its start from a local cubic fit instead."""
+        e, w0 = rig.eccentricity_m, rig.omega0
+        if self.start_poly is not None:
+            p = self.start_poly
+            return np.array([p[0] / e, p[1] / e, p[2] / (e * w0), p[3] / (e * w0)])
+        n = self.n_start
         theta0 = float(self.theta[0] + dphase)
-        r = profile_run(m, self.prof_tau, self.prof_om, self.cfg.solver, ic=0, theta0=theta0,
-                        settle=False, sample_dt=self.ts * self.rig.omega0, y0=self._start(m, theta0))
-        cols = to_si(run_columns(r.samples), self.rig)
-        n = len(self.run.t)
-        x, y = cols["x"][:n], cols["y"][:n]
+        base = self._run(rig, m, np.zeros(4), theta0, n)[:n]
+        x0, y0 = base[:, K.C_X], base[:, K.C_Y]
+        target_x, target_y = self.run.x[:n] / e, self.run.y[:n] / e
+        for effect, params in chain:  # the chain's change at the response from rest, in units of e
+            cx, cy = effect.measure(x0 * e, y0 * e, self.theta[:n] + dphase, params)
+            target_x = target_x - (cx / e - x0)
+            target_y = target_y - (cy / e - y0)
+        d = START_DELTA * m.R0
+        cols = []
+        for i in range(4):
+            s0 = np.zeros(4)
+            s0[i] = d
+            r = self._run(rig, m, s0, theta0, n)[:n]
+            cols.append(np.concatenate([r[:, K.C_X] - x0, r[:, K.C_Y] - y0]) / d)
+        A = np.column_stack(cols)
+        b = np.concatenate([target_x - x0, target_y - y0])
+        s, *_ = np.linalg.lstsq(A, b, rcond=None)
+        return s
+
+    def simulate(self, rig, m: Model, chain=(), dphase: float = 0.0, noise=None):
+        """x, y (m) of model ``m`` of ``rig`` at the recording's samples, noise-free or with ``noise``
+        (x and y arrays, m) added before the measuring ``chain`` ((effect, parameters) pairs of the
+        catalogue's measurement effects); ``dphase`` (rad) turns the unbalance."""
+        y0 = self.start_state(rig, m, chain, dphase)
+        samples = self._run(rig, m, y0, float(self.theta[0] + dphase))
+        e = rig.eccentricity_m
+        n = self.n
+        x, y = samples[:n, K.C_X] * e, samples[:n, K.C_Y] * e
         if len(x) < n:
             x = np.concatenate([x, np.full(n - len(x), np.nan)])
             y = np.concatenate([y, np.full(n - len(y), np.nan)])
@@ -62,23 +131,3 @@ class Simulator:
         for effect, params in chain:
             x, y = effect.measure(x, y, th, params)
         return x, y
-
-    def _start(self, m: Model, theta0: float) -> np.ndarray:
-        """The steady state at the first speed, at shaft angle theta0 (as the recording starts)."""
-        from .. import integrate as K
-        from ..initial import initial_state
-        from ..simulate import plan_steps
-        from ..layout import pack
-        from ..speedrun import profile_run
-
-        om = float(self.prof_om[0])
-        if om <= 0:
-            return np.zeros(4)
-        plan = plan_steps(m, om, self.cfg.solver)
-        _, _, _, blocks = K.run_steady(pack(m, om), initial_state(m, om, 0), plan.settings(m, om))
-        s = blocks[-1, K.B_PX:K.B_PVY + 1].copy()  # at shaft angle 0
-        extra = (theta0 % (2 * math.pi)) / om
-        if extra < 1e-9:
-            return s
-        r = profile_run(m, np.array([0.0, extra]), np.array([om, om]), self.cfg.solver, y0=s, settle=False)
-        return r.y_end

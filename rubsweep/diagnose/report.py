@@ -44,20 +44,23 @@ class Report:
     candidates: list[dict]
     verdict: dict
     nominal: dict
+    calibration: dict  # every [rig] quantity of the verdict's model: nominal, fitted, sigma, prior_rel
+    segments: str  # "plateaus" (a stepped test) or "windows" (a run-up)
     plateaus: list[dict]
     residuals: int
     noise_m: float
     seconds: float
     seconds_by_fit: dict
     figures: Figures | None = field(default=None, repr=False)
+    corrected: dict | None = field(default=None, repr=False)  # the calibrated rig and the verdict's effects
 
     def to_dict(self) -> dict:
         """The report as JSON-able data; infinities (a candidate that could not be fitted) become
         null, so the JSON is strict."""
         d = {"mismatch": self.mismatch, "candidates": self.candidates, "verdict": self.verdict,
-             "nominal": self.nominal, "features": len(FEATURES), "plateaus": self.plateaus,
-             "residuals": self.residuals, "noise_m": self.noise_m, "seconds": self.seconds,
-             "seconds_by_fit": self.seconds_by_fit}
+             "calibration": self.calibration, "nominal": self.nominal, "features": len(FEATURES),
+             "segments": self.segments, "plateaus": self.plateaus, "residuals": self.residuals,
+             "noise_m": self.noise_m, "seconds": self.seconds, "seconds_by_fit": self.seconds_by_fit}
         return _clean(d)
 
 
@@ -73,9 +76,8 @@ def _clean(v):
 
 
 def mismatch(rec: np.ndarray, sig: np.ndarray, z: np.ndarray, pls, speed: np.ndarray, top: int = 10) -> list[dict]:
-    """The largest normalised residuals (|z| >= 3) with the plateau's speed range, the feature,
-    and the recorded and simulated values."""
-    z = z.reshape(rec.shape)
+    """The largest normalised residuals (|z| >= 3; z: the (plateau, feature) table) with the
+    plateau's speed range, the feature, and the recorded and simulated values."""
     sim = rec + z * sig
     out = []
     for k, j in sorted(np.ndindex(z.shape), key=lambda kj: -abs(z[kj])):
@@ -90,6 +92,6 @@ def mismatch(rec: np.ndarray, sig: np.ndarray, z: np.ndarray, pls, speed: np.nda
 
 def cost_by_feature(shape, before: np.ndarray, after: np.ndarray | None) -> dict:
     """chi^2 of each feature over the plateaus, before and after."""
-    zb = before.reshape(shape) ** 2
-    za = after.reshape(shape) ** 2 if after is not None else zb
+    zb = before ** 2
+    za = after ** 2 if after is not None else zb
     return {name: {"before": float(zb[:, j].sum()), "after": float(za[:, j].sum())} for j, name in enumerate(FEATURES)}
