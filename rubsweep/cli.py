@@ -237,26 +237,41 @@ def simulate(
     )
 
 
+def _read_recording(path: Path, channels: Optional[Path]):
+    """A run or recording file, or a rig's raw file read with its channel description."""
+    from .io import read_run
+
+    if channels is None:
+        return read_run(path)
+    from .ingest import as_run, ingest
+
+    ing = ingest(path, channels)
+    for line in ing.report:
+        typer.echo(f"  ingest: {line}", err=True)
+    return as_run(ing, path)
+
+
+CHANNELS_HELP = "Read RUN as a rig's raw file (CSV, TDMS, .mat, vendor text) with this channel description (see rubsweep ingest)."
+
+
 @app.command()
 @guarded
 def classify(
     run_file: Path = typer.Argument(..., help="Run or recording (Parquet or CSV: t, x, y[, speed, keyphasor])."),
     config: Optional[Path] = typer.Option(None, "--config", help="Config whose [rig] gives clearance and contact radius of an SI recording."),
     as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+    channels: Optional[Path] = typer.Option(None, "--channels", help=CHANNELS_HELP),
 ):
     """Classify the steady state of a run or recording: regime, contact state and deciding features.
     A run whose speed varies is read window by window: the regime sequence with speed ranges, and jumps.
 
     Example: rubsweep classify run.parquet --json
     """
-    from .io import read_run
-    from .recording import classify_file
-
-    from .recording import speed_varies
+    from .recording import classify_file, speed_varies
     from .speedrun import analyse
 
     cfg = _load_config(config) if config is not None else None
-    run = read_run(run_file)
+    run = _read_recording(run_file, channels)
     if speed_varies(run):
         a = analyse(run, cfg)
         if as_json:
@@ -754,53 +769,98 @@ def synth_recording(
 @guarded
 def diagnose(
     recording_file: Path = typer.Argument(..., help="SI recording with speed and keyphasor columns."),
-    config: Path = typer.Option(..., "--config", help="Config with the rig's [rig] (the nominal model)."),
+    config: Path = typer.Option(..., "--config", help="Config with the rig's [rig] (the nominal model; [rig.uncertainty] its priors)."),
     json_out: Optional[Path] = typer.Option(None, "--json", help="Write the diagnosis report (JSON) here."),
     plots: Optional[Path] = typer.Option(None, "--plots", help="Folder for figures: features against speed, orbits."),
+    corrected: Optional[Path] = typer.Option(None, "--corrected-config", help="Write the calibrated rig with the verdict's effects as a config (for rubsweep map)."),
     jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Processes fitting candidates side by side."),
+    channels: Optional[Path] = typer.Option(None, "--channels", help=CHANNELS_HELP),
 ):
-    """Locate where the model and a recording differ, name the missing physics, fit it, show the fit improve.
+    """Calibrate the rig, locate where the model and a recording differ, name the missing physics, fit it, show the fit improve.
 
-    Example: rubsweep diagnose rec.parquet --config configs/paper_rig.toml --json report.json --plots diag/
+    Example: rubsweep diagnose rec.parquet --config configs/paper_rig.toml --json report.json --plots diag/ --corrected-config rig_fitted.toml
     """
     from .diagnose import diagnose as run_diagnosis
-    from .io import atomic_write_text, read_run
+    from .diagnose.report import corrected_config_text
+    from .io import atomic_write_text
 
     cfg = _load_config(config)
-    if json_out is not None:
-        _check_output(json_out)
+    for o in (json_out, corrected):
+        if o is not None:
+            _check_output(o)
     if plots is not None and plots.exists() and not plots.is_dir():
         raise InputError("exists and is not a folder", plots)
-    run = read_run(recording_file)
+    run = _read_recording(recording_file, channels)
     rep = run_diagnosis(run, cfg, jobs=jobs, progress=lambda e: typer.echo(f"  fitted {e}", err=True))
     pub = rep.to_dict()
     v = pub["verdict"]
-    typer.echo(f"{recording_file}: verdict {v['effect']}" + (f" {v['parameters']}" if v["parameters"] else ""))
-    typer.echo(f"  cost (chi^2 of {pub['residuals']} normalised residuals): nominal {v['cost_before']:.4g} -> {v['cost_after']:.4g}"
-               f"; probe noise {pub['noise_m'] * 1e6:.2f} um; {pub['seconds']:.1f} s")
+    typer.echo(f"{recording_file}: verdict {v['effect']}" + (f" ({v['model']})" if len(v["effects"]) > 1 else ""))
+    typer.echo(f"  {v['sentence']}")
+    typer.echo(f"  adequate: {v['adequate']} (chi^2 {v['chi2']:.4g} against {v['dof']:.4g} that noise alone leaves; reduced "
+               f"{v['reduced_chi2']:.3g}); cost nominal {v['cost_before']:.4g} -> {v['cost_after']:.4g}; probe noise "
+               f"{pub['noise_m'] * 1e6:.2f} um; {pub['seconds']:.1f} s")
     if v.get("equally_good"):
         typer.echo(f"  explained equally well by: {', '.join(v['equally_good'])}")
+    typer.echo("  calibration (nominal -> fitted +- 1 sigma; prior):")
+    for key, c in pub["calibration"].items():
+        sig = "" if c.get("sigma") is None else f" +- {c['sigma']:.3g}"
+        pr = "free" if c.get("prior_rel") is None else f"{100 * c['prior_rel']:.0f}%"
+        det = "" if c.get("determined", True) else "  (not determined by this recording)"
+        typer.echo(f"    {key:20s} {c['nominal']:12.5g} -> {c['fitted']:12.5g}{sig:12s} prior {pr}{det}")
     worst = sorted(v["cost_by_feature"].items(), key=lambda kv: -kv[1]["before"])[:5]
     typer.echo("  cost by feature (before -> after): " + "; ".join(f"{k} {c['before']:.3g} -> {c['after']:.3g}" for k, c in worst))
-    typer.echo("  largest mismatches of the nominal model:")
+    typer.echo("  largest mismatches of the calibrated nominal model:")
     for mm in pub["mismatch"][:8]:
         typer.echo(f"    {mm['speed_rad_s'][0]:7.1f}..{mm['speed_rad_s'][1]:7.1f} rad/s  {mm['feature']:18s} recorded {mm['recorded']:+.4g}"
                    f"  simulated {mm['simulated']:+.4g}  z = {mm['z']:+.1f}")
-    typer.echo("  candidates (BIC gain over the nominal model):")
+    typer.echo("  candidates (BIC gain over the calibrated nominal model; reduced chi^2):")
     for c in pub["candidates"]:
         sg = c.get("parameter_sigma") or {}
         ps = ", ".join(f"{k} = {val:.4g}" + (f" +- {sg[k]:.2g}" if sg.get(k) is not None else "")
                        for k, val in c["parameters"].items())
-        typer.echo(f"    {c['effect']:20s} {c['bic_gain']:12.1f}   {ps}")
+        err = f"  [{c['error']}]" if c.get("error") else ""
+        typer.echo(f"    {c['effect']:36s} {c['bic_gain']:12.1f} {c['reduced_chi2']:8.3g}   {ps}{err}")
     if json_out is not None:
         atomic_write_text(json.dumps(pub, indent=2), json_out)
         typer.echo(f"wrote {json_out}")
+    if corrected is not None:
+        if rep.corrected is None:
+            typer.echo(f"not written: {corrected}: the verdict is unexplained, no calibrated model reaches the noise", err=True)
+        else:
+            atomic_write_text(corrected_config_text(rep, cfg, str(recording_file)), corrected)
+            typer.echo(f"wrote {corrected}: the calibrated rig with the verdict's effects (rubsweep map {corrected})")
     if plots is not None:
         from . import plot
 
         plots.mkdir(parents=True, exist_ok=True)
         for pth in plot.diagnosis_figures(rep.figures, plots, title=f"{recording_file.name}: verdict {v['effect']}"):
             typer.echo(f"wrote {pth}")
+
+
+@app.command()
+@guarded
+def ingest(
+    raw_file: Path = typer.Argument(..., help="A rig's file: CSV/TSV, NI TDMS, MATLAB .mat (v5 or v7.3) or a vendor text export."),
+    channels: Path = typer.Option(..., "--channels", help="TOML channel description: columns, probe units, sensitivity, angles, gap; rotation; keyphasor; speed; slow roll."),
+    output: Path = typer.Option(..., "-o", "--output", help="Recording Parquet to write (t, x, y, speed, keyphasor; SI)."),
+):
+    """Make a rig's raw file a recording: volts to metres, the gap removed, probe angles to x and y,
+    clockwise mirrored to counter-clockwise, keyphasor pulses to revolutions and speed, slow-roll
+    runout subtracted; every step printed and kept in the metadata.
+
+    Example: rubsweep ingest rig_run.tdms --channels channels.toml -o rec.parquet
+    """
+    import pyarrow as pa
+
+    from .ingest import ingest as do_ingest
+    from .io import versions, write
+
+    _check_output(output)
+    ing = do_ingest(raw_file, channels)
+    for line in ing.report:
+        typer.echo(line)
+    write(pa.table(ing.columns), dict(ing.meta, versions=versions()), output)
+    typer.echo(f"wrote {output}: {len(ing.columns['t'])} samples")
 
 
 def main() -> None:  # pragma: no cover - entry point

@@ -180,6 +180,42 @@ class Config:
 
 
 # ---------------------------------------------------------------------------------------
+# writing a config
+
+PAPER_SWEEP = {"omega": {"start": 0.0, "stop": 1.3, "num": 27}, "mu": {"start": 0.0, "stop": 0.4, "num": 9},
+               "initial_conditions": 4, "seed": 0}
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"no TOML for {type(v).__name__}")
+
+
+def toml_text(tables: dict[str, dict], header: list[str] = (), comments: dict[str, str] | None = None) -> str:
+    """A config as TOML text: ``tables`` maps a table name ([rig], [effects], [sweep], ...) to its
+    keys (scalars, lists, or inline tables); ``header`` lines become comments on top, and
+    ``comments`` a comment after a table's header. It reads back with :func:`load`."""
+    lines = [f"# {h}" for h in header]
+    for name, keys in tables.items():
+        if lines:
+            lines.append("")
+        c = (comments or {}).get(name)
+        lines.append(f"[{name}]" + (f"  # {c}" if c else ""))
+        for k, v in keys.items():
+            lines.append(f"{k} = {_toml_value(v)}")
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------------------
 # parsing helpers
 
 

@@ -172,8 +172,10 @@ class SideLoad(Effect):
         return [Coord("force_N", 0.0, 100.0, 1.0), Coord("angle_deg", -360.0, 360.0, 10.0)]
 
     def starts(self, ctx):
-        # the orbit centre the recording shows, as the static deflection F / ks
-        dc = ctx.orbit_centre
+        # the orbit centre as the static deflection F / ks: on the free plateaus (no contact, the
+        # rotor alone) where there are any, else over all plateaus (the stator confines it there)
+        free = ctx.free_plateaus
+        dc = complex(np.mean([p["dc"] for p in free])) if free else ctx.orbit_centre
         f0, ang = abs(dc) * ctx.rig.ks_N_per_m, math.degrees(math.atan2(dc.imag, dc.real))
         return [(max(f0, 0.05), ang)] + list(product((max(f0, 0.05), 1.0, 3.0), range(-180, 180, 45)))
 
@@ -240,7 +242,23 @@ class AnisotropicSupport(Effect):
         return {"ks_x_N_per_m": ks * (1 + a), "ks_y_N_per_m": ks * (1 - a)}
 
     def starts(self, ctx):
-        return [(a,) for a in np.linspace(-0.2, 0.2, 9)]
+        grid = [(a,) for a in np.linspace(-0.2, 0.2, 9)]
+        a = self.linear_estimate(ctx)
+        return ([(a,)] if a is not None else []) + grid
+
+    @staticmethod
+    def linear_estimate(ctx) -> float | None:
+        """The split from the free plateaus: there z = e w^2/2 [(Hx + Hy) e^(i theta) + conj(Hx - Hy)
+        e^(-i theta)] with H the axis' receptance, so f1 + conj(b1) ~ Hx and f1 - conj(b1) ~ Hy, and
+        (ks_x - m w^2) / (ks_y - m w^2) = |Hy| / |Hx| (damping neglected, below resonance)."""
+        rig, est, wts = ctx.rig, [], []
+        for p in ctx.free_plateaus:
+            rx, ry = abs(p["f1"] + np.conj(p["b1"])), abs(p["f1"] - np.conj(p["b1"]))
+            if rx + ry <= 0:
+                continue
+            est.append((1 - rig.mass_kg * p["w"] ** 2 / rig.ks_N_per_m) * (ry - rx) / (rx + ry))
+            wts.append(rx + ry)
+        return float(np.clip(np.average(est, weights=wts), -0.5, 0.5)) if est else None
 
     def nested(self, ctx):
         return (0.0,)

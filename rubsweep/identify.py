@@ -219,15 +219,14 @@ def identify_stiffness(t1: dict, ident: dict, ref: dict | None = None) -> Stiffn
 
 def rig_toml(res: StiffnessResult, source: str) -> str:
     """The identified rig as a config that ``rubsweep map`` accepts (with the paper's grid)."""
+    from .config import PAPER_SWEEP, toml_text
+
     r = res.rig
     beta, R0, Rd = r["ks_N_per_m"] / r["kb_N_per_m"], r["clearance_m"] / r["eccentricity_m"], r["contact_radius_m"] / r["eccentricity_m"]
-    lines = [f"# identified by `rubsweep identify stiffness {source}` (Eqs. 5-13 of Wang, Li & Liu 2025)"]
-    lines += [f"# note: {n}" for n in res.notes]
-    lines += ["[rig]"] + [f"{k} = {v!r}" for k, v in r.items()]
-    lines += ["", "[model]  # follows from [rig]", f"zeta = {r['zeta']!r}", f"beta = {beta!r}", f"R0 = {R0!r}",
-              f"Rd = {Rd!r}", f"mu = {r['mu']!r}", "", "[sweep]", "omega = { start = 0.0, stop = 1.3, num = 27 }",
-              "mu = { start = 0.0, stop = 0.4, num = 9 }", "initial_conditions = 4", "seed = 0", ""]
-    return "\n".join(lines)
+    header = [f"identified by `rubsweep identify stiffness {source}` (Eqs. 5-13 of Wang, Li & Liu 2025)"]
+    header += [f"note: {n}" for n in res.notes]
+    return toml_text({"rig": r, "model": {"zeta": r["zeta"], "beta": beta, "R0": R0, "Rd": Rd, "mu": r["mu"]},
+                      "sweep": PAPER_SWEEP}, header, {"model": "follows from [rig]"})
 
 
 # ---------------------------------------------------------------------------------------
@@ -277,33 +276,48 @@ def _mechanics(run, config):
             r.eccentricity_m, r.clearance_m, r.contact_radius_m)
 
 
-def unbalance_angle(run, phase_deg: float = 0.0) -> tuple[np.ndarray, str]:
-    """The unbalance angle at each sample: a theta column, else the keyphasor plus the unbalance
-    phase, else the speed integrated from an angle 0 at the first sample.
+KEYPHASOR_SMOOTH = 25  # marks either side over which a drifting speed column is re-anchored on the keyphasor
 
-    Between two keyphasor marks the revolution is shared out in proportion to the integral of the
-    speed column (exact for any speed history the column follows; linear in time at constant
-    speed), and before the first and after the last mark the angle is the speed's integral from
-    the mark: during a run-up, interpolating linearly in time would be off by alpha T^2 / 8 and
-    extrapolating with the local speed by alpha t^2 / 2 (alpha the acceleration)."""
+
+def unbalance_angle(run, phase_deg: float = 0.0) -> tuple[np.ndarray, str]:
+    """The unbalance angle at each sample: a theta column (a run's shaft angle, or an ingested rig
+    file's from its keyphasor), else the keyphasor, plus the unbalance phase (and the mark's own
+    angle, metadata ``keyphasor_angle_deg``); else the speed integrated from an angle 0 at the
+    first sample.
+
+    With a keyphasor, the angle is the speed column's integral S(t) plus the offset 2 pi k - S(t_k)
+    of the marks, averaged over all of them. A mark sampled at ts is known only to within one
+    sample (+- omega ts / 2: a 1X phasor of 100 um moves by 0.17 um for 0.1 degree), the speed's
+    integral is smooth, and the average over hundreds of marks takes the quantisation out. Where
+    the offsets drift by more than the quantisation explains (a speed column that does not follow
+    the shaft), the angle follows the marks, averaged over KEYPHASOR_SMOOTH either side."""
     from .speedrun import shaft_angle as integrate_speed
 
     t = run.t
     if "theta" in run.extra:
-        return np.unwrap(run.extra["theta"]), "theta column"
+        # the shaft angle as the file gives it; an ingested rig file's comes from its keyphasor
+        # (its phase_sigma says how well) and its mark has an angle of its own
+        extra = float(run.meta.get("keyphasor_angle_deg", 0.0)) if isinstance(run.meta, dict) else 0.0
+        theta = np.unwrap(run.extra["theta"])
+        if "phase_sigma" in run.extra:
+            return theta + math.radians(phase_deg + extra), "keyphasor"
+        return theta + math.radians(phase_deg + extra), "theta column"
     if run.keyphasor is not None and np.sum(run.keyphasor > 0.5) >= 2:
+        ts = t[1] - t[0]
         # the mark passed somewhere in the sample interval before the flagged sample: take its middle
-        marks = t[run.keyphasor > 0.5] - 0.5 * (t[1] - t[0])
+        marks = t[run.keyphasor > 0.5] - 0.5 * ts
         sp = run.speed if run.speed is not None else np.full(len(t), 2 * math.pi / np.mean(np.diff(marks)))
-        S = integrate_speed(t, sp)  # the speed's integral at the samples
-        Sm = np.interp(marks, t, S)  # ... and at the marks
-        k = np.clip(np.searchsorted(marks, t, side="right") - 1, 0, len(marks) - 2)
-        span = Sm[k + 1] - Sm[k]
-        th = 2 * math.pi * (k + (S - Sm[k]) / np.where(span > 0, span, 1.0))
-        before, after = t < marks[0], t > marks[-1]
-        th[before] = -(Sm[0] - S[before])
-        th[after] = 2 * math.pi * (len(marks) - 1) + (S[after] - Sm[-1])
-        return th + math.radians(phase_deg), "keyphasor"
+        S = integrate_speed(t, sp)
+        off = np.unwrap(2 * math.pi * np.arange(len(marks)) - np.interp(marks, t, S))
+        quantisation = float(np.median(np.abs(np.interp(marks, t, sp)))) * ts / math.sqrt(12.0)
+        extra = float(run.meta.get("keyphasor_angle_deg", 0.0)) if isinstance(run.meta, dict) else 0.0
+        if np.std(off - off.mean()) <= 3.0 * quantisation + 1e-12:
+            return S + float(off.mean()) + math.radians(phase_deg + extra), "keyphasor"
+        k = KEYPHASOR_SMOOTH
+        c = np.concatenate([[0.0], np.cumsum(off)])
+        lo = np.clip(np.arange(len(off)) - k, 0, len(off))
+        hi = np.clip(np.arange(len(off)) + k + 1, 0, len(off))
+        return S + np.interp(t, marks, (c[hi] - c[lo]) / (hi - lo)) + math.radians(phase_deg + extra), "keyphasor"
     if run.speed is None:
         raise InputError("needs a keyphasor, a theta column or a speed column for the unbalance phase", run.path)
     if run.meta.get("units") == "dimensionless":

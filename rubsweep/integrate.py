@@ -463,15 +463,21 @@ def _rotate(c, s, d):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def run_profile(p, y0, s, prof_tau, prof_om, theta0):
+def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     """Integrate through a piecewise-linear speed profile Omega(tau) with the state carried along.
 
-    The unbalance force follows the accumulated shaft angle theta = int Omega dtau, including the
-    tangential part of an angular acceleration: F = Omega^2 e^{i theta} - i Omega' e^{i theta}.
-    Uses S_H, S_SAMPLE_EVERY, S_ETA and S_R_DIVERGE of ``s``. ``theta0`` is the shaft angle at
-    the start (to continue a run). Returns ``(status, samples, y_end, theta_end)``; samples have
-    N_COLS_PROFILE columns (tau, X, Y, X', Y', contact, stick, Omega, theta mod 2 pi).
+    The unbalance force follows the shaft angle, including the tangential part of an angular
+    acceleration: F = Omega^2 e^{i theta} - i Omega' e^{i theta}. The angle is the accumulated
+    theta = theta0 + int Omega dtau, or, where ``prof_theta`` gives it at every breakpoint of the
+    profile (a recording's keyphasor angle at its samples), that angle, linear between breakpoints
+    and shifted to start at ``theta0``: a speed column's small errors then cannot drift the phase.
+    An empty ``prof_theta`` integrates the speed. Uses S_H, S_SAMPLE_EVERY, S_ETA and S_R_DIVERGE of
+    ``s``. ``theta0`` is the shaft angle at the start (to continue a run). Returns ``(status,
+    samples, y_end, theta_end)``; samples have N_COLS_PROFILE columns (tau, X, Y, X', Y', contact,
+    stick, Omega, theta mod 2 pi).
     """
+    follow = len(prof_theta) == len(prof_tau)
+    shift = theta0 - prof_theta[0] if follow else 0.0
     q = _unpack(p)
     h = s[S_H]
     every = int(s[S_SAMPLE_EVERY])
@@ -498,10 +504,17 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0):
         om0 = prof_om[seg] + slope * (tau - t0)
         omm = om0 + 0.5 * h * slope
         ome = om0 + h * slope
-        d_m = 0.25 * h * (om0 + omm)
-        d_e = 0.5 * h * (om0 + ome)
+        if follow:
+            w_th = (prof_theta[seg + 1] - prof_theta[seg]) / (t1 - t0)
+            d_m = 0.5 * h * w_th
+            d_e = h * w_th
+            if i % RESYNC == 0:  # the angle itself, not its accumulated increments, now and then
+                theta = prof_theta[seg] + w_th * (tau - t0) + shift
+        else:
+            d_m = 0.25 * h * (om0 + omm)
+            d_e = 0.5 * h * (om0 + ome)
         th_e = theta + d_e
-        if i % RESYNC == 0:  # the phasor from the accumulated angle itself, now and then
+        if i % RESYNC == 0:  # the phasor from the angle itself, now and then
             c0, s0 = math.cos(theta), math.sin(theta)
         cm, sm = _rotate(c0, s0, d_m)
         ce, se = _rotate(c0, s0, d_e)

@@ -224,7 +224,7 @@ def read_run(path: str | Path) -> RunData:
     run = RunData(t=t, x=x, y=y, meta=meta, path=p)
     run.speed = _column(table, "speed", p, False)
     run.keyphasor = _column(table, "keyphasor", p, False)
-    for name in ("vx", "vy", "rolling", "contact", "theta"):
+    for name in ("vx", "vy", "rolling", "contact", "theta", "phase_sigma", "speed_sigma"):
         v = _column(table, name, p, False)
         if v is not None:
             run.extra[name] = v

@@ -114,7 +114,7 @@ def profile_run(m: Model, prof_tau, prof_om, solver: Solver | None = None, *, ic
         y0 = blocks[-1, K.B_PX:K.B_PVY + 1].copy()  # state at a whole period: shaft angle 0
     s = settings(h, every, divergence_radius(m, om_max))
     status, samples, y_end, theta_end = K.run_profile(
-        pack(m, float(prof_om[0])), np.ascontiguousarray(y0, float), s, prof_tau, prof_om, float(theta0)
+        pack(m, float(prof_om[0])), np.ascontiguousarray(y0, float), s, prof_tau, prof_om, float(theta0), np.empty(0)
     )
     name = "diverged" if status == K.STATUS_DIVERGED else "done"
     return SpeedRun(samples, name, h, int(periods), m.mu, y_end, float(theta_end))

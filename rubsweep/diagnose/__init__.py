@@ -30,7 +30,7 @@ from ..calibration import NAMES, QUANTITIES
 from ..config import Config
 from ..effects import CATALOGUE
 from ..errors import InputError
-from .candidates import ADEQUATE_SIGMAS, SIGNIFICANT, Diagnosis, Fit
+from .candidates import ADEQUATE_SIGMAS, CHANGE_MIN, SIGNIFICANT, Diagnosis, Fit
 from .features import FEATURES, FeatureTable, Plateau, noise_sigma, plateaus  # noqa: F401
 from .report import Figures, Orbit, Report, cost_by_feature, mismatch
 
@@ -41,7 +41,7 @@ FIT_ERROR = 10.0  # a model this far (BIC) above the nominal model it contains i
 CANDIDATES = tuple(CATALOGUE)
 ORBIT_PLATEAUS = 3  # orbits drawn: the worst-fitting plateaus of the nominal model
 ORBIT_SAMPLES = 3000
-ADEQUACY_TEST = (f"chi^2 <= dof + {ADEQUATE_SIGMAS:g} sqrt(2 dof), dof = noise_chi2 - fitted coordinates: the "
+ADEQUACY_TEST = (f"chi^2 <= dof + {ADEQUATE_SIGMAS:g} sqrt(2 dof), dof = noise_chi2 (n - k) / n (k fitted coordinates, n compared residuals): the "
                  f"residuals are within {ADEQUATE_SIGMAS:g} sigma of what noise alone gives; noise_chi2 is measured by "
                  "adding two independent noise realisations of the recording's level to the model's own simulation")
 
@@ -98,7 +98,7 @@ def calibration_changes(fit: Fit) -> tuple[dict, list[str]]:
     each in words: "eccentricity 8.3e-5 m, 25% above the config"."""
     named, words = {}, []
     for key, c in fit.calibration.items():
-        if key not in QUANTITIES or not c.get("determined") or abs(c["z"]) < SIGNIFICANT:
+        if key not in QUANTITIES or not c.get("determined") or abs(c["z"]) < SIGNIFICANT or abs(c["change"]) < CHANGE_MIN:
             continue
         named[key] = c["fitted"]
         q = QUANTITIES[key]
@@ -240,8 +240,9 @@ def _sentence_unexplained(best: Fit, nominal: Fit, rem: dict) -> str:
 
 def _corrected(d: Diagnosis, fit: Fit) -> dict:
     """The calibrated rig with the verdict's effects: the data of a config (``--corrected-config``)."""
-    rig = d.calibrated_rig(fit.values)
-    return {"rig": rig.to_dict(), "effects": {e: fit.parameters[e] for e in fit.effects if CATALOGUE[e].kind == "dynamic"},
+    rig = d.calibrated_rig(fit.values).to_dict()
+    rig["unbalance_phase_deg"] = d.rig.unbalance_phase_deg + math.degrees(fit.dphase)
+    return {"rig": rig, "effects": {e: fit.parameters[e] for e in fit.effects if CATALOGUE[e].kind == "dynamic"},
             "mu": fit.mu, "measurement_effects": {e: fit.parameters[e] for e in fit.effects if CATALOGUE[e].kind != "dynamic"}}
 
 

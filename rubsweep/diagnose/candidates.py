@@ -38,16 +38,18 @@ CAL = "cal"
 # a model is adequate when chi^2 <= dof + ADEQUATE_SIGMAS sqrt(2 dof): within 3 sigma of what
 # noise alone gives. dof is measured, not counted: the chi^2 that two independent noise
 # realisations of the recording's level give on the model's own simulation (NOISE_REALISATIONS
-# pairs), less the fitted coordinates. Counting the features instead would overstate it: the
+# pairs), times the share (n - k) / n the fitted coordinates leave of it. Counting the features instead would overstate it: the
 # discrete ones (contact fraction, saturation, whirl frequency) match exactly, and the model floor
 # of every length feature lowers the others' share of noise.
 ADEQUATE_SIGMAS = 3.0
 NOISE_REALISATIONS = 12
 NOISE_REFERENCE_SEED = 4471
-SIGNIFICANT = 3.0  # a calibrated value this many posterior sigmas from the config's differs from it
+SIGNIFICANT = 3.0  # a calibrated value this many posterior sigmas from the config's differs from it ...
+CHANGE_MIN = 0.02  # ... and by at least this much (no rig's value is known better)
 DETERMINED = 0.5  # ... and is determined by the recording when its posterior sigma is under this share of its prior's
 LINEAR_SHARE = 0.7  # plateaus whose recorded radius stays under this share of the clearance: the rotor alone
 TRANSIENT = ("transient_r_std", "transient_r_max")
+RAMP_KNOWN = 0.005  # the relative speed error under which the ramp into a plateau is known well enough for its transient
 
 
 @dataclass
@@ -91,10 +93,12 @@ class Fit:
 
     @property
     def dof(self) -> float:
-        """What noise alone leaves of chi^2 after the fit: the measured noise chi^2 less the fitted
-        coordinates (the compared residuals less them, where the noise was not measured)."""
-        ref = self.noise_chi2 if self.noise_chi2 is not None else self.n
-        return max(ref - self.n_coords, 1.0)
+        """What noise alone leaves of chi^2 after the fit: the measured noise chi^2 times
+        (n - k) / n, the share the k fitted coordinates do not absorb of n compared residuals (the
+        residuals less the coordinates, where the noise was not measured)."""
+        if self.noise_chi2 is None:
+            return max(self.n - self.n_coords, 1.0)
+        return max(self.noise_chi2 * (self.n - self.n_coords) / max(self.n, 1), 1.0)
 
     @property
     def reduced_chi2(self) -> float:
@@ -134,6 +138,7 @@ class FitContext:
     orbit_centre: complex  # the mean orbit centre over the plateaus
     fwd1x_excess: complex  # recorded minus nominal forward 1X at the slowest plateau
     peak: float  # the largest |x| or |y| of the recording
+    free_plateaus: list = field(default_factory=list)  # no contact, the rotor alone: w (rad/s), f1, b1, dc (complex, m)
 
 
 def measured_friction(run, cfg):
@@ -164,15 +169,23 @@ class Diagnosis:
         self.rec = self.features(run.x, run.y)
         # what is compared: every feature of every plateau, but a speed window's transient (it has none)
         self.active = np.ones(self.rec.shape, bool)
+        ss = run.extra.get("speed_sigma")
         for k, p in enumerate(self.sim.pls):
             if p.start >= p.i0:
                 self.active[k, [J[f] for f in TRANSIENT]] = False
+            elif ss is not None:
+                # the ramp into the plateau, as well as its speed is known: the transient after it is
+                # compared only where the speed history is known to RAMP_KNOWN
+                a = self.sim.pls[k - 1].i1 if k else 0
+                if a < p.i0 and np.max(ss[a:p.i0] / np.maximum(run.speed[a:p.i0], 1e-9)) > RAMP_KNOWN:
+                    self.active[k, [J[f] for f in TRANSIENT]] = False
         # one fixed realisation of the recording's noise level measures every simulation: the noise
         # bias of maxima and ripple is the recording's, and the cost stays smooth in the parameters
         rng = np.random.default_rng(NOISE_SEED)
         self.noise_xy = self.noise * rng.standard_normal((2, len(run.t)))
         self.unlocked = unlocked_share(run.x, run.y, self.sim.theta, self.sim.pls, self.noise)
-        self.sig = sigmas(self.sim.pls, self.noise, r0, self.sim.ts, self.rec, self.unlocked)
+        self.sig = sigmas(self.sim.pls, self.noise, r0, self.sim.ts, self.rec, self.unlocked,
+                          run.extra.get("phase_sigma"))
         self.friction = measured_friction(run, cfg)
         # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
         # and fastest plateau in contact (or of all plateaus, if none is)
@@ -186,6 +199,32 @@ class Diagnosis:
         self.n = int(self.active.sum())
         self.noise_chi2: float | None = None  # set by noise_reference()
         self.noise_chi2_sd: float | None = None
+        self.n_end: int | None = None  # during a stage of a fit: the samples its plateaus need
+
+    def stages(self) -> list[np.ndarray]:
+        """The plateaus a fit takes on before all of them (row masks): the free ones (the rotor
+        without contact: the linear response, where side load, anisotropy, eccentricity, shaft
+        stiffness and damping show alone), then the synchronous ones (no regime jump in their
+        cost), where they are fewer than all and enough."""
+        n = len(self.sim.pls)
+        free = np.zeros(n, bool)
+        free[self.free()] = True
+        sync = self.synchronous()
+        out = []
+        for mask, least in ((free, 2), (sync, 3)):
+            if least <= mask.sum() < n and not any(np.array_equal(mask, o) for o in out):
+                out.append(mask)
+        return out
+
+    def _restrict(self, rows: np.ndarray | None) -> None:
+        """Compare only the plateaus of ``rows`` (None: all again), simulating no further than they need."""
+        if rows is None:
+            self.active, self.n, self.n_end = self._active_all, int(self._active_all.sum()), None
+            return
+        self._active_all = getattr(self, "_active_all", self.active)
+        self.active = self._active_all & rows[:, None]
+        self.n = int(self.active.sum())
+        self.n_end = max(p.i1 for p, r in zip(self.sim.pls, rows) if r) + 1
 
     def noise_reference(self, fit: "Fit") -> None:
         """The chi^2 that noise alone gives on the compared features: the model of ``fit``
@@ -254,7 +293,7 @@ class Diagnosis:
     def residual(self, rig, m: Model, chain=(), dphase: float = 0.0):
         """Normalised feature residuals of model ``m`` (measured through ``chain``), over the
         compared features, and its (x, y)."""
-        x, y = self.sim.simulate(rig, m, chain, dphase, self.noise_xy)
+        x, y = self.sim.simulate(rig, m, chain, dphase, self.noise_xy, self.n_end)
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             return np.full(self.n, 1e6), (x, y)
         f = self.features(x, y)
@@ -274,7 +313,17 @@ class Diagnosis:
             rig=self.rig, mu0=self.mu0, mu_fit=nominal.mu, mus=sorted({nominal.mu, self.mu0}), vsurf=self.vsurf,
             sliding_speeds=self.sliding_speeds, friction=self.friction,
             orbit_centre=complex(np.mean(self.rec[:, J["dc_x"]]), np.mean(self.rec[:, J["dc_y"]])),
-            fwd1x_excess=complex(*(self.rec[0, fwd] - f0[0, fwd])), peak=clip_level(self.run.x, self.run.y))
+            fwd1x_excess=complex(*(self.rec[0, fwd] - f0[0, fwd])), peak=clip_level(self.run.x, self.run.y),
+            free_plateaus=[{"w": self.sim.pls[k].speed,
+                            "f1": complex(self.rec[k, J["fwd1_re"]], self.rec[k, J["fwd1_im"]]),
+                            "b1": complex(self.rec[k, J["bwd1_re"]], self.rec[k, J["bwd1_im"]]),
+                            "dc": complex(self.rec[k, J["dc_x"]], self.rec[k, J["dc_y"]])} for k in self.free()])
+
+    def free(self) -> list[int]:
+        """The plateaus where the rotor runs free: recorded radius under LINEAR_SHARE of the
+        clearance, and steady (a plateau, not a window of a run-up)."""
+        return [k for k in range(len(self.sim.pls)) if self.rec[k, J["r_max"]] < LINEAR_SHARE * self.rig.clearance_m
+                and self.active[k, J["transient_r_max"]]]
 
     # -- problems and fits ---------------------------------------------------------------
 
@@ -306,11 +355,30 @@ class Diagnosis:
         profile = next((f"{e.name}.{e.profile}" for e in effects if e.profile), None)
         return Problem(self.coordinates(effects, ctx), residual, report, starts, max_nfev=nfev, profile=profile)
 
-    def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None) -> Fit:
+    def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None, staged: bool = True) -> Fit:
         """Fit the model with effects ``names`` from ``starts`` (``nested``: the index of the start
-        that is the nominal fit it contains)."""
+        that is the nominal fit it contains). Staged: the plateaus of :meth:`stages` first, each
+        stage's best point a start of the next, then all plateaus."""
         effects = tuple(CATALOGUE[n] for n in names)
+        carried = False
+        if staged:
+            for rows in self.stages():
+                self._restrict(rows)
+                try:
+                    prob = self.problem(effects, ctx, starts)
+                    prob.carried = carried
+                    sol = fit(prob)
+                finally:
+                    self._restrict(None)
+                # the next stage from this one's point, and from it with each calibrated quantity
+                # moved across its prior (a regime change the next plateaus bring makes the cost jump)
+                scan = [dict(sol.values, **{c.name: float(np.clip(sol.values[c.name] + f * c.prior, c.lo, c.hi))})
+                        for c in self.cal_coords() for f in CAL_SCAN]
+                starts = [sol.values] + scan + starts
+                nested = None if nested is None else nested + 1 + len(scan)
+                carried = True
         prob = self.problem(effects, ctx, starts)
+        prob.carried = carried
         sol = fit(prob)
         return self._result(names, effects, ctx, prob, sol, nested)
 
@@ -357,8 +425,7 @@ class Diagnosis:
         from scipy.optimize import least_squares
 
         rig = self.rig
-        free = [k for k, p in enumerate(self.sim.pls) if self.rec[k, J["r_max"]] < LINEAR_SHARE * rig.clearance_m
-                and self.active[k, J["transient_r_max"]]]
+        free = self.free()
         if len(free) < 2:
             return None
         w = np.array([self.sim.pls[k].speed for k in free])
@@ -396,16 +463,6 @@ class Diagnosis:
             for f in CAL_SCAN:
                 for mu in sorted({self.mu0} | ({self.friction.mu} if self.friction else set())):
                     starts.append(dict(cal0, **{c.name: float(np.clip(f * c.prior, c.lo, c.hi))}, mu=mu, dphase=0.0))
-        # staged: the synchronous plateaus alone first (no regime jump in their cost), then all from there
-        sync = self.synchronous()
-        if sync.sum() >= 3 and not sync.all():
-            saved = self.active
-            self.active = saved & sync[:, None]
-            self.n = int(self.active.sum())
-            stage = self._fit((), None, starts)
-            self.active = saved
-            self.n = int(saved.sum())
-            starts = [stage.values] + starts
         fit = self._fit((), None, starts)
         self.noise_reference(fit)
         fit.noise_chi2 = self.noise_chi2
@@ -449,28 +506,38 @@ class Diagnosis:
                     fill[e.name] = nulls[e.name]
             if all(v is not None for v in fill.values()):
                 starts.append(start(p.values, fill))
+        # the calibration, mu and phase of the nominal fit, and the config's own calibration: a
+        # nominal fit may have bent the calibration to imitate an effect
+        config_cal = dict({k: 0.0 for k in base if k.startswith(CAL)}, mu=nominal.mu, dphase=nominal.dphase)
         if not grid:
             pass
         elif len(effects) == 1:
             e = effects[0]
-            for g in e.starts(ctx):
-                for mu in ([None] if owns_mu else ctx.mus):
-                    s = start(base, {e.name: g})
-                    if mu is not None:
-                        s["mu"] = mu
-                    starts.append(s)
+            for b in (base, config_cal):
+                for g in e.starts(ctx):
+                    for mu in ([None] if owns_mu else ctx.mus):
+                        s = start(b, {e.name: g})
+                        if mu is not None:
+                            s["mu"] = mu
+                        starts.append(s)
         elif len(parts) >= 2:  # each effect from its own single fit, together
             fill = {e.name: {k.split(".", 1)[1]: v for p in parts if e.name in p.effects for k, v in p.values.items()
                              if k.startswith(e.name + ".")} for e in effects}
-            for p in parts:
-                starts.append(start(p.values, fill))
-            # each part's fit with the other effect across its own grid
+            # calibration, mu and phase from each part's fit or from the nominal fit (a single effect
+            # may have bent the calibration to imitate the other one)
+            bases = [p.values for p in parts] + [base, config_cal]
+            for b in bases:
+                starts.append(start(b, fill))
+                # each effect at its own first start (its estimate from the recording)
+                starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
+            # each part's effect with the other effect across its own grid
             for p in parts:
                 (mine,) = [e for e in effects if e.name in p.effects]
                 (other,) = [e for e in effects if e.name not in p.effects]
-                for g in other.starts(ctx):
-                    starts.append(start(p.values, {mine.name: fill[mine.name], other.name: g}))
-        return self._fit(names, ctx, starts, nested)
+                for b in (p.values, base, config_cal):
+                    for g in other.starts(ctx):
+                        starts.append(start(b, {mine.name: fill[mine.name], other.name: g}))
+        return self._fit(names, ctx, starts, nested, staged=grid)
 
     def renominal(self, nominal: Fit, fits: list[Fit]) -> Fit | None:
         """The nominal model refitted from the calibration, mu and phase that the fits of models
@@ -484,7 +551,7 @@ class Diagnosis:
             s = {k: v for k, v in f.values.items() if k.startswith(CAL) or k == "dphase"}
             s["mu"] = f.values.get("mu", f.mu)
             starts.append(s)
-        refit = self._fit((), None, starts)
+        refit = self._fit((), None, starts, staged=False)
         if refit.cost < nominal.cost - 0.5:
             refit.noise_chi2 = self.noise_chi2
             return refit

@@ -264,7 +264,7 @@ def unlocked_share(x: np.ndarray, y: np.ndarray, theta: np.ndarray, pls: list[Pl
 
 
 def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarray,
-           unlocked: np.ndarray | None = None) -> np.ndarray:
+           unlocked: np.ndarray | None = None, phase_sigma: np.ndarray | None = None) -> np.ndarray:
     """Uncertainty of each feature: the noise of two independent realisations (the recording's and
     the one the simulation is measured with) over the plateau's samples, plus the model floor.
     On a plateau whose recorded orbit is not synchronous (partial rub, backward whirl, dry whip),
@@ -272,7 +272,9 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
     a tiny parameter change moves: every length feature there gets QP_SIGMA of the mean radius, and
     the plateau counts by its regime and rough size rather than sample by sample. Not synchronous:
     forward 1X under QUASI_PERIODIC of the power, or more than UNLOCKED of the orbit not locked
-    to the shaft (:func:`unlocked_share`)."""
+    to the shaft (:func:`unlocked_share`). Where the recording says how well its shaft angle is
+    known (``phase_sigma``, rad, of a keyphasor-only rig file), a shaft-locked phasor of order q
+    gains q |phasor| phase_sigma in quadrature."""
     out = np.zeros((len(pls), len(FEATURES)))
     noise = math.sqrt(2.0) * noise
     for k, p in enumerate(pls):
@@ -287,6 +289,12 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
         out[k, J["saturated"]] = SAT_SIGMA + 3.0 * math.sqrt(rec[k, J["saturated"]] / n_all)
         out[k, J["whirl_frequency"]] = 2 * math.pi / (ts * n * p.speed)  # one bin of the full spectrum, in multiples of the speed
         out[k, J["vrel_ratio"]] = VREL_SIGMA
+        if phase_sigma is not None:  # a shaft angle known to d rad turns a phasor of order q by q d
+            d = float(np.mean(phase_sigma[p.i0:p.i1]))
+            for name, q in (("fwd1", 1), ("bwd1", 1), ("fwd2", 2), ("bwd2", 2)):
+                amp = math.hypot(rec[k, J[f"{name}_re"]], rec[k, J[f"{name}_im"]])
+                for part in ("re", "im"):
+                    out[k, J[f"{name}_{part}"]] = math.hypot(out[k, J[f"{name}_{part}"]], q * amp * d)
         f1sq = rec[k, J["fwd1_re"]] ** 2 + rec[k, J["fwd1_im"]] ** 2
         if f1sq < QUASI_PERIODIC * rec[k, J["r_mean"]] ** 2 or (unlocked is not None and unlocked[k] > UNLOCKED):
             out[k, LENGTHS] = np.maximum(out[k, LENGTHS], QP_SIGMA * rec[k, J["r_mean"]])

@@ -37,6 +37,7 @@ class Problem:
     starts: list[dict[str, float]]
     max_nfev: int = 40
     profile: str | None = None
+    carried: bool = False  # the first start is carried over from an earlier stage: always polish it
 
     @property
     def names(self) -> list[str]:
@@ -153,9 +154,11 @@ def fit(problem: Problem) -> Solution:
         u0 = np.clip(x0, lo, hi) / scale
         tried.append((float(np.sum(fun(u0) ** 2)), u0))
     start_costs = [c for c, _ in tried]
-    tried.sort(key=lambda cu: cu[0])
+    polish = [tried[0]] if problem.carried and tried else []
+    rest = sorted(tried[1:] if problem.carried else tried, key=lambda cu: cu[0])
+    polish += rest[:N_POLISH - len(polish)]
     best = None
-    for _, u0 in tried[:N_POLISH]:
+    for _, u0 in polish:
         fd = ForwardDifferences(fun, hi / scale)
         res = least_squares(fd.residual, u0, jac=fd.jacobian, bounds=(lo / scale, hi / scale), max_nfev=problem.max_nfev)
         if best is None or res.cost < best.cost:

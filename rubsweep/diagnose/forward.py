@@ -46,6 +46,8 @@ class Simulator:
         # one sample past the end, so the run covers every recorded sample
         self.t_rel = np.append(t - t[0], t[-1] - t[0] + 2 * self.ts)
         self.speed = np.append(np.maximum(run.speed, 0.0), max(run.speed[-1], 0.0))
+        # the kernel follows the keyphasor's angle, not the speed column's integral
+        self.theta_prof = np.append(self.theta, self.theta[-1] + 2 * self.ts * self.speed[-1])
         w_fast = self.rig.omega0 * math.sqrt(1.0 + self.rig.ks_N_per_m / self.rig.kb_N_per_m)
         self.pls, self.kind = segments(t, run.speed, w_fast)
         if not self.pls:
@@ -79,7 +81,8 @@ class Simulator:
         om_max = float(np.max(prof_om))
         h, every = profile_step(m, om_max, self.cfg.solver, self.ts * w0)
         s = settings(h, every, divergence_radius(m, om_max))
-        _, samples, _, _ = K.run_profile(pack(m, float(prof_om[0])), y0, s, prof_tau, prof_om, theta0)
+        _, samples, _, _ = K.run_profile(pack(m, float(prof_om[0])), y0, s, prof_tau, prof_om, theta0,
+                                         self.theta_prof[:end])
         return samples
 
     def start_state(self, rig, m: Model, chain=(), dphase: float = 0.0) -> np.ndarray:
@@ -113,18 +116,20 @@ class Simulator:
         s, *_ = np.linalg.lstsq(A, b, rcond=None)
         return s
 
-    def simulate(self, rig, m: Model, chain=(), dphase: float = 0.0, noise=None):
+    def simulate(self, rig, m: Model, chain=(), dphase: float = 0.0, noise=None, n_end: int | None = None):
         """x, y (m) of model ``m`` of ``rig`` at the recording's samples, noise-free or with ``noise``
         (x and y arrays, m) added before the measuring ``chain`` ((effect, parameters) pairs of the
-        catalogue's measurement effects); ``dphase`` (rad) turns the unbalance."""
+        catalogue's measurement effects); ``dphase`` (rad) turns the unbalance. ``n_end``: simulate
+        the first n_end samples only (the rest are zeros, for a fit of the early plateaus)."""
         y0 = self.start_state(rig, m, chain, dphase)
-        samples = self._run(rig, m, y0, float(self.theta[0] + dphase))
+        samples = self._run(rig, m, y0, float(self.theta[0] + dphase), n_end)
         e = rig.eccentricity_m
         n = self.n
         x, y = samples[:n, K.C_X] * e, samples[:n, K.C_Y] * e
         if len(x) < n:
-            x = np.concatenate([x, np.full(n - len(x), np.nan)])
-            y = np.concatenate([y, np.full(n - len(y), np.nan)])
+            short = n_end is not None and len(x) >= min(n_end, n)
+            x = np.concatenate([x, np.full(n - len(x), 0.0 if short else np.nan)])
+            y = np.concatenate([y, np.full(n - len(y), 0.0 if short else np.nan)])
         if noise is not None:
             x, y = x + noise[0], y + noise[1]
         th = self.theta + dphase

@@ -95,3 +95,27 @@ def cost_by_feature(shape, before: np.ndarray, after: np.ndarray | None) -> dict
     zb = before ** 2
     za = after ** 2 if after is not None else zb
     return {name: {"before": float(zb[:, j].sum()), "after": float(za[:, j].sum())} for j, name in enumerate(FEATURES)}
+
+
+def corrected_config_text(report: Report, cfg, source: str) -> str:
+    """The calibrated rig with the verdict's dynamic effects as a config (TOML) that ``rubsweep
+    map`` and ``sweep-speed`` take; the input config's sweep (or the paper's grid)."""
+    from ..config import PAPER_SWEEP, toml_text
+
+    c = report.corrected
+    v = report.verdict
+    rig = dict(c["rig"])
+    rig.pop("uncertainty", None)
+    rig["mu"] = c["mu"]
+    header = [f"the rig as `rubsweep diagnose {source}` calibrated it: verdict {v['effect']} "
+              f"(reduced chi^2 {v['reduced_chi2']:.3g}, adequate)"]
+    header += [f"calibrated: {w}" for w in v.get("calibration_in_words", [])]
+    for name, p in c["measurement_effects"].items():
+        header.append(f"measurement effect {name} {p}: it changes what the probes report, not the rotor, so it is not in [effects]")
+    tables = {"rig": rig}
+    if c["effects"]:
+        tables["effects"] = {name: p for name, p in c["effects"].items()}
+    sw = cfg.sweep
+    tables["sweep"] = PAPER_SWEEP if sw is None else {"omega": list(sw.omega), "mu": list(sw.mu),
+                                                      "initial_conditions": sw.initial_conditions, "seed": sw.seed}
+    return toml_text(tables, header)
