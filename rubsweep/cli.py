@@ -616,6 +616,30 @@ def vrel(
             typer.echo(f"wrote {output}")
 
 
+@plot_app.command("recording")
+@guarded
+def plot_recording(
+    run_file: Path = typer.Argument(..., help="Recording or run (Parquet/CSV), or a rig's raw file with --channels."),
+    output: Path = typer.Option(..., "-o", "--output", help="Folder for bode.png, polar.png, orbits.png, centreline.png, cascade.png."),
+    config: Optional[Path] = typer.Option(None, "--config", help="Config with a [rig] (the clearance circle of an SI recording)."),
+    channels: Optional[Path] = typer.Option(None, "--channels", help=CHANNELS_HELP),
+):
+    """The views an engineer reads first: Bode and polar plots of the 1X vector, orbits (direct and 1X-filtered, keyphasor dot, clearance), shaft centreline, full-spectrum cascade.
+
+    Example: rubsweep plot recording rec.parquet --config configs/paper_rig.toml -o views/
+    """
+    from . import plot
+    from .views import recording_views
+
+    if output.exists() and not output.is_dir():
+        raise InputError("exists and is not a folder", output)
+    cfg = _load_config(config) if config is not None else None
+    v = recording_views(_read_recording(run_file, channels), cfg)
+    output.mkdir(parents=True, exist_ok=True)
+    for p in plot.recording_figures(v, output, title=run_file.name):
+        typer.echo(f"wrote {p}")
+
+
 @plot_app.command("sweep")
 @guarded
 def plot_sweep(
@@ -773,6 +797,7 @@ def diagnose(
     json_out: Optional[Path] = typer.Option(None, "--json", help="Write the diagnosis report (JSON) here."),
     plots: Optional[Path] = typer.Option(None, "--plots", help="Folder for figures: features against speed, orbits."),
     corrected: Optional[Path] = typer.Option(None, "--corrected-config", help="Write the calibrated rig with the verdict's effects as a config (for rubsweep map)."),
+    html_out: Optional[Path] = typer.Option(None, "--html", help="Write the diagnosis as one self-contained HTML page (figures embedded)."),
     jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Processes fitting candidates side by side."),
     channels: Optional[Path] = typer.Option(None, "--channels", help=CHANNELS_HELP),
 ):
@@ -785,7 +810,7 @@ def diagnose(
     from .io import atomic_write_text
 
     cfg = _load_config(config)
-    for o in (json_out, corrected):
+    for o in (json_out, corrected, html_out):
         if o is not None:
             _check_output(o)
     if plots is not None and plots.exists() and not plots.is_dir():
@@ -823,6 +848,11 @@ def diagnose(
     if json_out is not None:
         atomic_write_text(json.dumps(pub, indent=2), json_out)
         typer.echo(f"wrote {json_out}")
+    if html_out is not None:
+        from .report_html import render
+
+        atomic_write_text(render(rep, recording_file.name), html_out)
+        typer.echo(f"wrote {html_out}")
     if corrected is not None:
         if rep.corrected is None:
             typer.echo(f"not written: {corrected}: the verdict is unexplained, no calibrated model reaches the noise", err=True)

@@ -84,6 +84,7 @@ class Effect:
     max_nfev: ClassVar[int | None] = None  # a cap on the least-squares evaluations (a slow model)
     profile: ClassVar[str | None] = None  # a coordinate profiled for its sigma (not one quadratic valley)
     needs_clean_recording: ClassVar[bool] = False  # draw() is finished from an effect-free recording
+    acts_free: ClassVar[bool] = True  # it shows where the rotor runs free, out of contact (else only in contact)
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -189,6 +190,7 @@ class SideLoad(Effect):
 @register
 class StatorOffset(Effect):
     name, kind = "stator_offset", "dynamic"
+    acts_free = False
     doc = "the stator's centre is not on the bearing line"
     params = (Param("dx_m", "m"), Param("dy_m", "m"))
     example = {"dx_m": 2e-5, "dy_m": -1e-5}
@@ -271,6 +273,7 @@ class AnisotropicSupport(Effect):
 @register
 class StatorMount(Effect):
     name, kind = "stator_mount", "dynamic"
+    acts_free = False
     doc = "the stator is a mass on its own spring and damper, not rigid"
     params = (Param("mass_kg", "kg", positive=True), Param("stiffness_N_per_m", "N/m", positive=True),
               Param("damping_Ns_per_m", "N s/m", minimum=0.0))
@@ -310,6 +313,7 @@ class StribeckFriction(Effect):
     mu_k) exp(-v / v_s) is then solved for mu_s and mu_k."""
 
     name, kind = "stribeck_friction", "dynamic"
+    acts_free = False
     doc = "friction falls from a static to a kinetic value with sliding speed"
     params = (Param("mu_static", "-", minimum=0.0), Param("mu_kinetic", "-", minimum=0.0),
               Param("v_stribeck_m_per_s", "m/s", minimum=0.0, positive=True))
@@ -374,6 +378,7 @@ def stribeck_starts(friction, vsurf: float) -> list[tuple[float, float, float]]:
 @register
 class ContactDamping(Effect):
     name, kind = "contact_damping", "dynamic"
+    acts_free = False
     doc = "the normal contact force has a damping part"
     params = (Param("damping_Ns_per_m", "N s/m", minimum=0.0),)
     example = {"damping_Ns_per_m": 200.0}

@@ -315,3 +315,98 @@ def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
         fig.tight_layout()
         written += _save(fig, [outdir / "orbits.png"])
     return written
+
+
+def recording_figures(v, outdir: Path, *, title: str = "") -> list[Path]:
+    """Bode and polar plots of the 1X vector, orbits (direct and 1X-filtered, keyphasor dot,
+    clearance circle), shaft centreline and cascade of a :class:`rubsweep.views.RecordingViews`.
+    Lengths in um (e for a dimensionless run), speeds in rpm and rad/s."""
+    outdir = Path(outdir)
+    si = v.units == "SI"
+    u = 1e6 if si else 1.0
+    lu = "um" if si else "e"
+    rpm = 60.0 / (2 * np.pi)
+    written = []
+    vec = v.vectors
+    # Bode
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    sp = vec.speed * rpm
+    a1.plot(sp, vec.amplitude * u, "o-", ms=2.5, lw=1, color="#1f4e9c", label="forward 1X")
+    a1.plot(sp, np.abs(vec.bwd) * u, "s-", ms=2, lw=0.8, color="#e41a1c", alpha=0.7, label="backward 1X")
+    if v.clearance is not None:
+        a1.axhline(v.clearance * u, color="r", ls="--", lw=1, label="clearance")
+    a1.set_ylabel(f"1X amplitude ({lu}, peak)")
+    a1.legend(fontsize=8)
+    a1.set_title((title + "\n" if title else "") + "Bode plot of the 1X vector (phase from the keyphasor mark)", fontsize=10)
+    a2.plot(sp, vec.lag_deg, "o", ms=2.5, color="#1f4e9c")
+    a2.set_ylabel("1X phase lag (deg)")
+    a2.set_ylim(0, 360)
+    a2.set_yticks(range(0, 361, 90))
+    top = a1.secondary_xaxis("top", functions=(lambda r: r / rpm, lambda w: w * rpm))
+    top.set_xlabel("rotor speed (rad/s)", fontsize=8)
+    a2.set_xlabel("rotor speed (rpm)")
+    fig.tight_layout()
+    written += _save(fig, [outdir / "bode.png"])
+    # polar
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    sc = ax.scatter(vec.fwd.real * u, vec.fwd.imag * u, c=sp, s=10, cmap="viridis")
+    ax.plot(vec.fwd.real * u, vec.fwd.imag * u, "-", color="0.6", lw=0.6, zorder=0)
+    if v.clearance is not None:
+        th = np.linspace(0, 2 * np.pi, 300)
+        ax.plot(v.clearance * u * np.cos(th), v.clearance * u * np.sin(th), "r--", lw=1, label="clearance")
+        ax.legend(fontsize=8, loc="upper right")
+    for j in np.unique(np.linspace(0, len(sp) - 1, min(len(sp), 6)).astype(int)) if len(sp) else []:
+        ax.annotate(f"{sp[j]:.0f} rpm", (vec.fwd[j].real * u, vec.fwd[j].imag * u), fontsize=7, xytext=(4, 4),
+                    textcoords="offset points")
+    ax.axhline(0, color="0.7", lw=0.5)
+    ax.axvline(0, color="0.7", lw=0.5)
+    ax.margins(0.15)
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"1X, in phase with the mark ({lu})")
+    ax.set_ylabel(f"1X, 90 deg ahead of the mark ({lu})")
+    fig.colorbar(sc, ax=ax, label="rpm", shrink=0.8)
+    ax.set_title("polar plot of the forward 1X vector", fontsize=10)
+    fig.tight_layout()
+    written += _save(fig, [outdir / "polar.png"])
+    # orbits
+    if v.orbits:
+        n = len(v.orbits)
+        fig, axes = plt.subplots(1, n, figsize=(4.0 * n, 4.2), squeeze=False)
+        for ax, o in zip(axes[0], v.orbits):
+            ax.plot(o.x * u, o.y * u, "-", color="#1f4e9c", lw=0.6, label="direct")
+            ax.plot(o.x1 * u, o.y1 * u, "-", color="#ff7f00", lw=1.4, label="1X filtered")
+            if len(o.marks):
+                ax.plot(o.x[o.marks] * u, o.y[o.marks] * u, "o", mfc="w", mec="k", ms=6, zorder=5, label="keyphasor")
+            if v.clearance is not None:
+                th = np.linspace(0, 2 * np.pi, 300)
+                ax.plot(v.clearance * u * np.cos(th), v.clearance * u * np.sin(th), "r--", lw=1, label="clearance")
+            ax.set_aspect("equal")
+            ax.set_title(f"{o.speed * rpm:.0f} rpm ({o.speed:.0f} rad/s)" if si else f"Omega {o.speed:.3g}", fontsize=9)
+            ax.set_xlabel(f"x ({lu})", fontsize=8)
+            ax.set_ylabel(f"y ({lu})", fontsize=8)
+            ax.tick_params(labelsize=7)
+        axes[0][0].legend(fontsize=7, loc="lower left")
+        fig.suptitle("orbits, direct and 1X-filtered, with the keyphasor dot", fontsize=10)
+        fig.tight_layout()
+        written += _save(fig, [outdir / "orbits.png"])
+    # shaft centreline
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    sc = ax.scatter(vec.centre.real * u, vec.centre.imag * u, c=sp, s=12, cmap="viridis")
+    ax.plot(vec.centre.real * u, vec.centre.imag * u, "-", color="0.6", lw=0.6, zorder=0)
+    if v.clearance is not None:
+        th = np.linspace(0, 2 * np.pi, 300)
+        ax.plot(v.clearance * u * np.cos(th), v.clearance * u * np.sin(th), "r--", lw=1, label="clearance")
+        ax.legend(fontsize=8, loc="upper right")
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"x ({lu})")
+    ax.set_ylabel(f"y ({lu})")
+    fig.colorbar(sc, ax=ax, label="rpm", shrink=0.8)
+    ax.set_title("shaft centreline: the orbit centre against speed", fontsize=10)
+    fig.tight_layout()
+    written += _save(fig, [outdir / "centreline.png"])
+    if v.cascade:
+        k = rpm if si else 1.0  # frequency in cycles per minute against speed in rpm: the order lines are f = +-speed
+        written += cascade([(s * k, f * k, a * u) for s, f, a in v.cascade], [outdir / "cascade.png"],
+                           title="full-spectrum cascade", speed_label="rpm" if si else "Omega",
+                           freq_label="frequency (cpm; < 0: backward whirl)" if si else "frequency (rad per unit tau)")
+    return written

@@ -141,7 +141,7 @@ def test_bad_recordings_are_refused(tmp_path):
         assert r.exit_code == 2, (name, r.output)
         assert expected in r.output.splitlines()[-1], (name, r.output)
     # a recording whose speed never brings the rotor near the stator
-    slow, meta2 = recording(RIG.model(0.12), RIG, *stepped_plan(RIG, speeds=(0.1, 0.15), holds_s=0.3))
+    slow, meta2 = recording(RIG.model(0.12), RIG, *stepped_plan(RIG, speeds=(0.1, 0.15), holds_s=0.6))
     f = tmp_path / "slow.parquet"
     pq.write_table(pa.table(slow).replace_schema_metadata({b"rubsweep": json.dumps(meta2).encode()}), f)
     r = runner.invoke(app, ["diagnose", str(f), "--config", cfgp])

@@ -11,7 +11,7 @@ the fit gets with it (``rubsweep diagnose``).
 3. Each effect of the catalogue is added and fitted (:mod:`.candidates`, through the generic
    fitter :mod:`.fit`), starting from the calibrated nominal fit among its starts, so that it never
    ends above the model it contains. A second effect is added to the best few (forward selection)
-   where one is not enough. Models are ranked by BIC gain; an effect is named on strong evidence
+   where one is not enough: only when the best single effect does not reach the noise. Models are ranked by BIC gain; an effect is named on strong evidence
    (BIC_SIGNIFICANT), a second one only on strong evidence over the first.
 4. Adequacy: the verdict's model must reach the noise (chi^2 within ADEQUATE_SIGMAS of its degrees
    of freedom). The verdict is ``none`` when the calibrated nominal model does, the effect(s) when
@@ -152,18 +152,23 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
     best1 = ranked[0] if ranked else None
     pairs = []
-    if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT:
-        strong = [f for f in ranked[1:PAIR_TOP] if _gain(nominal, f, n) > BIC_SIGNIFICANT]
-        if not best1.adequate or strong:
-            top = ranked[:PAIR_TOP]
-            tasks = [((a.effects[0], b.effects[0]), [a, b]) for i, a in enumerate(top) for b in top[i + 1:]]
-            pairs = _fit_all(d, jobs, tasks, nominal, progress, seconds)
+    # a second effect only where one is not enough: a single effect that reaches the noise leaves
+    # nothing a second one could be evidence of
+    if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT and not best1.adequate:
+        top = ranked[:PAIR_TOP]
+        tasks = [((a.effects[0], b.effects[0]), [a, b]) for i, a in enumerate(top) for b in top[i + 1:]]
+        pairs = _fit_all(d, jobs, tasks, nominal, progress, seconds)
     chosen = nominal
     if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT:
         chosen = best1
         best2 = max((p for p in pairs if not p.error), key=lambda p: -p.bic(n), default=None)
         if best2 is not None and _gain(best1, best2, n) > BIC_SIGNIFICANT:
             chosen = best2
+    if chosen is not nominal:  # the sigmas a profile widens, for the verdict's model
+        widened = d.widen(chosen, nominal)
+        singles = [widened if f is chosen else f for f in singles]
+        pairs = [widened if f is chosen else f for f in pairs]
+        chosen = widened
     cands = sorted((_candidate_row(f, nominal, n) for f in singles + pairs), key=lambda c: -c["bic_gain"])
     named, words = calibration_changes(chosen)
     adequate = chosen.adequate

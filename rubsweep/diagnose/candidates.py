@@ -26,11 +26,13 @@ from ..config import Config, Model
 from ..effects import CATALOGUE, Coord, Effect
 from ..errors import InputError
 from .features import FEATURES, QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, noise_sigma, sigmas, unlocked_share
-from .fit import Problem, Solution, fit
+from .fit import Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
 
 MU_SCAN = (0.02, 0.05, 0.08, 0.11, 0.14, 0.18, 0.24, 0.32, 0.45)  # nominal mu starts
 CAL_SCAN = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)  # calibration starts, one quantity at a time, in prior sigmas
+STAGE_SCAN = (-1.0, -0.5, 0.5, 1.0)  # ... around a stage's point, for the next stage
+STAGE_KEEP = 4  # the starts a stage ranked best that the next one evaluates again
 NOISE_SEED = 20250447  # the measuring noise of simulations: fixed, so a diagnosis is repeatable
 MU = Coord("mu", 0.0, 1.0, 0.1)
 DPHASE = Coord("dphase", -0.3, 0.3, 0.01, nuisance=True)  # rad: what a keyphasor sampled at ts leaves open
@@ -78,6 +80,7 @@ class Fit:
     start_cost: float | None = None  # the cost at the nested start (the nominal fit it contains)
     error: str | None = None
     noise_chi2: float | None = None  # the chi^2 noise alone gives on these features (Diagnosis.noise_reference)
+    solution: Solution | None = field(repr=False, default=None)  # the fitter's own result
 
     @property
     def name(self) -> str:
@@ -215,6 +218,19 @@ class Diagnosis:
             if least <= mask.sum() < n and not any(np.array_equal(mask, o) for o in out):
                 out.append(mask)
         return out
+
+    @staticmethod
+    def _contact_only(name: str, effects) -> bool:
+        """A coordinate that acts only in contact: mu, the stator's stiffness, the clearance, the
+        contact radius, and the coordinates of effects that act only in contact."""
+        if name in ("mu", f"{CAL}.kb_N_per_m", f"{CAL}.clearance_m", f"{CAL}.contact_radius_m"):
+            return True
+        return any(name.startswith(e.name + ".") and not e.acts_free for e in effects)
+
+    def _is_free(self, rows: np.ndarray) -> bool:
+        free = np.zeros(len(self.sim.pls), bool)
+        free[self.free()] = True
+        return bool(np.array_equal(rows, free))
 
     def _restrict(self, rows: np.ndarray | None) -> None:
         """Compare only the plateaus of ``rows`` (None: all again), simulating no further than they need."""
@@ -362,20 +378,37 @@ class Diagnosis:
         effects = tuple(CATALOGUE[n] for n in names)
         carried = False
         if staged:
-            for rows in self.stages():
+            stages = self.stages()
+            if effects and not any(e.acts_free for e in effects) and stages and self._is_free(stages[0]):
+                stages = stages[1:]  # effects only in contact: the free plateaus hold nothing of them
+            for rows in stages:
+                free = self._is_free(rows)
                 self._restrict(rows)
                 try:
                     prob = self.problem(effects, ctx, starts)
                     prob.carried = carried
+                    if free:  # out of contact: what acts only in contact is held at each start's values
+                        prob.hold = frozenset(c.name for c in prob.coords if self._contact_only(c.name, effects))
                     sol = fit(prob)
                 finally:
                     self._restrict(None)
-                # the next stage from this one's point, and from it with each calibrated quantity
-                # moved across its prior (a regime change the next plateaus bring makes the cost jump)
+                if free:
+                    # every start takes what the free plateaus determined, and keeps its own contact coordinates
+                    starts = [dict(s0, **{k: v for k, v in sol.values.items() if k not in prob.hold}) for s0 in starts]
+                    order = list(np.argsort(sol.start_costs))
+                    starts = [starts[i] for i in order]
+                    nested = None if nested is None else order.index(nested)
+                    continue
+                # the next stage from this one's point, from it with each calibrated quantity moved
+                # across its prior (a regime change the next plateaus bring makes the cost jump),
+                # and from the STAGE_KEEP starts this stage ranked best (and the nested one)
                 scan = [dict(sol.values, **{c.name: float(np.clip(sol.values[c.name] + f * c.prior, c.lo, c.hi))})
-                        for c in self.cal_coords() for f in CAL_SCAN]
-                starts = [sol.values] + scan + starts
-                nested = None if nested is None else nested + 1 + len(scan)
+                        for c in self.cal_coords() for f in STAGE_SCAN]
+                order = list(np.argsort(sol.start_costs))
+                keep = order[:STAGE_KEEP] + ([nested] if nested is not None and nested not in order[:STAGE_KEEP] else [])
+                if nested is not None:
+                    nested = 1 + len(scan) + keep.index(nested)
+                starts = [sol.values] + scan + [starts[i] for i in keep]
                 carried = True
         prob = self.problem(effects, ctx, starts)
         prob.carried = carried
@@ -410,7 +443,19 @@ class Diagnosis:
         start_cost = sol.start_costs[nested] if nested is not None else None
         return Fit(tuple(names), parameters, sigma, rep["mu"], sd["mu"], sol.values["dphase"], cal, sol.chi2,
                    sol.prior_chi2, prob.free, len(prob.coords), self.n, self.table(sol.z), sol.sim, sol.values,
-                   extra, start_cost, noise_chi2=self.noise_chi2)
+                   extra, start_cost, noise_chi2=self.noise_chi2, solution=sol)
+
+    def widen(self, f: Fit, nominal: Fit) -> Fit:
+        """The fit with its sigmas widened by the profile its effects ask for (Stribeck's speed),
+        for a verdict's model: the profile costs some hundred evaluations."""
+        effects = tuple(CATALOGUE[n] for n in f.effects)
+        if f.solution is None or not any(e.profile for e in effects):
+            return f
+        ctx = self.context(nominal)
+        prob = self.problem(effects, ctx, [])
+        sol = f.solution
+        sol.sigma = profile_sigmas(prob, sol)
+        return self._result(f.effects, effects, ctx, prob, sol, None)
 
     def synchronous(self) -> np.ndarray:
         """The plateaus whose recorded orbit is synchronous (forward 1X carries the power)."""

@@ -89,10 +89,14 @@ def speed_windows(t: np.ndarray, speed: np.ndarray, w_fast: float) -> list[Plate
     return out if len(out) >= MIN_WINDOWS else []
 
 
+MIN_PLATEAU_REVS = 3  # a plateau must hold this many revolutions to say anything of the orbit
+
+
 def segments(t: np.ndarray, speed: np.ndarray, w_fast: float) -> tuple[list[Plateau], str]:
-    """The stretches a recording is compared on: its constant-speed plateaus where they cover at
-    least PLATEAU_COVER of the record (a stepped test plan), else speed windows (a run-up)."""
-    pls = plateaus(t, speed)
+    """The stretches a recording is compared on: its constant-speed plateaus (of MIN_PLATEAU_REVS
+    revolutions at least) where they cover at least PLATEAU_COVER of the record (a stepped test
+    plan), else speed windows (a run-up)."""
+    pls = [p for p in plateaus(t, speed) if p.speed * (t[p.i1 - 1] - t[p.start]) >= 2 * math.pi * MIN_PLATEAU_REVS]
     cover = sum(p.i1 - p.start for p in pls) / max(len(t), 1)
     if pls and cover >= PLATEAU_COVER:
         return pls, "plateaus"

@@ -22,6 +22,10 @@ FD_STEP = 1e-3  # finite-difference step of the fits, in each coordinate's natur
 PROFILE = (0.25, 0.4, 0.6, 0.8, 1.25, 1.6, 2.5, 4.0)  # multiples of a profiled coordinate's best value
 PROFILE_CHI2 = 4.0  # a profile point this close to the best cost is within 2 sigma
 PROFILE_NFEV = 10
+# least squares stops when the cost changes by less than FTOL of itself (a chi^2 of order 100 then
+# moves by under 0.01: nothing, against the noise), or the step by less than XTOL of a coordinate's natural size
+FTOL = 1e-4
+XTOL = 1e-5
 
 
 @dataclass
@@ -38,6 +42,7 @@ class Problem:
     max_nfev: int = 40
     profile: str | None = None
     carried: bool = False  # the first start is carried over from an earlier stage: always polish it
+    hold: frozenset = frozenset()  # coordinates held at each start's own values (the data of this fit cannot see them)
 
     @property
     def names(self) -> list[str]:
@@ -128,9 +133,7 @@ def parameter_covariance(jac: np.ndarray, chi2: float, n: int, k: int | None = N
 def fit(problem: Problem) -> Solution:
     """The cost at every start, then least squares from the N_POLISH best; the reported values'
     1-sigma from the fit's covariance (nuisance coordinates marginalised) through the Jacobian of
-    the report map, widened by a profile of ``problem.profile`` where one is asked for: it is held
-    at PROFILE multiples of its best value while the others are refitted, and every point within
-    PROFILE_CHI2 of the best widens the sigmas to cover it.
+    the report map (:func:`profile_sigmas` widens them where a coordinate needs a profile).
 
     The optimiser works on v / scale (each coordinate in its natural size: metres of a clearance,
     newtons, N/m of the shaft), so that its finite-difference steps mean the same everywhere.
@@ -158,9 +161,26 @@ def fit(problem: Problem) -> Solution:
     rest = sorted(tried[1:] if problem.carried else tried, key=lambda cu: cu[0])
     polish += rest[:N_POLISH - len(polish)]
     best = None
+    move = np.array([c.name not in problem.hold for c in coords])
     for _, u0 in polish:
-        fd = ForwardDifferences(fun, hi / scale)
-        res = least_squares(fd.residual, u0, jac=fd.jacobian, bounds=(lo / scale, hi / scale), max_nfev=problem.max_nfev)
+        if move.all():
+            fd = ForwardDifferences(fun, hi / scale)
+            res = least_squares(fd.residual, u0, jac=fd.jacobian, bounds=(lo / scale, hi / scale),
+                                max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL)
+        else:  # the held coordinates stay at this start's values
+            def fun_m(w, u0=u0):
+                u = u0.copy()
+                u[move] = w
+                return fun(u)
+
+            fd = ForwardDifferences(fun_m, hi[move] / scale[move])
+            res = least_squares(fd.residual, u0[move], jac=fd.jacobian, bounds=(lo[move] / scale[move], hi[move] / scale[move]),
+                                max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL)
+            full = u0.copy()
+            full[move] = res.x
+            jac = np.zeros((res.jac.shape[0], len(u0)))
+            jac[:, move] = res.jac
+            res.x, res.jac = full, jac
         if best is None or res.cost < best.cost:
             best = res
     v = best.x * scale
@@ -181,22 +201,52 @@ def fit(problem: Problem) -> Solution:
     reported = problem.report(values)
     T = map_jacobian(flat, vk, scale[keep])
     sd = np.sqrt(np.maximum(np.diag(T @ cov @ T.T), 0.0))
-    if problem.profile is not None:
-        j = problem.names.index(problem.profile)
-        ref = flat(vk)
-        free = [i for i in range(len(v)) if i != j]
-        for f in PROFILE:
-            vi = float(np.clip(v[j] * f, lo[j], hi[j]))
-
-            def fun_i(w, vi=vi):
-                return fun(np.insert(w, j, vi / scale[j]))
-
-            fd = ForwardDifferences(fun_i, hi[free] / scale[free])
-            r = least_squares(fd.residual, best.x[free], jac=fd.jacobian,
-                              bounds=(lo[free] / scale[free], hi[free] / scale[free]), max_nfev=PROFILE_NFEV)
-            if 2 * r.cost - (chi2 + prior_chi2) <= PROFILE_CHI2:
-                w = np.insert(r.x, j, vi / scale[j]) * scale
-                sd = np.maximum(sd, np.abs(flat(w[keep]) - ref) / 2.0)
     coord_sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
     return Solution(values, chi2, prior_chi2, z, sim, reported, dict(zip(reported, map(float, sd))),
                     {coords[i].name: float(s) for i, s in zip(keep, coord_sd)}, start_costs)
+
+
+def profile_sigmas(problem: Problem, sol: Solution) -> dict[str, float]:
+    """The reported values' 1-sigma widened by a profile of ``problem.profile`` (a coordinate whose
+    cost is not one quadratic valley, Stribeck's speed: curves that agree over the tested sliding
+    speeds and part beyond them): it is held at PROFILE multiples of its best value while the
+    others are refitted, and every point within PROFILE_CHI2 of the best widens the sigmas to
+    cover it. Run for a verdict's model only: it costs some hundred evaluations."""
+    from scipy.optimize import least_squares
+
+    coords = problem.coords
+    lo = np.array([c.lo for c in coords], float)
+    hi = np.array([c.hi for c in coords], float)
+    scale = np.array([c.scale for c in coords], float)
+    has_prior = any(c.prior is not None for c in coords)
+    keep = [i for i, c in enumerate(coords) if not c.nuisance]
+    v = np.array([sol.values[n] for n in problem.names], float)
+
+    def fun(u):
+        z = problem.residual(problem.values(u * scale))[0]
+        return np.concatenate([z, problem.prior_residual(u * scale)]) if has_prior else z
+
+    def flat(w):
+        full = v.copy()
+        full[keep] = w
+        return np.array(list(problem.report(problem.values(full)).values()))
+
+    sd = np.array([sol.sigma[k] for k in sol.reported])
+    j = problem.names.index(problem.profile)
+    ref = flat(v[keep])
+    free = [i for i in range(len(v)) if i != j]
+    best = v / scale
+    for f in PROFILE:
+        vi = float(np.clip(v[j] * f, lo[j], hi[j]))
+
+        def fun_i(w, vi=vi):
+            return fun(np.insert(w, j, vi / scale[j]))
+
+        fd = ForwardDifferences(fun_i, hi[free] / scale[free])
+        r = least_squares(fd.residual, best[free], jac=fd.jacobian,
+                          bounds=(lo[free] / scale[free], hi[free] / scale[free]), max_nfev=PROFILE_NFEV, ftol=FTOL,
+                          xtol=XTOL)
+        if 2 * r.cost - sol.cost <= PROFILE_CHI2:
+            w = np.insert(r.x, j, vi / scale[j]) * scale
+            sd = np.maximum(sd, np.abs(flat(w[keep]) - ref) / 2.0)
+    return dict(zip(sol.reported, map(float, sd)))

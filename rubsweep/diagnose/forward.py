@@ -14,7 +14,7 @@ from ..config import Config, Model
 from ..errors import InputError
 from ..layout import divergence_radius, pack, settings
 from ..speedrun import profile_step
-from .features import MIN_PLATEAU_S, segments
+from .features import MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, segments
 
 START_SAMPLES = 300  # samples of the start window (30 ms at 10 kHz: 1.5 periods of the free rotor)
 START_MIN = 24  # fewer samples before the first contact: the start from a local polynomial instead
@@ -40,6 +40,14 @@ class Simulator:
         t = run.t
         self.n = len(t)
         self.ts = float(t[1] - t[0])
+        w_fast = self.rig.omega0 * math.sqrt(1.0 + self.rig.ks_N_per_m / self.rig.kb_N_per_m)
+        self.pls, self.kind = segments(t, run.speed, w_fast)
+        if not self.pls:
+            span, top = float(t[-1] - t[0]), float(np.max(run.speed))
+            raise InputError(
+                f"is too short or too slow to compare on: {span:.3g} s up to {top:.4g} rad/s holds no constant-speed "
+                f"plateau of {MIN_PLATEAU_S} s and {MIN_PLATEAU_REVS} revolutions, nor {MIN_WINDOWS} speed windows of "
+                f"{WINDOW_REVOLUTIONS} revolutions", run.path)
         self.theta, self.phase_source = unbalance_angle(run, self.rig.unbalance_phase_deg)
         if self.phase_source not in ("keyphasor", "theta column"):
             raise InputError("has no keyphasor: the unbalance phase is unknown (a dropped keyphasor?)", run.path)
@@ -48,11 +56,6 @@ class Simulator:
         self.speed = np.append(np.maximum(run.speed, 0.0), max(run.speed[-1], 0.0))
         # the kernel follows the keyphasor's angle, not the speed column's integral
         self.theta_prof = np.append(self.theta, self.theta[-1] + 2 * self.ts * self.speed[-1])
-        w_fast = self.rig.omega0 * math.sqrt(1.0 + self.rig.ks_N_per_m / self.rig.kb_N_per_m)
-        self.pls, self.kind = segments(t, run.speed, w_fast)
-        if not self.pls:
-            raise InputError(f"is too short for any plateau of {MIN_PLATEAU_S} s or window of its speed to compare on",
-                             run.path)
         # the start window: the first samples before the recording nears the stator
         r = np.hypot(run.x, run.y)
         near = np.flatnonzero(r[:START_SAMPLES] > START_CONTACT * self.rig.clearance_m)

@@ -24,8 +24,8 @@ from .channels import SPEED_UNITS, Channels, read_channels
 from .keyphasor import Revolutions, angle_and_speed, clean, detect
 from .readers import RawFile, read_raw
 
-PROBE_RANGE_M = 2.5e-3  # no proximity probe's linear range reaches this far from its gap
-PROBE_LEAST_M = 1e-6  # an orbit under this after the gap: not a rotor's motion (units?)
+PROBE_RANGE_M = 1.5e-3  # no proximity probe reads this far from its gap (an 80 mil range, the gap set mid-way)
+PROBE_LEAST_M = 5e-6  # a recording whose readings vary by less than this (peak to peak) is no rub test (units?)
 RPM = 60.0 / (2 * math.pi)
 
 

@@ -4,10 +4,10 @@
   ``threshold + hysteresis / 2`` to beyond ``threshold - hysteresis / 2`` (falling; the reverse for
   rising), so noise on a slow edge cannot fire it twice. The pulse time is where the signal
   crosses the threshold, interpolated between the two samples around it.
-* A plausibility pass compares each interval with the median of its neighbours: an interval under
-  half of it is a doubled pulse (the pulse that splits a revolution is dropped), one of about two
-  or three times it holds one or two missed pulses (inserted at equal shares); anything else is
-  implausible, and more than MAX_IMPLAUSIBLE of the revolutions refuses the file.
+* A plausibility pass (:func:`clean`): a pulse that splits one revolution in two short intervals
+  is doubled (dropped), a revolution of two or three times both its agreeing neighbours holds
+  missed pulses (inserted at equal shares), and any other interval outside its neighbours' range
+  is implausible; more than MAX_IMPLAUSIBLE of the revolutions refuses the file.
 * The shaft angle through the marks (2 pi per revolution) is a smoothing spline of time (its
   smoothing chosen by generalised cross-validation, as the timing noise of the marks asks), and
   the speed is its derivative: the speed's integral meets the marks.
@@ -67,41 +67,43 @@ def detect(t: np.ndarray, v: np.ndarray, threshold: float, hysteresis: float, ed
 
 
 def clean(times: np.ndarray, path, channel: str) -> Revolutions:
-    """The plausibility pass: doubled pulses dropped, missed ones inserted, the rest counted."""
+    """The plausibility pass: doubled pulses dropped, missed ones inserted, the rest counted.
+
+    An interval is plausible when it lies between its neighbours (within 0.75 of the shorter and
+    1.33 of the longer: a speed change passes), a pulse is doubled when the two intervals beside it
+    add up to about one neighbouring revolution, and a revolution holds missed pulses when it is
+    about two or three times both of its neighbours, which agree with each other."""
     if len(times) < 3:
         raise InputError(f"has {len(times)} keyphasor pulses: too few to count revolutions (is the threshold or the "
                          "edge right?)", path, channel)
     t = list(times)
     doubled, missed, implausible = [], [], 0
-    # doubled: drop the pulse that splits an interval in two short ones
-    for _ in range(3):
+    for _ in range(3):  # doubled: drop the pulse whose two intervals make one revolution
         d = np.diff(t)
         ref = _reference(d)
-        short = np.flatnonzero(d < 0.5 * ref)
-        if not len(short):
-            break
         drop = set()
-        for j in short:
-            if j in drop or j + 1 in drop:
+        for j in range(len(d) - 1):
+            if j in drop or j + 1 in drop or (j + 1) in {k + 1 for k in drop}:
                 continue
-            # the interval j is short: pulse j or j+1 is extra; drop the one whose removal leaves the
-            # interval nearest the reference
-            prev = t[j + 1] - t[j - 1] if j > 0 else math.inf
-            nxt = t[j + 2] - t[j] if j + 2 < len(t) else math.inf
-            drop.add(j if abs(prev - ref[j]) < abs(nxt - ref[j]) else j + 1)
+            if min(d[j], d[j + 1]) < 0.7 * ref[j] and abs((d[j] + d[j + 1]) / ref[j] - 1) < 0.2:
+                drop.add(j + 1)
+        if not drop:
+            break
         doubled += [t[k] for k in sorted(drop)]
         t = [x for k, x in enumerate(t) if k not in drop]
     d = np.diff(t)
-    ref = _reference(d)
     out = [t[0]]
     for j, dj in enumerate(d):
-        r = dj / ref[j]
+        nb = [d[i] for i in (j - 1, j + 1) if 0 <= i < len(d)]
+        lo, hi = min(nb), max(nb)
+        consistent = hi <= 1.25 * lo
+        r = dj / np.median(nb)
         n = int(round(r))
-        if n >= 2 and abs(r - n) < 0.25 * n and n <= 3:
+        if consistent and 2 <= n <= 3 and abs(r - n) < 0.2 * n:
             for q in range(1, n):  # missed pulses: the revolution shared out equally
                 missed.append(t[j] + q * dj / n)
                 out.append(missed[-1])
-        elif not (0.75 < r < 1.33):
+        elif not (0.75 * lo <= dj <= 1.33 * hi):
             implausible += 1
         out.append(t[j + 1])
     rev = Revolutions(np.asarray(out), missed, doubled, implausible)
@@ -113,11 +115,12 @@ def clean(times: np.ndarray, path, channel: str) -> Revolutions:
 
 
 def _reference(d: np.ndarray) -> np.ndarray:
-    """Each interval's reference: the median of its NEIGHBOURS either side (itself left out)."""
+    """Each interval's reference revolution: the median of its NEIGHBOURS either side (itself and
+    the next left out: a doubled pulse splits one revolution in two)."""
     out = np.empty(len(d))
     for j in range(len(d)):
         lo, hi = max(0, j - NEIGHBOURS), min(len(d), j + NEIGHBOURS + 1)
-        nb = np.concatenate([d[lo:j], d[j + 1:hi]])
+        nb = np.concatenate([d[lo:j], d[j + 2:hi + 1]])
         out[j] = np.median(nb) if len(nb) else d[j]
     return out
 

@@ -110,6 +110,11 @@ def _tdms(p: Path, spec: FileSpec) -> RawFile:
         from nptdms import TdmsFile
     except ImportError:
         raise InputError(f"reading TDMS needs npTDMS: {EXTRA}", p) from None
+    import logging
+
+    log = logging.getLogger("nptdms")
+    level = log.level
+    log.setLevel(logging.ERROR)  # its warnings of a short last segment: said below as one line
     try:
         f = TdmsFile.read(p)
         cols, fs = {}, None
@@ -126,6 +131,11 @@ def _tdms(p: Path, spec: FileSpec) -> RawFile:
         raise
     except Exception as exc:  # npTDMS raises many kinds on a truncated or foreign file
         raise InputError(f"not a readable TDMS file ({type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else 'truncated?'})", p) from None
+    finally:
+        log.setLevel(level)
+    lengths = sorted({len(v) for v in cols.values()})
+    if len(lengths) > 1:
+        raise InputError(f"is not a complete TDMS file: its channels hold {', '.join(map(str, lengths))} samples (truncated?)", p)
     return RawFile(str(p), "tdms", cols, fs)
 
 

@@ -1,0 +1,115 @@
+"""The diagnosis as one self-contained HTML page a person opens (``rubsweep diagnose --html``): the
+verdict in a sentence, the calibration, the mismatch table, the candidates, the features before and
+after and the orbits, the figures embedded as PNG data. It reads without the JSON."""
+
+from __future__ import annotations
+
+import base64
+import html
+import tempfile
+from pathlib import Path
+
+STYLE = """
+body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1150px;
+       color: #1b1b1b; line-height: 1.4; }
+h1 { font-size: 1.5em; margin-bottom: 0.2em; } h2 { font-size: 1.15em; margin-top: 1.6em; border-bottom: 1px solid #ccc; }
+.verdict { font-size: 1.15em; padding: 0.8em 1em; border-radius: 6px; margin: 1em 0; }
+.ok { background: #e8f4ea; border-left: 6px solid #2e7d32; } .bad { background: #fdecea; border-left: 6px solid #c62828; }
+table { border-collapse: collapse; font-size: 0.9em; margin: 0.5em 0; }
+th, td { border-bottom: 1px solid #ddd; padding: 0.25em 0.7em; text-align: right; }
+th { background: #f4f4f4; } td.l, th.l { text-align: left; }
+tr.named td { font-weight: bold; } .small { color: #666; font-size: 0.85em; }
+img { max-width: 100%; border: 1px solid #eee; margin: 0.5em 0; }
+"""
+
+
+def _png(path: Path) -> str:
+    return "data:image/png;base64," + base64.b64encode(Path(path).read_bytes()).decode()
+
+
+def _f(v, fmt="{:.4g}") -> str:
+    if v is None:
+        return "&ndash;"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, (int, float)):
+        return fmt.format(v)
+    return html.escape(str(v))
+
+
+def render(report, source: str) -> str:
+    """The page of a :class:`rubsweep.diagnose.report.Report`."""
+    from . import plot
+
+    d = report.to_dict()
+    v = d["verdict"]
+    e = html.escape
+    with tempfile.TemporaryDirectory() as tmp:
+        figs = plot.diagnosis_figures(report.figures, Path(tmp), title="") if report.figures is not None else []
+        images = {p.stem: _png(p) for p in figs}
+    ok = v["adequate"]
+    out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>rubsweep diagnosis: {e(source)}</title>",
+           f"<style>{STYLE}</style></head><body>",
+           f"<h1>Diagnosis of {e(source)}</h1>",
+           f"<p class='small'>rubsweep diagnose; {d['residuals']} compared features on {len(d['plateaus'])} "
+           f"{'plateaus' if d['segments'] == 'plateaus' else 'speed windows'}; probe noise {d['noise_m'] * 1e6:.2f} um; "
+           f"{d['seconds']:.0f} s</p>",
+           f"<div class='verdict {'ok' if ok else 'bad'}'><b>Verdict: {e(v['effect'])}.</b> {e(v['sentence'])}</div>",
+           f"<p>Adequacy: chi&sup2; {v['chi2']:.4g} against the {v['dof']:.4g} that noise alone leaves "
+           f"(reduced chi&sup2; {v['reduced_chi2']:.3g}): {'the model reaches the noise' if ok else 'the model does not reach the noise'}."
+           f" <span class='small'>{e(v['adequacy_test'])}</span></p>"]
+    if v.get("equally_good"):
+        out.append(f"<p>Explained equally well (within 2 of BIC) by: {e(', '.join(v['equally_good']))}.</p>")
+    if v.get("unexplained"):
+        u = v["unexplained"]
+        out.append("<h2>Where the mismatch remains</h2><table><tr><th class='l'>feature</th><th>chi&sup2;</th><th>share</th></tr>")
+        out += [f"<tr><td class='l'>{e(f['feature'])}</td><td>{f['chi2']:.4g}</td><td>{100 * f['share']:.0f}%</td></tr>" for f in u["features"]]
+        out.append("</table><table><tr><th class='l'>speeds (rad/s)</th><th>chi&sup2;</th><th>share</th></tr>")
+        out += [f"<tr><td class='l'>{s['speed_rad_s'][0]:.0f} &ndash; {s['speed_rad_s'][1]:.0f}</td><td>{s['chi2']:.4g}</td>"
+                f"<td>{100 * s['share']:.0f}%</td></tr>" for s in u["speed_ranges"]]
+        out.append(f"</table><p>The best model ({e(u['best_model'])}) removed {100 * u['removed']:.0f}% of the nominal model's excess chi&sup2;.</p>")
+    if v["effects"]:
+        out.append("<h2>Effects named</h2><table><tr><th class='l'>effect</th><th class='l'>parameter</th><th>value</th><th>1-sigma</th></tr>")
+        for eff in v["effects"]:
+            for k, val in eff["parameters"].items():
+                out.append(f"<tr><td class='l'>{e(eff['effect'])}</td><td class='l'>{e(k)}</td><td>{_f(val)}</td>"
+                           f"<td>{_f(eff['parameter_sigma'].get(k))}</td></tr>")
+        out.append("</table>")
+    out.append("<h2>Calibration of the rig</h2><table><tr><th class='l'>[rig] quantity</th><th>config</th><th>fitted</th>"
+               "<th>1-sigma</th><th>prior</th><th>change</th><th class='l'>note</th></tr>")
+    for key, c in d["calibration"].items():
+        named = key in v["calibration"]
+        prior = "free" if c.get("prior_rel") is None else f"{100 * c['prior_rel']:.0f}%"
+        change = "" if c.get("change") is None else f"{100 * c['change']:+.1f}%"
+        note = "differs from the config" if named else ("" if c.get("determined", True) else "not determined by this recording")
+        out.append(f"<tr class='{'named' if named else ''}'><td class='l'>{e(key)}</td><td>{_f(c['nominal'])}</td>"
+                   f"<td>{_f(c['fitted'])}</td><td>{_f(c.get('sigma'))}</td><td>{prior}</td><td>{change}</td>"
+                   f"<td class='l'>{e(note)}</td></tr>")
+    out.append("</table>")
+    out.append("<h2>Largest mismatches of the calibrated nominal model</h2><table><tr><th class='l'>speeds (rad/s)</th>"
+               "<th class='l'>feature</th><th>recorded</th><th>simulated</th><th>z</th></tr>")
+    out += [f"<tr><td class='l'>{m['speed_rad_s'][0]:.1f} &ndash; {m['speed_rad_s'][1]:.1f}</td><td class='l'>{e(m['feature'])}</td>"
+            f"<td>{m['recorded']:+.4g}</td><td>{m['simulated']:+.4g}</td><td>{m['z']:+.1f}</td></tr>" for m in d["mismatch"]]
+    if not d["mismatch"]:
+        out.append("<tr><td class='l' colspan='5'>none above 3 sigma</td></tr>")
+    out.append("</table>")
+    out.append("<h2>Candidates</h2><p class='small'>Each fitted with the calibration, mu and the phase; ranked by BIC gain "
+               "over the calibrated nominal model (strong evidence above 6).</p><table><tr><th class='l'>model</th><th>BIC gain</th>"
+               "<th>cost</th><th>reduced chi&sup2;</th><th>adequate</th><th class='l'>parameters</th></tr>")
+    for c in d["candidates"]:
+        ps = ", ".join(f"{k} = {val:.4g}" for k, val in c["parameters"].items() if isinstance(val, (int, float)))
+        err = f" <span class='small'>[{e(c['error'])}]</span>" if c.get("error") else ""
+        out.append(f"<tr><td class='l'>{e(c['effect'])}</td><td>{_f(c['bic_gain'], '{:.1f}')}</td><td>{_f(c['cost_after'])}</td>"
+                   f"<td>{_f(c['reduced_chi2'], '{:.3g}')}</td><td>{_f(c['adequate'])}</td><td class='l'>{e(ps)}{err}</td></tr>")
+    out.append("</table>")
+    out.append("<h2>Cost by feature, before and after</h2><table><tr><th class='l'>feature</th><th>nominal</th><th>verdict's model</th></tr>")
+    for name, c in sorted(v["cost_by_feature"].items(), key=lambda kv: -kv[1]["before"]):
+        out.append(f"<tr><td class='l'>{e(name)}</td><td>{c['before']:.4g}</td><td>{c['after']:.4g}</td></tr>")
+    out.append("</table>")
+    if "features" in images:
+        out.append("<h2>Features against speed</h2><p class='small'>Recorded (black), the calibrated nominal model (orange) "
+                   f"and the verdict's model (blue), plateau by plateau.</p><img alt='features' src='{images['features']}'>")
+    if "orbits" in images:
+        out.append(f"<h2>Orbits at the worst-fitting plateaus</h2><img alt='orbits' src='{images['orbits']}'>")
+    out.append("</body></html>")
+    return "\n".join(out)

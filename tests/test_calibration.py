@@ -1,0 +1,160 @@
+"""Diagnosis on a real rig: the rig is calibrated before anything is explained, a verdict says
+whether its model reaches the noise, two effects are named when two are there, and run-ups are
+read in speed windows. Recordings come from the independent simulator of tests/rigsim.py
+(scipy's solve_ivp, regularised friction, from rest); the diagnosis always gets the nominal
+configs/paper_rig.toml."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pyarrow as pa
+import pytest
+from typer.testing import CliRunner
+
+from rubsweep import config
+from rubsweep.cli import app
+from rubsweep.diagnose import diagnose
+from rubsweep.io import RunData, write
+
+from . import rigsim
+from .conftest import ROOT
+
+runner = CliRunner()
+CFGP = ROOT / "configs" / "paper_rig.toml"
+CFG = config.load(CFGP)
+RIG = CFG.rig
+
+
+def rig_recording(rig=RIG, effects=None, plan="stepped", seed=11):
+    prof = rigsim.stepped_plan_si(RIG.omega0) if plan == "stepped" else rigsim.run_up_si(*plan)
+    cols = rigsim.record(rigsim.from_config_rig(rig, effects or {}), *prof, seed=seed)
+    return RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta={"units": "SI"}, path="<rig>", speed=cols["speed"],
+                   keyphasor=cols["keyphasor"]), cols
+
+
+@pytest.mark.parametrize("bad,expected", [
+    ("bogus = 0.1", "unknown key 'bogus'"),
+    ("eccentricity_m = -0.1", "must be >= 0"),
+    ('ks_N_per_m = "ten percent"', "must be a number"),
+    ("mu = 0.2", "always fitted freely"),
+])
+def test_bad_rig_uncertainty_is_one_line(tmp_path, bad, expected):
+    cfg = tmp_path / "rig.toml"
+    cfg.write_text(CFGP.read_text().replace("[sweep]", f"[rig.uncertainty]\n{bad}\n\n[sweep]"))
+    r = runner.invoke(app, ["diagnose", "missing.parquet", "--config", str(cfg)])
+    assert r.exit_code == 2
+    assert expected in r.output.strip().splitlines()[-1] and "[rig.uncertainty]" in r.output
+
+
+def test_rig_uncertainty_reads_back():
+    data = dict(config.read_toml(CFGP))
+    data["rig"] = dict(data["rig"], uncertainty={"eccentricity_m": 0.1, "kb_N_per_m": 0.0})
+    cfg = config.from_dict(data)
+    assert cfg.rig.uncertainty == {"eccentricity_m": 0.1, "kb_N_per_m": 0.0}
+    assert config.from_dict(cfg.to_dict()).rig == cfg.rig
+    from rubsweep.calibration import calibrated
+
+    assert "kb_N_per_m" not in [q.key for q in calibrated(cfg.rig)]  # 0: exact, not fitted
+
+
+def test_too_short_or_too_slow_recordings_say_which(tmp_path):
+    for name, prof, expected in (("short", ([0.0, 0.08], [300.0, 300.0]), "too short"),
+                                 ("slow", ([0.0, 1.0], [5.0, 5.0]), "too short")):
+        cols = rigsim.record(rigsim.from_config_rig(RIG), *prof, seed=1)
+        f = tmp_path / f"{name}.parquet"
+        write(pa.table(cols), {"units": "SI"}, f)
+        r = runner.invoke(app, ["diagnose", str(f), "--config", str(CFGP)])
+        assert r.exit_code == 2, r.output
+        assert expected in r.output.strip().splitlines()[-1]
+
+
+def _diagnose(run):
+    return diagnose(run, CFG, jobs=2).to_dict()
+
+
+@pytest.mark.slow
+def test_a_miscalibrated_rig_is_calibration_not_an_effect():
+    """Eccentricity 25% above the config, nothing else: the verdict is none, the model reaches the
+    noise, and the largest calibrated change is the eccentricity, within 3% of the truth. Every
+    candidate that contains the calibrated nominal model ends at or below it."""
+    rig = replace(RIG, eccentricity_m=1.25 * RIG.eccentricity_m)
+    rep = _diagnose(rig_recording(rig)[0])
+    v = rep["verdict"]
+    assert v["effect"] == "none" and v["adequate"] and v["reduced_chi2"] < 1.6, v
+    assert list(v["calibration"])[0] == "eccentricity_m"
+    assert v["calibration"]["eccentricity_m"] == pytest.approx(rig.eccentricity_m, rel=0.03)
+    assert "25% above" in v["sentence"]
+    for c in rep["candidates"]:
+        if c["effect"] != "stator_mount":  # the rigid stator is only a limit of the mounted one
+            assert c["cost_after"] <= c["cost_before"] + 1e-6, c
+
+
+@pytest.mark.slow
+def test_backward_whirl_from_low_damping_is_calibration():
+    """Damping 30% below the config makes the rotor enter dry friction backward whirl on the last
+    plateau; that is the damping, calibrated (within 10%), not an effect."""
+    rig = replace(RIG, zeta=0.7 * RIG.zeta)
+    rep = _diagnose(rig_recording(rig)[0])
+    v = rep["verdict"]
+    assert v["effect"] == "none" and v["adequate"], v
+    assert list(v["calibration"])[0] == "zeta"
+    assert v["calibration"]["zeta"] == pytest.approx(rig.zeta, rel=0.10)
+
+
+@pytest.mark.slow
+def test_two_effects_at_once_are_both_named():
+    """A side load and a stator offset together, on a rig whose clearance is 5% off: both named,
+    on strong evidence over either alone, with their parameters within 15%."""
+    effects = {"side_load": {"force_N": 2.5, "angle_deg": -90.0}, "stator_offset": {"dx_m": 1.5e-5, "dy_m": 0.0}}
+    rig = replace(RIG, clearance_m=1.05 * RIG.clearance_m)
+    rep = _diagnose(rig_recording(rig, effects)[0])
+    v = rep["verdict"]
+    assert v["adequate"], v
+    assert sorted(e["effect"] for e in v["effects"]) == ["side_load", "stator_offset"], v
+    got = {e["effect"]: e["parameters"] for e in v["effects"]}
+    assert got["side_load"]["force_N"] == pytest.approx(2.5, rel=0.15)
+    assert abs(got["side_load"]["angle_deg"] + 90) < 10
+    assert got["stator_offset"]["dx_m"] == pytest.approx(1.5e-5, rel=0.15)
+
+
+@pytest.fixture(scope="module")
+def run_up(tmp_path_factory):
+    """A continuous run-up 100 -> 500 rad/s over 12 s with a side load, diagnosed through the CLI
+    with a corrected config written."""
+    tmp = tmp_path_factory.mktemp("runup")
+    _, cols = rig_recording(effects={"side_load": {"force_N": 3.0, "angle_deg": 60.0}}, plan=(100.0, 500.0, 12.0))
+    rec = tmp / "runup.parquet"
+    write(pa.table(cols), {"units": "SI"}, rec)
+    out, fixed = tmp / "report.json", tmp / "rig_fitted.toml"
+    r = runner.invoke(app, ["diagnose", str(rec), "--config", str(CFGP), "--json", str(out), "--corrected-config", str(fixed)])
+    return r, json.loads(out.read_text()) if out.exists() else None, fixed
+
+
+@pytest.mark.slow
+def test_a_run_up_is_read_in_speed_windows(run_up):
+    r, rep, _ = run_up
+    assert r.exit_code == 0, r.output
+    assert rep["segments"] == "windows" and len(rep["plateaus"]) >= 20
+    v = rep["verdict"]
+    assert v["effect"] == "side_load" and v["adequate"], v
+    assert v["parameters"]["force_N"] == pytest.approx(3.0, rel=0.15)
+    assert abs(((v["parameters"]["angle_deg"] - 60) + 180) % 360 - 180) < 10
+
+
+@pytest.mark.slow
+def test_the_corrected_config_maps_the_rig_as_calibrated(run_up, tmp_path):
+    """--corrected-config writes the calibrated rig with the verdict's side load as a config that
+    rubsweep map takes."""
+    _, rep, fixed = run_up
+    cfg = config.load(fixed)
+    assert "side_load" in cfg.effects
+    assert cfg.effects["side_load"]["force_N"] == pytest.approx(rep["verdict"]["parameters"]["force_N"])
+    assert cfg.rig.eccentricity_m == pytest.approx(rep["calibration"]["eccentricity_m"]["fitted"])
+    small = tmp_path / "small.toml"
+    small.write_text(fixed.read_text().split("[sweep]")[0] + "[sweep]\nomega = [0.3, 0.7]\nmu = [0.12]\ninitial_conditions = 1\n")
+    r = runner.invoke(app, ["map", str(small), "-o", str(tmp_path / "map.parquet"), "--jobs", "1", "-q"])
+    assert r.exit_code == 0, r.output
