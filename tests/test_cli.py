@@ -159,7 +159,7 @@ def test_ctrl_c_then_resume(tmp_path):
     import time
 
     cfg = tmp_path / "grid.toml"
-    cfg.write_text(PAPER.read_text().replace("num = 27", "num = 60").replace("initial_conditions = 4", "initial_conditions = 8"))
+    cfg.write_text(PAPER.read_text().replace("num = 27", "num = 150").replace("initial_conditions = 4", "initial_conditions = 8"))
     out = tmp_path / "map.parquet"
     parts = tmp_path / "map.parquet.parts"
     p = subprocess.Popen([sys.executable, "-m", "rubsweep.cli", "map", str(cfg), "-o", str(out), "--jobs", "2"],
@@ -167,6 +167,7 @@ def test_ctrl_c_then_resume(tmp_path):
     deadline = time.time() + 120
     while time.time() < deadline and len(list(parts.glob("part-*.parquet"))) < 3:
         time.sleep(0.05)
+    assert p.poll() is None, "the map finished before the interrupt: make the grid larger"
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
@@ -176,7 +177,7 @@ def test_ctrl_c_then_resume(tmp_path):
     assert r.returncode == 0, r.stderr
     t = pq.read_table(out)
     keys = set(zip(t["omega"].to_pylist(), t["mu"].to_pylist(), t["ic"].to_pylist()))
-    assert len(t) == len(keys) == 60 * 9 * 8
+    assert len(t) == len(keys) == 150 * 9 * 8
 
 
 @pytest.mark.slow

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
 
 import numpy as np
 import pyarrow as pa
@@ -25,7 +27,8 @@ RIG = CFG.rig
 
 # every effect of the catalogue with its example and how closely the default plan determines it
 # (None where the plan sees the effect only weakly and the name is what is asserted)
-CASES = [(name, eff.example, eff.example_rtol) for name, eff in CATALOGUE.items()]
+# (side_load's is the CLI test below, which also writes the JSON, the figures and the HTML page)
+CASES = [(name, eff.example, eff.example_rtol) for name, eff in CATALOGUE.items() if name != "side_load"]
 
 
 def rec(effect=None, params=None, seed=1):
@@ -99,7 +102,16 @@ def test_saturation_share_sees_clipping_only():
 
 
 @pytest.mark.slow
-def test_cli_synth_and_diagnose(tmp_path):
+def chromium() -> str | None:
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.mark.slow
+def test_cli_synth_diagnose_json_plots_and_html(tmp_path):
+    """The user's path for the catalogue's side load: synth-recording (truth kept apart), then
+    diagnose with --json, --plots and --html. The verdict names the effect with its parameters
+    (within 5%, angle within 10 degrees); the page is self-contained and, rendered by headless
+    Chromium, is not blank and has the verdict's green box at the top."""
     cfgp = ROOT / "configs" / "paper_rig.toml"
     out = tmp_path / "rec.parquet"
     r = runner.invoke(app, ["synth-recording", str(cfgp), "--effect", "side_load", "--param", "force_N=3",
@@ -110,16 +122,44 @@ def test_cli_synth_and_diagnose(tmp_path):
     t = pq.read_table(out)
     assert set(t.column_names) == {"t", "x", "y", "speed", "keyphasor"}
     assert b"side_load" not in (t.schema.metadata or {}).get(b"rubsweep", b"")  # the truth is not in it
-    rj = tmp_path / "report.json"
-    r = runner.invoke(app, ["diagnose", str(out), "--config", str(cfgp), "--json", str(rj), "--plots", str(tmp_path / "fig")])
+    rj, page = tmp_path / "report.json", tmp_path / "report.html"
+    r = runner.invoke(app, ["diagnose", str(out), "--config", str(cfgp), "--json", str(rj), "--plots", str(tmp_path / "fig"),
+                            "--html", str(page), "--jobs", "2"])
     assert r.exit_code == 0, r.output
     report = json.loads(rj.read_text())
-    assert report["verdict"]["effect"] == "side_load"
+    v = report["verdict"]
+    assert v["effect"] == "side_load" and v["adequate"]
+    assert v["parameters"]["force_N"] == pytest.approx(3.0, rel=0.05)
+    assert abs((v["parameters"]["angle_deg"] + 90 + 180) % 360 - 180) < 10
+    assert v["cost_after"] < 0.1 * v["cost_before"] or v["cost_before"] - v["cost_after"] > 25
     for key in ("mismatch", "candidates", "verdict"):
         assert key in report
     c = report["candidates"][0]
     assert {"effect", "parameters", "cost_before", "cost_after", "bic_gain"} <= set(c)
+    assert c["effect"] == "side_load" and c["bic_gain"] > 10
+    assert report["mismatch"] and all(abs(m["z"]) >= 3 for m in report["mismatch"])
     assert (tmp_path / "fig" / "features.png").exists() and (tmp_path / "fig" / "orbits.png").exists()
+    text = page.read_text()
+    for part in ("Verdict: side_load", "Calibration of the rig", "Largest mismatches", "Candidates", "data:image/png;base64,"):
+        assert part in text
+    assert "src='http" not in text and 'src="http' not in text  # self-contained
+    exe = chromium()
+    if exe is None:
+        pytest.skip("no chromium on this machine (.ci/run installs Debian's)")
+    shot = tmp_path / "report.png"
+    subprocess.run([exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                    f"--user-data-dir={tmp_path / 'chromium'}", "--hide-scrollbars", "--window-size=1280,1800",
+                    f"--screenshot={shot}", page.as_uri()], capture_output=True, timeout=120)
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(shot)[..., :3]
+    assert img.shape[0] >= 1000 and img.shape[1] >= 1000
+    ink = np.mean(img.sum(axis=2) < 1.5)  # dark pixels: text, tables, figures
+    assert 0.01 < ink < 0.5
+    top = img[:300]
+    green = np.mean((top[..., 1] > top[..., 0] + 0.03) & (top[..., 1] > top[..., 2] + 0.03))
+    assert green > 0.01  # the verdict's box: the model reaches the noise
 
 
 def test_bad_recordings_are_refused(tmp_path):

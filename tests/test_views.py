@@ -1,12 +1,9 @@
 """The views engineers read first (Bode, polar, orbits, shaft centreline, cascade) against closed
-forms, and the HTML diagnosis report rendered in a real browser."""
+forms (the HTML diagnosis report's browser test is in test_diagnose.py)."""
 
 from __future__ import annotations
 
-import json
 import math
-import shutil
-import subprocess
 
 import numpy as np
 import pyarrow as pa
@@ -65,43 +62,3 @@ def test_plot_recording_writes_the_views(tmp_path, side_loaded):
     assert r.exit_code == 0, r.output
     for name in ("bode", "polar", "orbits", "centreline", "cascade"):
         assert (tmp_path / "views" / f"{name}.png").stat().st_size > 10_000
-
-
-def chromium() -> str | None:
-    return shutil.which("chromium") or shutil.which("chromium-browser")
-
-
-@pytest.mark.slow
-def test_html_report_renders_in_a_browser(tmp_path, side_loaded):
-    """`diagnose --html`: one self-contained page (figures embedded) with the verdict in a sentence,
-    the calibration, mismatches and candidates; rendered by headless Chromium into a screenshot
-    that is not blank, with the verdict's green box at the top."""
-    rec = tmp_path / "rec.parquet"
-    cols, meta = side_loaded
-    meta = {k: v for k, v in meta.items() if k != "noise_m"}
-    write(pa.table(cols), meta, rec)
-    page = tmp_path / "report.html"
-    r = runner.invoke(app, ["diagnose", str(rec), "--config", str(ROOT / "configs" / "paper_rig.toml"), "--html", str(page),
-                            "--jobs", "2"])
-    assert r.exit_code == 0, r.output
-    text = page.read_text()
-    for part in ("Verdict: side_load", "Calibration of the rig", "Largest mismatches", "Candidates", "data:image/png;base64,"):
-        assert part in text
-    assert "src='http" not in text and 'src="http' not in text  # self-contained
-    exe = chromium()
-    if exe is None:
-        pytest.skip("no chromium on this machine (.ci/run installs Debian's)")
-    shot = tmp_path / "report.png"
-    subprocess.run([exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                    f"--user-data-dir={tmp_path / 'chromium'}", "--hide-scrollbars", "--window-size=1280,1800",
-                    f"--screenshot={shot}", page.as_uri()], capture_output=True, timeout=120)
-    import matplotlib.image as mpimg
-
-    img = mpimg.imread(shot)[..., :3]
-    assert img.shape[0] >= 1000 and img.shape[1] >= 1000
-    ink = np.mean(img.sum(axis=2) < 1.5)  # dark pixels: text, tables, figures
-    assert 0.01 < ink < 0.5
-    top = img[:300]
-    green = np.mean((top[..., 1] > top[..., 0] + 0.03) & (top[..., 1] > top[..., 2] + 0.03))
-    assert green > 0.01  # the verdict's box: the model reaches the noise

@@ -37,6 +37,7 @@ from .report import Figures, Orbit, Report, cost_by_feature, mismatch
 BIC_SIGNIFICANT = 6.0  # "strong" evidence (Kass & Raftery): a 1-parameter effect needs chi^2 down by 6 + ln n
 AMBIGUOUS = 2.0  # candidates within this BIC of the best explain the data equally
 PAIR_TOP = 3  # pairs are built from the best singles
+REFIT_BELOW = 2.0  # a pair this far (chi^2) below a single it contains: the single is refitted from the pair
 FIT_ERROR = 10.0  # a model this far (BIC) above the nominal model it contains is a fitter failure
 CANDIDATES = tuple(CATALOGUE)
 ORBIT_PLATEAUS = 3  # orbits drawn: the worst-fitting plateaus of the nominal model
@@ -158,6 +159,19 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         top = ranked[:PAIR_TOP]
         tasks = [((a.effects[0], b.effects[0]), [a, b]) for i, a in enumerate(top) for b in top[i + 1:]]
         pairs = _fit_all(d, jobs, tasks, nominal, progress, seconds)
+        # reverse nesting: a pair contains each of its singles, so where a pair ended well below one
+        # of them (its other effect near null, typically), that single is refitted from the pair's
+        # point: the single's own fit had missed the basin
+        redo = []
+        for a in top:
+            below = [p for p in pairs if not p.error and a.effects[0] in p.effects and p.cost < a.cost - REFIT_BELOW]
+            if below:
+                redo.append((a.effects, [min(below, key=lambda p: p.cost)]))
+        if redo:
+            again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, seconds, grid=False)}
+            singles = [again[f.effects] if f.effects in again and again[f.effects].cost < f.cost else f for f in singles]
+            ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
+            best1 = ranked[0]
     chosen = nominal
     if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT:
         chosen = best1
