@@ -441,8 +441,11 @@ def plot_map(
 
     obs = read_observations(observations, omega0) if observations else None
     m = cfg.model
-    title = (f"regime map: zeta = {m.zeta:g}, beta = {m.beta:g}, R0 = {m.R0:g}, Rd = {m.Rd:g}; "
+    title = (f"regime map: zeta = {m.zeta:.4g}, beta = {m.beta:.4g}, R0 = {m.R0:.4g}, Rd = {m.Rd:.4g}; "
              f"{len(table)} runs, {len(cells)} cells")
+    if cfg.effects:  # a corrected config: say which effects the map carries (the curves are the nominal theory's)
+        title += "\nwith " + "; ".join(f"{e} ({', '.join(f'{k} = {v:.3g}' for k, v in p.items())})"
+                                      for e, p in cfg.effects.items())
     for p in plot.regime_map(cells, curves, regions, output, observations=obs, title=title):
         typer.echo(f"wrote {p}")
 

@@ -361,7 +361,7 @@ def from_dict(data: dict[str, Any], path: str | None = None) -> Config:
 
 def _read_effects(path, data, model: Model, rig: Rig | None):
     """[effects]: dynamic effects of the catalogue (SI parameters, needs [rig]) switched on in the model."""
-    from .effects import CATALOGUE, check
+    from .effects import check, lookup
 
     if not isinstance(data, dict):
         raise InputError("must be a table", path, "[effects]")
@@ -376,7 +376,7 @@ def _read_effects(path, data, model: Model, rig: Rig | None):
             p = check(name, params, key)
         except InputError as exc:
             raise InputError(exc.message, path, key) from None
-        effect = CATALOGUE[name]
+        effect = lookup(name)
         if effect.kind != "dynamic":
             raise InputError("is a measurement effect: it changes what probes report, not the regimes", path, key)
         model = effect.apply(model, rig, p)

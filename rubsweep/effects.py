@@ -464,11 +464,28 @@ class ProbeClipping(Effect):
         return {"limit_m": u * float(np.max(np.abs(np.concatenate([clean["x"], clean["y"]]))))}
 
 
+def simulated() -> dict[str, Effect]:
+    """Everything the kernel can simulate: the catalogue, and the library terms that have a kernel
+    slot (:mod:`rubsweep.terms`), by name."""
+    from .terms import LIBRARY
+
+    return {**CATALOGUE, **{k: t for k, t in LIBRARY.items() if t.kernel}}
+
+
+def lookup(name: str) -> Effect:
+    """A catalogue effect or a library term with a kernel slot, by name (KeyError if neither)."""
+    if name in CATALOGUE:
+        return CATALOGUE[name]
+    return simulated()[name]
+
+
 def check(name: str, params: dict, where: str | None = None) -> dict:
-    """Validate an effect's name and SI parameters; returns them as floats."""
-    if name not in CATALOGUE:
-        raise InputError(f"unknown effect {name!r}; the catalogue: {', '.join(CATALOGUE)}", key=where or "--effect")
-    eff = CATALOGUE[name]
+    """Validate an effect's (or a simulated library term's) name and SI parameters; returns them as floats."""
+    known = simulated()
+    if name not in known:
+        raise InputError(f"unknown effect {name!r}; the catalogue: {', '.join(CATALOGUE)}; library terms: "
+                         f"{', '.join(k for k in known if k not in CATALOGUE)}", key=where or "--effect")
+    eff = known[name]
     names = eff.param_names
     out = {}
     for k, v in params.items():

@@ -40,7 +40,7 @@ from numba import njit
 from .layout import (  # noqa: F401  (the constants are part of this module's interface)
     B_CONTACT, B_PVX, B_PVY, B_PX, B_PY, B_RMAX, B_RMEAN, B_RMIN, B_STICK, B_WHIRL, C_CONTACT, C_OMEGA, C_STICK,
     C_TAU, C_THETA, C_VX, C_VY, C_X, C_Y, N_BLOCK, N_COLS, N_COLS_PROFILE, N_PARAMS, N_SETTINGS, P_BETA, P_BETA_Y,
-    P_CC, P_CM, P_FX, P_FY, P_INV_MR, P_KM, P_MU, P_MU_S, P_OMEGA, P_R0, P_RD, P_SX, P_SY, P_V_S, P_ZETA, S_ETA, S_H,
+    P_B1C, P_B1S, P_C3, P_CC, P_CM, P_FX, P_FY, P_INV_MR, P_K3, P_KM, P_MU, P_MU_S, P_OMEGA, P_R0, P_RD, P_SX, P_SY, P_V_S, P_ZETA, S_ETA, S_H,
     S_KEEP_TRANSIENT, S_MAX_PERIODS, S_MIN_PERIODS, S_R_DIVERGE, S_RECORD_PERIODS, S_SAMPLE_EVERY,
     S_STEPS_PER_PERIOD, S_TOL_PERIODIC, S_TOL_WINDOW, S_WINDOW, STATUS_CAP, STATUS_DIVERGED, STATUS_PERIODIC,
     STATUS_STATIONARY,
@@ -51,7 +51,7 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 # the parameter vector unpacked once per run into named scalars
 Params = namedtuple("Params", ["zeta", "beta_x", "beta_y", "R0", "Rd", "mu", "mu_s", "v_s", "sx", "sy", "cc",
-                               "fsx", "fsy", "inv_mr", "km", "cm"])
+                               "fsx", "fsy", "inv_mr", "km", "cm", "k3", "c3"])
 # the state: rotor (x, y, vx, vy) and stator (u, v, vu, vv)
 State = namedtuple("State", ["x", "y", "vx", "vy", "u", "v", "vu", "vv"])
 
@@ -61,7 +61,7 @@ def _unpack(p):
     """The Params of a parameter vector (beta_y 0 means isotropic)."""
     by = p[P_BETA_Y] if p[P_BETA_Y] > 0.0 else p[P_BETA]
     return Params(p[P_ZETA], p[P_BETA], by, p[P_R0], p[P_RD], p[P_MU], p[P_MU_S], p[P_V_S], p[P_SX], p[P_SY],
-                  p[P_CC], p[P_FX], p[P_FY], p[P_INV_MR], p[P_KM], p[P_CM])
+                  p[P_CC], p[P_FX], p[P_FY], p[P_INV_MR], p[P_KM], p[P_CM], p[P_K3], p[P_C3])
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
@@ -74,6 +74,14 @@ def _nonfriction(q, z, fx, fy):
     """
     ax = -2.0 * q.zeta * z.vx - q.beta_x * z.x + fx + q.fsx
     ay = -2.0 * q.zeta * z.vy - q.beta_y * z.y + fy + q.fsy
+    if q.k3 != 0.0:  # a support that hardens (or softens): -k3 |r|^2 r
+        r2 = z.x * z.x + z.y * z.y
+        ax -= q.k3 * r2 * z.x
+        ay -= q.k3 * r2 * z.y
+    if q.c3 != 0.0:  # nonlinear support damping: -c3 |v|^2 v
+        v2 = z.vx * z.vx + z.vy * z.vy
+        ax -= q.c3 * v2 * z.vx
+        ay -= q.c3 * v2 * z.vy
     dx = z.x - q.sx - z.u
     dy = z.y - q.sy - z.v
     r = math.sqrt(dx * dx + dy * dy)
@@ -359,7 +367,9 @@ def run_steady(p, y0, s):
     samples = np.empty((cap_samples, N_COLS))
     blocks = np.zeros((max_per + n_rec, N_BLOCK))
 
-    amp = om * om
+    # the unbalance force om^2 e^{i theta} and a shaft-locked force (b1c + i b1s) e^{i theta} (a bow)
+    amp = om * om + p[P_B1C]
+    b1s = p[P_B1S]
     ch = math.cos(0.5 * om * h)
     sh = math.sin(0.5 * om * h)
 
@@ -387,7 +397,8 @@ def run_steady(p, y0, s):
             sm = sn * ch + c * sh
             ce = cm * ch - sm * sh
             se = sm * ch + cm * sh
-            f = (amp * c, amp * sn, amp * cm, amp * sm, amp * ce, amp * se)
+            f = (amp * c - b1s * sn, amp * sn + b1s * c, amp * cm - b1s * sm, amp * sm + b1s * cm,
+                 amp * ce - b1s * se, amp * se + b1s * ce)
             if mounted:
                 z0, z, r, contact, sticking, vrel_prev = _step(q, z, f, w, sticking, vrel_prev, eta, h, inv_tc,
                                                                False)
@@ -479,6 +490,7 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     follow = len(prof_theta) == len(prof_tau)
     shift = theta0 - prof_theta[0] if follow else 0.0
     q = _unpack(p)
+    b1c, b1s = p[P_B1C], p[P_B1S]  # a shaft-locked force (b1c + i b1s) e^{i theta}
     h = s[S_H]
     every = int(s[S_SAMPLE_EVERY])
     eta_rel = s[S_ETA]
@@ -518,9 +530,10 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
             c0, s0 = math.cos(theta), math.sin(theta)
         cm, sm = _rotate(c0, s0, d_m)
         ce, se = _rotate(c0, s0, d_e)
-        f = (om0 * om0 * c0 + slope * s0, om0 * om0 * s0 - slope * c0,
-             omm * omm * cm + slope * sm, omm * omm * sm - slope * cm,
-             ome * ome * ce + slope * se, ome * ome * se - slope * ce)
+        a0, am, ae = om0 * om0 + b1c, omm * omm + b1c, ome * ome + b1c
+        f = (a0 * c0 + (slope - b1s) * s0, a0 * s0 - (slope - b1s) * c0,
+             am * cm + (slope - b1s) * sm, am * sm - (slope - b1s) * cm,
+             ae * ce + (slope - b1s) * se, ae * se - (slope - b1s) * ce)
         eta = eta_rel * (1.0 + abs(om0) * q.Rd)
         w = (om0, omm, ome, slope)
         if mounted:

@@ -53,14 +53,20 @@ TERMS: tuple[Term, ...] = (
     Term("stator_inv_mass", 14, 0.0, 0.0, "m / m_stator (0: rigid stator): stator_mount"),
     Term("mount_stiffness", 15, 0.0, 0.0, "k_mount / kb: stator_mount"),
     Term("mount_damping", 16, 0.0, 0.0, "c_mount / sqrt(kb m): stator_mount"),
+    # terms of the library (rubsweep.terms): physics outside the catalogue, for `discovered`
+    Term("support_k3", 17, 0.0, None, "cubic support stiffness k3 e^2 / kb: F = -k3 |r|^2 r (support_cubic)"),
+    Term("damping_c3", 18, 0.0, None, "cubic support damping c3 e^2 omega0^3 / kb: F = -c3 |v|^2 v (damping_cubic)"),
+    Term("shaft_force_c", 19, 0.0, None, "shaft-locked force in phase with the unbalance (kb e): shaft_force_1x"),
+    Term("shaft_force_s", 20, 0.0, None, "shaft-locked force 90 degrees ahead of the unbalance (kb e): shaft_force_1x"),
 )
 TERM = {t.name: t for t in TERMS}
 N_PARAMS = 1 + max(t.index for t in TERMS)
 
 # named indices for the kernels (numba reads module-level ints as compile-time constants)
-P_MU_S, P_V_S, P_BETA_Y, P_SX, P_SY, P_CC, P_FX, P_FY, P_INV_MR, P_KM, P_CM = (
+P_MU_S, P_V_S, P_BETA_Y, P_SX, P_SY, P_CC, P_FX, P_FY, P_INV_MR, P_KM, P_CM, P_K3, P_C3, P_B1C, P_B1S = (
     TERM[n].index for n in ("mu_static", "v_stribeck", "beta_y", "stator_x", "stator_y", "contact_damping",
-                            "force_x", "force_y", "stator_inv_mass", "mount_stiffness", "mount_damping"))
+                            "force_x", "force_y", "stator_inv_mass", "mount_stiffness", "mount_damping",
+                            "support_k3", "damping_c3", "shaft_force_c", "shaft_force_s"))
 
 
 def term_value(core: dict[str, float], terms: dict[str, float], name: str) -> float:

@@ -19,10 +19,10 @@ def recording(m: Model, rig: Rig, profile_tau, profile_omega, *, solver: Solver 
     would give it: t (s), x, y (m, with Gaussian noise of ``noise_m`` RMS), speed (rad/s), keyphasor.
     An ``effect`` of the catalogue (SI ``params``) is built into the dynamics or the measuring chain.
     The state's velocities, contact and rolling flags are not in it: a real recording has none."""
-    from .effects import CATALOGUE
+    from .effects import lookup
 
     params = params or {}
-    eff = CATALOGUE[effect] if effect is not None else None
+    eff = lookup(effect) if effect is not None else None
     if eff is not None:
         m = eff.apply(m, rig, params)
     run = profile_run(m, profile_tau, profile_omega, solver, ic=ic, seed=seed, sample_dt=rig.omega0 / fs_hz)

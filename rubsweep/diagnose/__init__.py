@@ -28,7 +28,7 @@ import numpy as np
 
 from ..calibration import NAMES, QUANTITIES
 from ..config import Config
-from ..effects import CATALOGUE
+from ..effects import CATALOGUE, lookup
 from ..errors import InputError
 from .candidates import ADEQUATE_SIGMAS, CHANGE_MIN, SIGNIFICANT, Diagnosis, Fit
 from .features import FEATURES, FeatureTable, Plateau, noise_sigma, plateaus  # noqa: F401
@@ -63,7 +63,7 @@ def _fit_all(d, jobs, tasks, nominal, progress, seconds, grid: bool = True) -> l
     from joblib import Parallel, delayed
 
     # the slowest candidates (a capped evaluation count: the mounted stator's small step) first
-    tasks = sorted(tasks, key=lambda t: all(CATALOGUE[n].max_nfev is None for n in t[0]))
+    tasks = sorted(tasks, key=lambda t: all(lookup(n).max_nfev is None for n in t[0]))
     done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, nominal, parts, grid)
                                                                    for names, parts in tasks)
     fits = []
@@ -103,8 +103,9 @@ def calibration_changes(fit: Fit) -> tuple[dict, list[str]]:
             continue
         named[key] = c["fitted"]
         q = QUANTITIES[key]
-        words.append(f"{NAMES[key]} {c['fitted']:.4g} {q.unit}, {100 * abs(c['change']):.0f}% "
-                     f"{'above' if c['change'] > 0 else 'below'} the config ({c['nominal']:.4g} {q.unit})")
+        unit = "" if q.unit == "-" else f" {q.unit}"
+        words.append(f"{NAMES[key]} {c['fitted']:.4g}{unit}, {100 * abs(c['change']):.0f}% "
+                     f"{'above' if c['change'] > 0 else 'below'} the config ({c['nominal']:.4g}{unit})")
     order = sorted(named, key=lambda k: -abs(fit.calibration[k]["change"]))
     return {k: named[k] for k in order}, [w for _, w in sorted(zip([abs(fit.calibration[k]["change"]) for k in named], words),
                                                               key=lambda t: -t[0])]
@@ -183,17 +184,30 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         singles = [widened if f is chosen else f for f in singles]
         pairs = [widened if f is chosen else f for f in pairs]
         chosen = widened
+    discovery = None
+    if not chosen.adequate:  # outside the catalogue: the residual force, the library, a verification fit
+        from .discovery import discover
+
+        discovery = discover(d, nominal, _fit_all, jobs, progress, seconds)
+        v = discovery.verified
+        if v is not None and not v.error and v.adequate and _gain(nominal, v, n) > BIC_SIGNIFICANT:
+            chosen = v
+        if v is not None:
+            pairs = pairs + [v]
     cands = sorted((_candidate_row(f, nominal, n) for f in singles + pairs), key=lambda c: -c["bic_gain"])
     named, words = calibration_changes(chosen)
     adequate = chosen.adequate
+    found = adequate and discovery is not None and chosen is discovery.verified
     if not adequate:
         effect = "unexplained"
+    elif found:
+        effect = "discovered"
     else:
         effect = chosen.effects[0] if chosen.effects else "none"
     verdict = {
         "effect": effect,
         "effects": [{"effect": e, "parameters": chosen.parameters[e], "parameter_sigma": chosen.sigma[e]}
-                    for e in chosen.effects] if adequate else [],
+                    for e in chosen.effects] if adequate and not found else [],
         "parameters": chosen.flat_parameters if adequate and chosen.effects else {},
         "parameter_sigma": chosen.flat_sigma if adequate and chosen.effects else {},
         "calibration": named,
@@ -208,6 +222,10 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         "cost_before": nominal.cost,
         "cost_after": chosen.cost,
     }
+    if found:
+        from .discovery import term_rows
+
+        verdict["terms"] = term_rows(chosen, discovery.selection)
     if adequate and chosen.effects:
         close = [c["effect"] for c in cands if c["effect"] != chosen.name and "error" not in c
                  and _gain(nominal, chosen, n) - c["bic_gain"] < AMBIGUOUS]
@@ -217,6 +235,11 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         best = min([nominal] + [f for f in singles + pairs if not f.error], key=lambda f: f.bic(n))
         verdict["unexplained"] = _remaining(d, best, nominal)
         verdict["sentence"] = _sentence_unexplained(best, nominal, verdict["unexplained"])
+        if discovery is not None:
+            verdict["unexplained"]["leads"] = discovery.leads
+            verdict["sentence"] += _sentence_leads(discovery)
+    elif found:
+        verdict["sentence"] = _sentence_discovered(chosen, verdict["terms"], words)
     else:
         verdict["sentence"] = _sentence(chosen, words)
     for extra in chosen.extra.items() if adequate else ():
@@ -236,8 +259,9 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         noise_m=d.noise,
         seconds=time.perf_counter() - t0,
         seconds_by_fit=seconds,
-        figures=_figures(d, nominal, chosen, verdict["model"]),
+        figures=_figures(d, nominal, chosen, verdict["model"], discovery),
         corrected=_corrected(d, chosen) if adequate else None,
+        discovery=discovery.to_dict() if discovery is not None else None,
     )
 
 
@@ -247,6 +271,22 @@ def _sentence(fit: Fit, words: list[str]) -> str:
         return f"The calibrated nominal model explains the recording to the noise (reduced chi^2 {fit.reduced_chi2:.2f}){cal}."
     eff = " and ".join(f"{e} ({', '.join(f'{k} = {v:.4g}' for k, v in fit.parameters[e].items())})" for e in fit.effects)
     return f"The recording shows {eff}; with it the model reaches the noise (reduced chi^2 {fit.reduced_chi2:.2f}){cal}."
+
+
+def _sentence_discovered(fit: Fit, terms: list[dict], words: list[str]) -> str:
+    cal = ("; calibrated: " + "; ".join(words)) if words else ""
+    what = "; ".join(t["formula"] for t in terms)
+    return (f"No catalogue effect explains the recording, but a term outside the catalogue does: {what}. Fitted "
+            f"through the full simulation, the model reaches the noise (reduced chi^2 {fit.reduced_chi2:.2f}){cal}.")
+
+
+def _sentence_leads(disc) -> str:
+    if disc.reason:
+        return f" The residual force could not be reconstructed: {disc.reason}."
+    if not disc.leads:
+        return " The residual force points to no term of the library."
+    lead = disc.leads[0]
+    return (f" The residual force points to {lead['term']} ({lead['formula']}), not verified: {lead['why']}.")
 
 
 def _sentence_unexplained(best: Fit, nominal: Fit, rem: dict) -> str:
@@ -261,11 +301,11 @@ def _corrected(d: Diagnosis, fit: Fit) -> dict:
     """The calibrated rig with the verdict's effects: the data of a config (``--corrected-config``)."""
     rig = d.calibrated_rig(fit.values).to_dict()
     rig["unbalance_phase_deg"] = d.rig.unbalance_phase_deg + math.degrees(fit.dphase)
-    return {"rig": rig, "effects": {e: fit.parameters[e] for e in fit.effects if CATALOGUE[e].kind == "dynamic"},
-            "mu": fit.mu, "measurement_effects": {e: fit.parameters[e] for e in fit.effects if CATALOGUE[e].kind != "dynamic"}}
+    return {"rig": rig, "effects": {e: fit.parameters[e] for e in fit.effects if lookup(e).kind == "dynamic"},
+            "mu": fit.mu, "measurement_effects": {e: fit.parameters[e] for e in fit.effects if lookup(e).kind != "dynamic"}}
 
 
-def _figures(d: Diagnosis, nominal: Fit, best: Fit, effect: str) -> Figures:
+def _figures(d: Diagnosis, nominal: Fit, best: Fit, effect: str, discovery=None) -> Figures:
     """Features of the recording, the nominal and the chosen model per plateau, and the orbits at
     the nominal model's worst plateaus."""
     if best.sim is None:
@@ -278,8 +318,9 @@ def _figures(d: Diagnosis, nominal: Fit, best: Fit, effect: str) -> Figures:
         sl = slice(p.i0, min(p.i1, p.i0 + ORBIT_SAMPLES))
         orbits.append(Orbit(p.speed, (d.run.x[sl], d.run.y[sl]), (nominal.sim[0][sl], nominal.sim[1][sl]),
                             (best.sim[0][sl], best.sim[1][sl]), d.rig.clearance_m))
+    sel = discovery.selection if discovery is not None else None
     return Figures([p.speed for p in d.sim.pls], FEATURES, d.rec, d.features(*nominal.sim), d.features(*best.sim),
-                   orbits, effect)
+                   orbits, effect, residual_force=sel.curves if sel is not None else {})
 
 
 def public(report: Report) -> dict:

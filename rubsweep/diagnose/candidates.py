@@ -23,7 +23,7 @@ import numpy as np
 
 from ..calibration import MAX_LOG, NAMES, calibrated, prior
 from ..config import Config, Model
-from ..effects import CATALOGUE, Coord, Effect
+from ..effects import CATALOGUE, Coord, Effect, lookup
 from ..errors import InputError
 from .features import FEATURES, QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, noise_sigma, sigmas, unlocked_share
 from .fit import Problem, Solution, fit, profile_sigmas
@@ -47,7 +47,8 @@ ADEQUATE_SIGMAS = 3.0
 NOISE_REALISATIONS = 12
 NOISE_REFERENCE_SEED = 4471
 SIGNIFICANT = 3.0  # a calibrated value this many posterior sigmas from the config's differs from it ...
-CHANGE_MIN = 0.02  # ... and by at least this much (no rig's value is known better)
+CHANGE_MIN = 0.05  # ... and by at least this much: no rig value is known better, and a 3% zeta shift at 3 sigma
+# was seen on an exact rig (an ingested 12.8 kHz recording), where the posterior sigma is optimistic
 DETERMINED = 0.5  # ... and is determined by the recording when its posterior sigma is under this share of its prior's
 LINEAR_SHARE = 0.7  # plateaus whose recorded radius stays under this share of the clearance: the rotor alone
 TRANSIENT = ("transient_r_std", "transient_r_max")
@@ -142,6 +143,7 @@ class FitContext:
     fwd1x_excess: complex  # recorded minus nominal forward 1X at the slowest plateau
     peak: float  # the largest |x| or |y| of the recording
     free_plateaus: list = field(default_factory=list)  # no contact, the rotor alone: w (rad/s), f1, b1, dc (complex, m)
+    estimates: dict = field(default_factory=dict)  # library term -> parameters the residual force's regression gave
 
 
 def measured_friction(run, cfg):
@@ -246,7 +248,7 @@ class Diagnosis:
         """The chi^2 that noise alone gives on the compared features: the model of ``fit``
         simulated without noise, measured with two independent noise realisations of the
         recording's level, NOISE_REALISATIONS times; its mean and standard deviation."""
-        effects = tuple(CATALOGUE[n] for n in fit.effects)
+        effects = tuple(lookup(n) for n in fit.effects)
         rig, m, chain, dphase, _ = self.build(effects, fit.values, None)
         x, y = self.sim.simulate(rig, m, (), dphase)
         th = self.sim.theta + dphase
@@ -333,7 +335,8 @@ class Diagnosis:
             free_plateaus=[{"w": self.sim.pls[k].speed,
                             "f1": complex(self.rec[k, J["fwd1_re"]], self.rec[k, J["fwd1_im"]]),
                             "b1": complex(self.rec[k, J["bwd1_re"]], self.rec[k, J["bwd1_im"]]),
-                            "dc": complex(self.rec[k, J["dc_x"]], self.rec[k, J["dc_y"]])} for k in self.free()])
+                            "dc": complex(self.rec[k, J["dc_x"]], self.rec[k, J["dc_y"]])} for k in self.free()],
+            estimates=dict(getattr(self, "term_estimates", {})))
 
     def free(self) -> list[int]:
         """The plateaus where the rotor runs free: recorded radius under LINEAR_SHARE of the
@@ -375,7 +378,7 @@ class Diagnosis:
         """Fit the model with effects ``names`` from ``starts`` (``nested``: the index of the start
         that is the nominal fit it contains). Staged: the plateaus of :meth:`stages` first, each
         stage's best point a start of the next, then all plateaus."""
-        effects = tuple(CATALOGUE[n] for n in names)
+        effects = tuple(lookup(n) for n in names)
         carried = False
         if staged:
             stages = self.stages()
@@ -448,7 +451,7 @@ class Diagnosis:
     def widen(self, f: Fit, nominal: Fit) -> Fit:
         """The fit with its sigmas widened by the profile its effects ask for (Stribeck's speed),
         for a verdict's model: the profile costs some hundred evaluations."""
-        effects = tuple(CATALOGUE[n] for n in f.effects)
+        effects = tuple(lookup(n) for n in f.effects)
         if f.solution is None or not any(e.profile for e in effects):
             return f
         ctx = self.context(nominal)
@@ -520,7 +523,7 @@ class Diagnosis:
         recording) with the nominal fit's calibration and its mu or the rig's, so that a broken
         nominal fit cannot drag every candidate with it (``grid=False``: the nested start and the
         parts only, to refit from a better nominal fit)."""
-        effects = tuple(CATALOGUE[n] for n in names)
+        effects = tuple(lookup(n) for n in names)
         ctx = self.context(nominal)
         base = {k: v for k, v in nominal.values.items()}
         own = {e.name: [c.name for c in e.coordinates(ctx)] for e in effects}
@@ -565,6 +568,9 @@ class Diagnosis:
                         if mu is not None:
                             s["mu"] = mu
                         starts.append(s)
+        elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
+            for b in (base, config_cal):
+                starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
         elif len(parts) >= 2:  # each effect from its own single fit, together
             fill = {e.name: {k.split(".", 1)[1]: v for p in parts if e.name in p.effects for k, v in p.values.items()
                              if k.startswith(e.name + ".")} for e in effects}

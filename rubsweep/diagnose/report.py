@@ -34,6 +34,7 @@ class Figures:
     corrected: np.ndarray
     orbits: list[Orbit]
     effect: str
+    residual_force: dict = field(default_factory=dict)  # term -> the residual force against its variable, before/after
 
 
 @dataclass
@@ -53,6 +54,7 @@ class Report:
     seconds_by_fit: dict
     figures: Figures | None = field(default=None, repr=False)
     corrected: dict | None = field(default=None, repr=False)  # the calibrated rig and the verdict's effects
+    discovery: dict | None = None  # the search outside the catalogue (when no catalogue model reaches the noise)
 
     def to_dict(self) -> dict:
         """The report as JSON-able data; infinities (a candidate that could not be fitted) become
@@ -61,6 +63,8 @@ class Report:
              "calibration": self.calibration, "nominal": self.nominal, "features": len(FEATURES),
              "segments": self.segments, "plateaus": self.plateaus, "residuals": self.residuals,
              "noise_m": self.noise_m, "seconds": self.seconds, "seconds_by_fit": self.seconds_by_fit}
+        if self.discovery is not None:
+            d["discovery"] = self.discovery
         return _clean(d)
 
 

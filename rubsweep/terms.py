@@ -1,0 +1,400 @@
+"""The term library (``docs/interfaces.md``): physics outside the catalogue, for a ``discovered``
+verdict.
+
+Each term is one object, as a catalogue effect is, and owns:
+
+* its SI parameters and a formula in words and symbols (:meth:`LibraryTerm.formula`);
+* its *regressors*: the force it adds per unit of its linear coefficients, evaluated on a
+  recording's reconstructed state (:class:`rubsweep.diagnose.residual.ForceState`), to fit
+  linearly against the residual force f(t) (:meth:`LibraryTerm.regressors`), and the map from those
+  coefficients to its parameters (:meth:`LibraryTerm.from_coefficients`);
+* its kernel slot, to simulate it: terms that have one are :class:`~rubsweep.effects.Effect` objects
+  as well (``kernel = True``), so the diagnosis fits them through the full simulation exactly as it
+  fits catalogue effects, and a corrected config's ``[effects]`` switches them on for ``map``.
+
+Terms without a kernel slot (``kernel = False``) can be selected by the regression but not verified
+by simulation: the report lists them as leads, never as a discovery.
+
+Forces are complex (x + i y), in N; the state's lengths in m, speeds in m/s, angles in rad.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import numpy as np
+
+from .effects import Coord, Effect, Param
+
+LIBRARY: dict[str, "LibraryTerm"] = {}
+
+
+def register(cls):
+    LIBRARY[cls.name] = cls()
+    return cls
+
+
+class LibraryTerm(Effect):
+    """One term of the library. ``family`` groups terms for the blind study's scoring;
+    ``coefficients`` names the linear coefficients of :meth:`regressors` (real numbers)."""
+
+    kind = "dynamic"
+    family: ClassVar[str]
+    kernel: ClassVar[bool] = False
+    coefficients: ClassVar[tuple[str, ...]]
+    example_rtol = 0.15
+
+    def regressors(self, st) -> np.ndarray:
+        """(n, len(coefficients)) complex forces (N) per unit coefficient on the state ``st``."""
+        raise NotImplementedError
+
+    def from_coefficients(self, c: np.ndarray, st) -> dict[str, float]:
+        """The term's SI parameters from its regression coefficients."""
+        raise NotImplementedError
+
+    def variable(self, st) -> tuple[str, np.ndarray]:
+        """The variable the term's force depends on (its label with unit, values), for figures."""
+        return "orbit radius |r| (um)", np.abs(st.r) * 1e6
+
+    def formula(self, p: dict[str, float], st=None) -> str:
+        """The term in words and symbols, with its size where the recording has it."""
+        raise NotImplementedError
+
+    def sigma_from_coefficients(self, c: np.ndarray, cov: np.ndarray, st) -> dict[str, float]:
+        """1-sigma of the parameters from the coefficients' covariance, by finite differences."""
+        p0 = self.from_coefficients(c, st)
+        jac = {}
+        for j in range(len(c)):
+            dc = np.zeros(len(c))
+            dc[j] = 1e-6 * max(abs(c[j]), 1e-12) + 1e-12
+            p1 = self.from_coefficients(c + dc, st)
+            jac[j] = {k: (p1[k] - p0[k]) / dc[j] for k in p0}
+        out = {}
+        for k in p0:
+            g = np.array([jac[j][k] for j in range(len(c))])
+            out[k] = float(math.sqrt(max(g @ cov @ g, 0.0)))
+        return out
+
+
+# -- terms with a kernel slot ------------------------------------------------------------------
+
+@register
+class SupportCubic(LibraryTerm):
+    name, family, kernel = "support_cubic", "support", True
+    doc = "isotropic cubic (hardening or softening) support, F = -k3 |r|^2 r"
+    params = (Param("k3_N_per_m3", "N/m^3"),)
+    coefficients = ("k3",)
+    example = {"k3_N_per_m3": 1.3e12}
+
+    def regressors(self, st):
+        return (-(np.abs(st.r) ** 2) * st.r)[:, None]
+
+    def from_coefficients(self, c, st):
+        return {"k3_N_per_m3": float(c[0])}
+
+    def formula(self, p, st=None):
+        k3 = p["k3_N_per_m3"]
+        words = "support stiffness hardens" if k3 >= 0 else "support stiffness softens"
+        s = f"{words}: F = -k3 |r|^2 r with k3 = {k3:.3g} N/m^3"
+        if st is not None and st.ks:
+            rmax = float(np.percentile(np.abs(st.r), 99))
+            s += f"; at the largest orbit radius {rmax * 1e6:.0f} um this adds {100 * k3 * rmax**2 / st.ks:+.0f}% to ks"
+        return s
+
+    def apply(self, m, rig, p):
+        e = rig.eccentricity_m
+        return m.with_terms(support_k3=p["k3_N_per_m3"] * e * e / rig.kb_N_per_m)
+
+    def null(self, rig, mu):
+        return {"k3_N_per_m3": 0.0}
+
+    def _scale(self, rig) -> float:
+        return rig.ks_N_per_m / rig.clearance_m**2  # k3 that doubles ks at the clearance
+
+    def coordinates(self, ctx):
+        s = self._scale(ctx.rig)
+        return [Coord("k3_N_per_m3", -0.9 * s, 20.0 * s, 0.01 * s)]
+
+    def starts(self, ctx):
+        est = ctx.estimates.get(self.name)
+        s = self._scale(ctx.rig)
+        return ([(est["k3_N_per_m3"],)] if est else []) + [(0.05 * s,), (0.2 * s,), (-0.05 * s,)]
+
+    def nested(self, ctx):
+        return (0.0,)
+
+    def draw(self, rng, rig):
+        return {"k3_N_per_m3": float(rng.uniform(0.1, 0.5)) * self._scale(rig) * rng.choice([1.0, 1.0, -0.5])}
+
+
+@register
+class DampingCubic(LibraryTerm):
+    name, family, kernel = "damping_cubic", "velocity", True
+    doc = "nonlinear support damping, F = -c3 |v|^2 v"
+    params = (Param("c3_Ns3_per_m3", "N s^3/m^3"),)
+    coefficients = ("c3",)
+    example = {"c3_Ns3_per_m3": 2.0e3}
+
+    def regressors(self, st):
+        return (-(np.abs(st.v) ** 2) * st.v)[:, None]
+
+    def from_coefficients(self, c, st):
+        return {"c3_Ns3_per_m3": float(c[0])}
+
+    def variable(self, st):
+        return "orbit speed |v| (m/s)", np.abs(st.v)
+
+    def formula(self, p, st=None):
+        c3 = p["c3_Ns3_per_m3"]
+        s = f"support damping grows with speed: F = -c3 |v|^2 v with c3 = {c3:.3g} N s^3/m^3"
+        if st is not None and st.c:
+            vmax = float(np.percentile(np.abs(st.v), 99))
+            s += f"; at the largest orbit speed {vmax:.3g} m/s this adds {100 * c3 * vmax**2 / st.c:+.0f}% to the damping"
+        return s
+
+    def apply(self, m, rig, p):
+        e, w0 = rig.eccentricity_m, rig.omega0
+        return m.with_terms(damping_c3=p["c3_Ns3_per_m3"] * e * e * w0**3 / rig.kb_N_per_m)
+
+    def null(self, rig, mu):
+        return {"c3_Ns3_per_m3": 0.0}
+
+    def _scale(self, rig) -> float:
+        c = 2.0 * rig.zeta * math.sqrt(rig.kb_N_per_m * rig.mass_kg)
+        v = rig.clearance_m * rig.omega0  # a typical orbit speed near contact
+        return c / v**2  # c3 that doubles the damping at that speed
+
+    def coordinates(self, ctx):
+        s = self._scale(ctx.rig)
+        return [Coord("c3_Ns3_per_m3", -0.5 * s, 50.0 * s, 0.01 * s)]
+
+    def starts(self, ctx):
+        est = ctx.estimates.get(self.name)
+        s = self._scale(ctx.rig)
+        return ([(est["c3_Ns3_per_m3"],)] if est else []) + [(0.3 * s,), (1.0 * s,), (3.0 * s,)]
+
+    def nested(self, ctx):
+        return (0.0,)
+
+    def draw(self, rng, rig):
+        return {"c3_Ns3_per_m3": float(rng.uniform(0.5, 3.0)) * self._scale(rig)}
+
+
+@register
+class ShaftForce1X(LibraryTerm):
+    name, family, kernel = "shaft_force_1x", "shaft_1x", True
+    doc = "a shaft-locked force of constant amplitude, e.g. a bowed shaft (ks x bow)"
+    params = (Param("force_N", "N", minimum=0.0), Param("phase_deg", "deg"))
+    coefficients = ("in_phase", "quadrature")
+    example = {"force_N": 2.0, "phase_deg": 90.0}
+
+    def regressors(self, st):
+        u = np.exp(1j * st.theta)
+        return np.column_stack([u, 1j * u])
+
+    def from_coefficients(self, c, st):
+        return {"force_N": float(math.hypot(c[0], c[1])), "phase_deg": math.degrees(math.atan2(c[1], c[0]))}
+
+    def variable(self, st):
+        return "rotor speed (rad/s)", st.omega
+
+    def formula(self, p, st=None):
+        s = (f"a shaft-locked force of constant amplitude (a bow): F = F1 e^(i (theta + phi)) with F1 = "
+             f"{p['force_N']:.3g} N, phi = {p['phase_deg']:.0f} deg ahead of the unbalance")
+        if st is not None and st.ks:
+            s += f"; as a bow, F1 / ks = {p['force_N'] / st.ks * 1e6:.3g} um"
+        return s
+
+    def apply(self, m, rig, p):
+        a = math.radians(p["phase_deg"])
+        f = p["force_N"] / (rig.kb_N_per_m * rig.eccentricity_m)
+        return m.with_terms(shaft_force_c=f * math.cos(a), shaft_force_s=f * math.sin(a))
+
+    def null(self, rig, mu):
+        return {"force_N": 0.0, "phase_deg": 0.0}
+
+    def coordinates(self, ctx):
+        return [Coord("force_N", 0.0, 100.0, 0.1), Coord("phase_deg", -360.0, 360.0, 10.0)]
+
+    def starts(self, ctx):
+        est = ctx.estimates.get(self.name)
+        grid = [(f, a) for f in (0.5, 2.0) for a in range(-180, 180, 90)]
+        return ([(est["force_N"], est["phase_deg"])] if est else []) + grid
+
+    def nested(self, ctx):
+        return (0.0, 0.0)
+
+    def draw(self, rng, rig):
+        return {"force_N": float(rng.uniform(1.0, 4.0)), "phase_deg": float(rng.uniform(-180, 180))}
+
+
+# -- terms the regression can select but the kernel cannot yet simulate ------------------------
+
+class RegressionTerm(LibraryTerm):
+    """A library term with regressors only: selected, it is a lead to verify, not a discovery."""
+
+    def apply(self, m, rig, p):
+        raise NotImplementedError(f"{self.name} has no kernel slot yet")
+
+    def coordinates(self, ctx):
+        raise NotImplementedError(f"{self.name} has no kernel slot yet")
+
+
+@register
+class ShaftStiffness2X(RegressionTerm):
+    name, family = "shaft_stiffness_2x", "shaft_2x"
+    doc = "stiffness that rotates with the shaft (cracked or slotted shaft)"
+    params = (Param("dk_N_per_m", "N/m", minimum=0.0), Param("phase_deg", "deg"))
+    coefficients = ("in_phase", "quadrature")
+
+    def regressors(self, st):
+        u2 = np.exp(2j * st.theta) * np.conj(st.r)
+        return np.column_stack([-u2, -1j * u2])
+
+    def from_coefficients(self, c, st):
+        return {"dk_N_per_m": float(math.hypot(c[0], c[1])), "phase_deg": 0.5 * math.degrees(math.atan2(c[1], c[0]))}
+
+    def variable(self, st):
+        return "shaft angle (deg)", np.degrees(st.theta) % 360.0
+
+    def formula(self, p, st=None):
+        s = (f"a stiffness that turns with the shaft (a crack or a slot): F = -dk e^(2i (theta + phi)) conj(r) with "
+             f"dk = {p['dk_N_per_m']:.3g} N/m, phi = {p['phase_deg']:.0f} deg")
+        if st is not None and st.ks:
+            s += f" ({100 * p['dk_N_per_m'] / st.ks:.1f}% of ks)"
+        return s
+
+
+def _contact_direction(st) -> np.ndarray:
+    """The direction of a change of the normal contact force, with the friction it brings: n (1 + i mu sgn vrel)."""
+    return st.normal * (1.0 + 1j * st.mu * st.sliding_sign)
+
+
+class BoreHarmonic(RegressionTerm):
+    family = "bore"
+    params = (Param("order", "-"), Param("amplitude", "-"), Param("angle_deg", "deg"))
+    coefficients = ("cos", "sin")
+    order: ClassVar[int]
+
+    def regressors(self, st):
+        g = st.contact * st.kb * st.r0 * _contact_direction(st)
+        k = self.order
+        return np.column_stack([g * np.cos(k * st.psi), g * np.sin(k * st.psi)])
+
+    def from_coefficients(self, c, st):
+        k = self.order
+        return {"order": float(k), "amplitude": float(math.hypot(c[0], c[1])),
+                "angle_deg": math.degrees(math.atan2(c[1], c[0])) / k}
+
+    def variable(self, st):
+        return "contact angle psi (deg)", np.degrees(st.psi) % 360.0
+
+    def formula(self, p, st=None):
+        shape = {2: "elliptical", 3: "three-lobed"}.get(self.order, f"{self.order}-lobed")
+        return (f"the bore is not round ({shape}): clearance r0 (1 + a cos({self.order} (psi - psi_k))) with a = "
+                f"{p['amplitude']:.3g}, psi_k = {p['angle_deg']:.0f} deg (psi the contact angle)")
+
+
+@register
+class BoreHarmonic2(BoreHarmonic):
+    name, order = "bore_harmonic", 2
+    doc = "a bore that is not round: clearance r0 (1 + a cos(k (psi - psi_k))), psi the contact angle (k = 2)"
+
+
+@register
+class BoreHarmonic3(BoreHarmonic):
+    name, order = "bore_harmonic_3", 3
+    doc = "a three-lobed bore: clearance r0 (1 + a cos(3 (psi - psi_k)))"
+
+
+@register
+class ContactPower(RegressionTerm):
+    name, family = "contact_power", "contact_law"
+    doc = "a contact force that is not linear in the penetration, kb r0 (pen / r0)^p"
+    params = (Param("exponent", "-"),)
+    coefficients = ("p_minus_1",)
+
+    def regressors(self, st):
+        pen = np.maximum(st.pen, 1e-12)
+        # kb r0 (pen/r0)^p = kb pen (1 + (p - 1) ln(pen / r0) + ...): the force grows by (p - 1) kb pen ln(pen / r0)
+        return (-st.contact * st.kb * pen * np.log(pen / st.r0) * _contact_direction(st))[:, None]
+
+    def from_coefficients(self, c, st):
+        return {"exponent": 1.0 + float(c[0])}
+
+    def variable(self, st):
+        return "penetration (um)", st.pen * 1e6
+
+    def formula(self, p, st=None):
+        return (f"the contact force is not linear in the penetration: Fn = kb r0 (pen / r0)^p with p = {p['exponent']:.3g}"
+                + (" (Hertzian-like)" if p["exponent"] > 1 else ""))
+
+
+@register
+class FrictionSpeed(RegressionTerm):
+    name, family = "friction_speed", "friction"
+    doc = "friction that grows or falls linearly with the sliding speed: mu(v) = mu + mu1 |v| / v_ref"
+    params = (Param("mu1", "-"), Param("v_ref_m_per_s", "m/s"))
+    coefficients = ("mu1",)
+
+    def regressors(self, st):
+        v = np.abs(st.vrel) / st.vref
+        return (-st.contact * st.fn * st.sliding_sign * v * 1j * st.normal)[:, None]
+
+    def from_coefficients(self, c, st):
+        return {"mu1": float(c[0]), "v_ref_m_per_s": float(st.vref)}
+
+    def variable(self, st):
+        return "sliding speed |vrel| (m/s)", np.abs(st.vrel)
+
+    def formula(self, p, st=None):
+        return (f"friction depends on the sliding speed: mu(v) = mu + mu1 |v| / v_ref with mu1 = {p['mu1']:.3g}, "
+                f"v_ref = {p['v_ref_m_per_s']:.3g} m/s")
+
+
+@register
+class FrictionLoad(RegressionTerm):
+    name, family = "friction_load", "friction"
+    doc = "friction that depends on the normal force: mu(Fn) = mu + mu2 Fn / F_ref"
+    params = (Param("mu2", "-"), Param("f_ref_N", "N"))
+    coefficients = ("mu2",)
+
+    def regressors(self, st):
+        return (-st.contact * st.fn * (st.fn / st.fref) * st.sliding_sign * 1j * st.normal)[:, None]
+
+    def from_coefficients(self, c, st):
+        return {"mu2": float(c[0]), "f_ref_N": float(st.fref)}
+
+    def variable(self, st):
+        return "normal force (N)", st.fn
+
+    def formula(self, p, st=None):
+        return (f"friction depends on the normal force: mu(Fn) = mu + mu2 Fn / F_ref with mu2 = {p['mu2']:.3g}, "
+                f"F_ref = {p['f_ref_N']:.3g} N")
+
+
+# -- what the calibration and the catalogue already give: always in the regression -------------
+
+def residue_columns(st) -> dict[str, np.ndarray]:
+    """Forces (N per unit coefficient) that a calibration change or a catalogue effect would add:
+    the regression always carries them, so that a library term is selected only for what neither
+    explains (names: ``calibration.*`` and catalogue effect names)."""
+    cd = _contact_direction(st)
+    u = np.exp(1j * st.theta)
+    cols = {
+        "calibration.ks": -st.r,
+        "calibration.damping": -st.v,
+        "calibration.eccentricity": st.m * st.omega**2 * u,
+        "calibration.unbalance_phase": 1j * st.m * st.omega**2 * u,
+        "calibration.kb": -st.contact * st.pen * cd,
+        "calibration.clearance": st.contact * st.kb * cd,
+        "calibration.mu": -st.contact * st.fn * st.sliding_sign * 1j * st.normal,
+        "side_load.x": np.ones(len(st.r), complex),
+        "side_load.y": np.full(len(st.r), 1j),
+        "anisotropic_support": -st.r.real.astype(complex),
+        "stator_offset.x": st.contact * st.kb * cd * np.cos(st.psi),
+        "stator_offset.y": st.contact * st.kb * cd * np.sin(st.psi),
+        "contact_damping": -st.contact * st.pen_rate * cd,
+    }
+    return cols
