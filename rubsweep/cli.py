@@ -828,7 +828,14 @@ def diagnose(
                f"{v['reduced_chi2']:.3g}); cost nominal {v['cost_before']:.4g} -> {v['cost_after']:.4g}; probe noise "
                f"{pub['noise_m'] * 1e6:.2f} um; {pub['seconds']:.1f} s")
     if v.get("equally_good"):
-        typer.echo(f"  explained equally well by: {', '.join(v['equally_good'])}")
+        typer.echo(f"  also adequate, without strong evidence against them: {', '.join(v['equally_good'])}")
+    for t in v.get("terms", []):
+        typer.echo(f"  term {t['term']} ({t['family']}): " + ", ".join(
+            f"{k} = {val:.4g} +- {t['parameter_sigma'].get(k, float('nan')):.2g}" for k, val in t["parameters"].items()))
+    if pub.get("discovery") is not None:
+        from .diagnose.discovery import summary
+
+        typer.echo(f"  {summary(pub['discovery'])}")
     typer.echo("  calibration (nominal -> fitted +- 1 sigma; prior):")
     for key, c in pub["calibration"].items():
         sig = "" if c.get("sigma") is None else f" +- {c['sigma']:.3g}"

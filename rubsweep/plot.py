@@ -314,6 +314,22 @@ def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
         fig.suptitle("orbits at the worst-fitting plateaus of the nominal model", fontsize=10)
         fig.tight_layout()
         written += _save(fig, [outdir / "orbits.png"])
+    if fig_data.residual_force:
+        curves = fig_data.residual_force
+        fig, axes = plt.subplots(1, len(curves), figsize=(5.2 * len(curves), 4.0), squeeze=False)
+        for ax, (term, c) in zip(axes[0], curves.items()):
+            ax.axhline(0.0, color="0.6", lw=0.8)
+            ax.plot(c["x"], c["before_N"], "ko", ms=4, label="residual force, config's model")
+            ax.plot(c["x"], c["term_N"], "-", color="#1f4e9c", lw=1.2, label=f"{term}, as regressed")
+            ax.plot(c["x"], c["after_N"], "^", color="#4daf4a", ms=4, label=f"residual with {term} taken off")
+            ax.set_xlabel(c["variable"], fontsize=8)
+            ax.set_ylabel("force along the term's direction (N)", fontsize=8)
+            ax.set_title(term, fontsize=9)
+            ax.tick_params(labelsize=7)
+            ax.legend(fontsize=7)
+        fig.suptitle("the force the model is short of (binned means), before and after the discovered term", fontsize=10)
+        fig.tight_layout()
+        written += _save(fig, [outdir / "residual_force.png"])
     return written
 
 

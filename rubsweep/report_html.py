@@ -37,6 +37,17 @@ def _f(v, fmt="{:.4g}") -> str:
     return html.escape(str(v))
 
 
+def _parameter_table(kind: str, rows, e) -> list[str]:
+    """A table of named things (effects or terms) with their parameters and 1-sigma."""
+    out = [f"<table><tr><th class='l'>{kind}</th><th class='l'>parameter</th><th>value</th><th>1-sigma</th></tr>"]
+    for name, item in rows:
+        for k, val in item["parameters"].items():
+            out.append(f"<tr><td class='l'>{e(name)}</td><td class='l'>{e(k)}</td><td>{_f(val)}</td>"
+                       f"<td>{_f(item['parameter_sigma'].get(k))}</td></tr>")
+    out.append("</table>")
+    return out
+
+
 def render(report, source: str) -> str:
     """The page of a :class:`rubsweep.diagnose.report.Report`."""
     from . import plot
@@ -59,7 +70,7 @@ def render(report, source: str) -> str:
            f"(reduced chi&sup2; {v['reduced_chi2']:.3g}): {'the model reaches the noise' if ok else 'the model does not reach the noise'}."
            f" <span class='small'>{e(v['adequacy_test'])}</span></p>"]
     if v.get("equally_good"):
-        out.append(f"<p>Explained equally well (within 2 of BIC) by: {e(', '.join(v['equally_good']))}.</p>")
+        out.append(f"<p>Also adequate, without strong evidence (6 BIC) against them: {e(', '.join(v['equally_good']))}.</p>")
     if v.get("unexplained"):
         u = v["unexplained"]
         out.append("<h2>Where the mismatch remains</h2><table><tr><th class='l'>feature</th><th>chi&sup2;</th><th>share</th></tr>")
@@ -68,13 +79,21 @@ def render(report, source: str) -> str:
         out += [f"<tr><td class='l'>{s['speed_rad_s'][0]:.0f} &ndash; {s['speed_rad_s'][1]:.0f}</td><td>{s['chi2']:.4g}</td>"
                 f"<td>{100 * s['share']:.0f}%</td></tr>" for s in u["speed_ranges"]]
         out.append(f"</table><p>The best model ({e(u['best_model'])}) removed {100 * u['removed']:.0f}% of the nominal model's excess chi&sup2;.</p>")
+    if v.get("terms"):
+        out.append("<h2>Terms discovered outside the catalogue</h2>")
+        out += _parameter_table("term", [(t["term"], t) for t in v["terms"]], e)
+        out += [f"<p>{e(t['formula'])}</p>" for t in v["terms"]]
+    disc = d.get("discovery")
+    if disc is not None:
+        from .diagnose.discovery import summary
+
+        out.append(f"<h2>The force the model is short of</h2><p>{e(summary(disc))}</p>")
+        out += [f"<p>Not verified: {e(lead['term'])} ({e(lead['formula'])}): {e(lead['why'])}.</p>" for lead in disc.get("leads", [])]
+        if "residual_force" in images:
+            out.append(f"<img alt='residual force' src='{images['residual_force']}'>")
     if v["effects"]:
-        out.append("<h2>Effects named</h2><table><tr><th class='l'>effect</th><th class='l'>parameter</th><th>value</th><th>1-sigma</th></tr>")
-        for eff in v["effects"]:
-            for k, val in eff["parameters"].items():
-                out.append(f"<tr><td class='l'>{e(eff['effect'])}</td><td class='l'>{e(k)}</td><td>{_f(val)}</td>"
-                           f"<td>{_f(eff['parameter_sigma'].get(k))}</td></tr>")
-        out.append("</table>")
+        out.append("<h2>Effects named</h2>")
+        out += _parameter_table("effect", [(eff["effect"], eff) for eff in v["effects"]], e)
     out.append("<h2>Calibration of the rig</h2><table><tr><th class='l'>[rig] quantity</th><th>config</th><th>fitted</th>"
                "<th>1-sigma</th><th>prior</th><th>change</th><th class='l'>note</th></tr>")
     for key, c in d["calibration"].items():

@@ -79,19 +79,58 @@ class LibraryTerm(Effect):
 
 # -- terms with a kernel slot ------------------------------------------------------------------
 
+class CubicTerm(LibraryTerm):
+    """A force -k |s|^2 s cubic in one state vector s (the displacement or the velocity): its one
+    coefficient is k; the fit's coordinate is k itself, bounded by ``bounds`` (in units of
+    :meth:`_scale`, the k that doubles the linear term at the clearance), starting from the
+    regression's estimate and then from ``grid``."""
+
+    kernel = True
+    state: ClassVar[str]  # "r" or "v"
+    bounds: ClassVar[tuple[float, float]]
+    grid: ClassVar[tuple[float, ...]]
+
+    @property
+    def key(self) -> str:
+        return self.params[0].name
+
+    def _scale(self, rig) -> float:
+        raise NotImplementedError
+
+    def regressors(self, st):
+        s = getattr(st, self.state)
+        return (-(np.abs(s) ** 2) * s)[:, None]
+
+    def from_coefficients(self, c, st):
+        return {self.key: float(c[0])}
+
+    def null(self, rig, mu):
+        return {self.key: 0.0}
+
+    def coordinates(self, ctx):
+        s = self._scale(ctx.rig)
+        return [Coord(self.key, self.bounds[0] * s, self.bounds[1] * s, 0.01 * s)]
+
+    def starts(self, ctx):
+        est = ctx.estimates.get(self.name)
+        s = self._scale(ctx.rig)
+        return ([(est[self.key],)] if est else []) + [(g * s,) for g in self.grid]
+
+    def nested(self, ctx):
+        return (0.0,)
+
+
 @register
-class SupportCubic(LibraryTerm):
-    name, family, kernel = "support_cubic", "support", True
+class SupportCubic(CubicTerm):
+    name, family, state = "support_cubic", "support", "r"
     doc = "isotropic cubic (hardening or softening) support, F = -k3 |r|^2 r"
     params = (Param("k3_N_per_m3", "N/m^3"),)
     coefficients = ("k3",)
     example = {"k3_N_per_m3": 1.3e12}
+    bounds, grid = (-0.9, 20.0), (0.05, 0.2, -0.05)
 
-    def regressors(self, st):
-        return (-(np.abs(st.r) ** 2) * st.r)[:, None]
-
-    def from_coefficients(self, c, st):
-        return {"k3_N_per_m3": float(c[0])}
+    def _scale(self, rig) -> float:
+        return rig.ks_N_per_m / rig.clearance_m**2  # k3 that doubles ks at the clearance
 
     def formula(self, p, st=None):
         k3 = p["k3_N_per_m3"]
@@ -106,41 +145,23 @@ class SupportCubic(LibraryTerm):
         e = rig.eccentricity_m
         return m.with_terms(support_k3=p["k3_N_per_m3"] * e * e / rig.kb_N_per_m)
 
-    def null(self, rig, mu):
-        return {"k3_N_per_m3": 0.0}
-
-    def _scale(self, rig) -> float:
-        return rig.ks_N_per_m / rig.clearance_m**2  # k3 that doubles ks at the clearance
-
-    def coordinates(self, ctx):
-        s = self._scale(ctx.rig)
-        return [Coord("k3_N_per_m3", -0.9 * s, 20.0 * s, 0.01 * s)]
-
-    def starts(self, ctx):
-        est = ctx.estimates.get(self.name)
-        s = self._scale(ctx.rig)
-        return ([(est["k3_N_per_m3"],)] if est else []) + [(0.05 * s,), (0.2 * s,), (-0.05 * s,)]
-
-    def nested(self, ctx):
-        return (0.0,)
-
     def draw(self, rng, rig):
         return {"k3_N_per_m3": float(rng.uniform(0.1, 0.5)) * self._scale(rig) * rng.choice([1.0, 1.0, -0.5])}
 
 
 @register
-class DampingCubic(LibraryTerm):
-    name, family, kernel = "damping_cubic", "velocity", True
+class DampingCubic(CubicTerm):
+    name, family, state = "damping_cubic", "velocity", "v"
     doc = "nonlinear support damping, F = -c3 |v|^2 v"
-    params = (Param("c3_Ns3_per_m3", "N s^3/m^3"),)
+    params = (Param("c3_Ns3_per_m3", "N s^3/m^3", minimum=0.0),)
     coefficients = ("c3",)
     example = {"c3_Ns3_per_m3": 2.0e3}
+    bounds, grid = (0.0, 50.0), (0.3, 1.0, 3.0)  # c3 < 0 feeds energy in: the run diverges
 
-    def regressors(self, st):
-        return (-(np.abs(st.v) ** 2) * st.v)[:, None]
-
-    def from_coefficients(self, c, st):
-        return {"c3_Ns3_per_m3": float(c[0])}
+    def _scale(self, rig) -> float:
+        c = 2.0 * rig.zeta * math.sqrt(rig.kb_N_per_m * rig.mass_kg)
+        v = rig.clearance_m * rig.omega0  # a typical orbit speed near contact
+        return c / v**2  # c3 that doubles the damping at that speed
 
     def variable(self, st):
         return "orbit speed |v| (m/s)", np.abs(st.v)
@@ -156,26 +177,6 @@ class DampingCubic(LibraryTerm):
     def apply(self, m, rig, p):
         e, w0 = rig.eccentricity_m, rig.omega0
         return m.with_terms(damping_c3=p["c3_Ns3_per_m3"] * e * e * w0**3 / rig.kb_N_per_m)
-
-    def null(self, rig, mu):
-        return {"c3_Ns3_per_m3": 0.0}
-
-    def _scale(self, rig) -> float:
-        c = 2.0 * rig.zeta * math.sqrt(rig.kb_N_per_m * rig.mass_kg)
-        v = rig.clearance_m * rig.omega0  # a typical orbit speed near contact
-        return c / v**2  # c3 that doubles the damping at that speed
-
-    def coordinates(self, ctx):
-        s = self._scale(ctx.rig)
-        return [Coord("c3_Ns3_per_m3", -0.5 * s, 50.0 * s, 0.01 * s)]
-
-    def starts(self, ctx):
-        est = ctx.estimates.get(self.name)
-        s = self._scale(ctx.rig)
-        return ([(est["c3_Ns3_per_m3"],)] if est else []) + [(0.3 * s,), (1.0 * s,), (3.0 * s,)]
-
-    def nested(self, ctx):
-        return (0.0,)
 
     def draw(self, rng, rig):
         return {"c3_Ns3_per_m3": float(rng.uniform(0.5, 3.0)) * self._scale(rig)}
@@ -331,19 +332,34 @@ class ContactPower(RegressionTerm):
                 + (" (Hertzian-like)" if p["exponent"] > 1 else ""))
 
 
-@register
-class FrictionSpeed(RegressionTerm):
-    name, family = "friction_speed", "friction"
-    doc = "friction that grows or falls linearly with the sliding speed: mu(v) = mu + mu1 |v| / v_ref"
-    params = (Param("mu1", "-"), Param("v_ref_m_per_s", "m/s"))
-    coefficients = ("mu1",)
+class FrictionTerm(RegressionTerm):
+    """Friction whose coefficient changes linearly with a variable q of the contact: mu + k q / q_ref,
+    so its force is the Coulomb friction's direction times Fn q / q_ref."""
+
+    family = "friction"
+    coefficients = ("k",)
+
+    def quantity(self, st) -> tuple[np.ndarray, float]:
+        """q at the samples and its reference q_ref (a typical value of the test)."""
+        raise NotImplementedError
 
     def regressors(self, st):
-        v = np.abs(st.vrel) / st.vref
-        return (-st.contact * st.fn * st.sliding_sign * v * 1j * st.normal)[:, None]
+        q, ref = self.quantity(st)
+        return (-st.contact * st.fn * (q / ref) * st.sliding_sign * 1j * st.normal)[:, None]
 
     def from_coefficients(self, c, st):
-        return {"mu1": float(c[0]), "v_ref_m_per_s": float(st.vref)}
+        k, ref = self.param_names
+        return {k: float(c[0]), ref: float(self.quantity(st)[1])}
+
+
+@register
+class FrictionSpeed(FrictionTerm):
+    name = "friction_speed"
+    doc = "friction that grows or falls linearly with the sliding speed: mu(v) = mu + mu1 |v| / v_ref"
+    params = (Param("mu1", "-"), Param("v_ref_m_per_s", "m/s"))
+
+    def quantity(self, st):
+        return np.abs(st.vrel), st.vref
 
     def variable(self, st):
         return "sliding speed |vrel| (m/s)", np.abs(st.vrel)
@@ -354,17 +370,13 @@ class FrictionSpeed(RegressionTerm):
 
 
 @register
-class FrictionLoad(RegressionTerm):
-    name, family = "friction_load", "friction"
+class FrictionLoad(FrictionTerm):
+    name = "friction_load"
     doc = "friction that depends on the normal force: mu(Fn) = mu + mu2 Fn / F_ref"
     params = (Param("mu2", "-"), Param("f_ref_N", "N"))
-    coefficients = ("mu2",)
 
-    def regressors(self, st):
-        return (-st.contact * st.fn * (st.fn / st.fref) * st.sliding_sign * 1j * st.normal)[:, None]
-
-    def from_coefficients(self, c, st):
-        return {"mu2": float(c[0]), "f_ref_N": float(st.fref)}
+    def quantity(self, st):
+        return st.fn, st.fref
 
     def variable(self, st):
         return "normal force (N)", st.fn

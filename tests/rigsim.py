@@ -53,6 +53,8 @@ class Rig:
         self.mu_s, self.v_s = mu, 0.0
         self.runout = None
         self.clip = None
+        self.bore = None  # (order, amplitude, angle rad): a bore that is not round
+        self.deadband = None  # (gap m, stiffness N/m): a support with a clearance of its own
         for name, p in (effects or {}).items():
             if name == "side_load":
                 a = math.radians(p["angle_deg"])
@@ -69,6 +71,10 @@ class Rig:
                 self.runout = (p["amplitude_m"], math.radians(p["phase_deg"]))
             elif name == "probe_clipping":
                 self.clip = p["limit_m"]
+            elif name == "bore_harmonic":  # outside the kernel: the clearance r0 (1 + a cos(k (psi - psi_k)))
+                self.bore = (int(p["order"]), p["amplitude"], math.radians(p["angle_deg"]))
+            elif name == "support_deadband":  # outside the library: -k2 (|r| - g) r / |r| beyond |r| = g
+                self.deadband = (p["gap_m"], p["stiffness_N_per_m"])
             else:
                 raise ValueError(f"rigsim does not know the effect {name!r}")
 
@@ -87,11 +93,21 @@ class Rig:
         me = self.m * self.e
         fx = me * (w * w * ca + dw * sa) - self.c * vx - self.ks_x * x + self.fx
         fy = me * (w * w * sa - dw * ca) - self.c * vy - self.ks_y * y + self.fy
+        if self.deadband is not None:
+            g, k2 = self.deadband
+            rr = math.hypot(x, y)
+            if rr > g:
+                fx -= k2 * (rr - g) * x / rr
+                fy -= k2 * (rr - g) * y / rr
         dx, dy = x - self.sx, y - self.sy
         r = math.hypot(dx, dy)
-        if r > self.r0:
+        r0 = self.r0
+        if self.bore is not None:
+            k, amp, ang = self.bore
+            r0 = self.r0 * (1.0 + amp * math.cos(k * (math.atan2(dy, dx) - ang)))
+        if r > r0:
             nx, ny = dx / r, dy / r
-            pen = r - self.r0
+            pen = r - r0
             vr = vx * nx + vy * ny
             fn = self.kb * pen + self.cc * vr
             vrel = w * self.rd + (dx * vy - dy * vx) / r

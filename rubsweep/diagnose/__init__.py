@@ -35,7 +35,7 @@ from .features import FEATURES, FeatureTable, Plateau, noise_sigma, plateaus  # 
 from .report import Figures, Orbit, Report, cost_by_feature, mismatch
 
 BIC_SIGNIFICANT = 6.0  # "strong" evidence (Kass & Raftery): a 1-parameter effect needs chi^2 down by 6 + ln n
-AMBIGUOUS = 2.0  # candidates within this BIC of the best explain the data equally
+AMBIGUOUS = BIC_SIGNIFICANT  # an adequate candidate this close (BIC) to the verdict is not excluded by strong evidence
 PAIR_TOP = 3  # pairs are built from the best singles
 REFIT_BELOW = 2.0  # a pair this far (chi^2) below a single it contains: the single is refitted from the pair
 FIT_ERROR = 10.0  # a model this far (BIC) above the nominal model it contains is a fitter failure
@@ -227,10 +227,13 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
 
         verdict["terms"] = term_rows(chosen, discovery.selection)
     if adequate and chosen.effects:
-        close = [c["effect"] for c in cands if c["effect"] != chosen.name and "error" not in c
+        # other models that also reach the noise, without strong evidence against them (a model that
+        # contains the verdict's, its extra effect near null, is not another explanation)
+        close = [c for c in cands if c["effect"] != chosen.name and "error" not in c and c["adequate"]
+                 and not set(chosen.effects) <= set(c["effect"].split("+"))
                  and _gain(nominal, chosen, n) - c["bic_gain"] < AMBIGUOUS]
         if close:
-            verdict["equally_good"] = close
+            verdict["equally_good"] = [c["effect"] for c in close]
     if not adequate:
         best = min([nominal] + [f for f in singles + pairs if not f.error], key=lambda f: f.bic(n))
         verdict["unexplained"] = _remaining(d, best, nominal)
@@ -242,6 +245,12 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         verdict["sentence"] = _sentence_discovered(chosen, verdict["terms"], words)
     else:
         verdict["sentence"] = _sentence(chosen, words)
+    if verdict.get("equally_good"):
+        others = [c for c in cands if c["effect"] in verdict["equally_good"]]
+        verdict["sentence"] += (" It is not the only explanation: " + ", ".join(
+            f"{c['effect']} (reduced chi^2 {c['reduced_chi2']:.2f}, {_gain(nominal, chosen, n) - c['bic_gain']:.1f} BIC behind)"
+            for c in others) + " also reach the noise, without strong evidence (6 BIC) between them; a test plan over the "
+            "speeds where their features part would separate them.")
     for extra in chosen.extra.items() if adequate else ():
         verdict[extra[0]] = extra[1]
     verdict["cost_by_feature"] = cost_by_feature(d.rec.shape, nominal.z, chosen.z)

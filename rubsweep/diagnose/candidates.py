@@ -557,6 +557,14 @@ class Diagnosis:
         # the calibration, mu and phase of the nominal fit, and the config's own calibration: a
         # nominal fit may have bent the calibration to imitate an effect
         config_cal = dict({k: 0.0 for k in base if k.startswith(CAL)}, mu=nominal.mu, dphase=nominal.dphase)
+        cal_est = ctx.estimates.get("_calibration")
+        if cal_est and grid and all(e.name in ctx.estimates for e in effects):
+            # library terms: from the calibration and the terms the residual force's regression gave
+            fill = {e.name: e.starts(ctx)[0] for e in effects}
+            starts.append(start(dict(config_cal, **cal_est), fill))
+            # and the config's rig as it is, with the rig's mu and no phase correction: the nominal fit
+            # may sit in a basin the missing term pushed it into (a phase correction at its bound)
+            starts.append(start(dict(config_cal, mu=ctx.mu0, dphase=0.0), fill))
         if not grid:
             pass
         elif len(effects) == 1:

@@ -12,6 +12,8 @@ from ..terms import LIBRARY
 from .features import J
 from .residual import STABLE, NotReconstructable, select_terms
 
+POLISH_NFEV = 150  # evaluations of the verification fit's second least squares, from its own end point
+
 
 @dataclass
 class Discovery:
@@ -63,13 +65,45 @@ def discover(d, nominal, fit_all, jobs: int, progress, seconds: dict) -> Discove
     if not names:
         return out
     d.term_estimates = {t["term"]: t["parameters"] for t in stable if t["kernel"]}
-    fits = fit_all(d, jobs, [(names, [])], nominal, progress, seconds)
-    out.verified = fits[0]
+    d.term_estimates["_calibration"] = _calibration_start(d, nominal, sel)
+    fit = fit_all(d, jobs, [(names, [])], nominal, progress, seconds)[0]
+    if not fit.error and not fit.adequate:
+        # once more from its own end point: a large shaft-locked force leaves a narrow valley in the
+        # phase, eccentricity and force that one capped least squares does not reach the floor of
+        cap, d.max_nfev = d.max_nfev, POLISH_NFEV
+        try:
+            again = fit_all(d, jobs, [(names, [fit])], nominal, progress, seconds, grid=False)[0]
+        finally:
+            d.max_nfev = cap
+        if not again.error and again.cost < fit.cost:
+            fit = again
+    out.verified = fit
     if not out.verified.adequate:
         for t in stable:
             if t["term"] in names:
                 out.leads.append(dict(t, why=f"the simulation with it does not reach the noise (reduced chi^2 "
                                              f"{out.verified.reduced_chi2:.3g})"))
+    return out
+
+
+def _calibration_start(d, nominal, sel) -> dict:
+    """The calibration the regression fitted beside the terms (its residue coefficients), as fit
+    coordinates: a start for the verification fit near the basin the regression saw (the nominal
+    fit may have bent the calibration to imitate the term)."""
+    import math
+
+    res, rig, out = sel.residue, d.rig, {}
+    coords = {c.name for c in d.cal_coords()}
+    c = 2.0 * rig.zeta * math.sqrt(rig.kb_N_per_m * rig.mass_kg)
+    pairs = {"eccentricity_m": (res["calibration.eccentricity"], rig.eccentricity_m),
+             "ks_N_per_m": (res["calibration.ks"], rig.ks_N_per_m), "kb_N_per_m": (res["calibration.kb"], rig.kb_N_per_m),
+             "clearance_m": (res["calibration.clearance"], rig.clearance_m), rig.damping_key: (res["calibration.damping"], c)}
+    for key, (delta, value) in pairs.items():
+        name = f"cal.{key}"
+        if name in coords and value > 0:
+            out[name] = math.log(min(max(1.0 + delta / value, 0.2), 5.0))
+    out["mu"] = float(min(max(nominal.mu + res["calibration.mu"], 0.0), 1.0))
+    out["dphase"] = float(min(max(res["calibration.unbalance_phase"] / rig.eccentricity_m, -0.3), 0.3))
     return out
 
 
@@ -85,3 +119,14 @@ def term_rows(fit, sel) -> list[dict]:
         rows.append({"term": name, "family": term.family, "parameters": p, "parameter_sigma": fit.sigma[name],
                      "formula": term.formula(p, st)})
     return rows
+
+
+def summary(disc: dict) -> str:
+    """The report's discovery section in one sentence (for the CLI and the HTML page)."""
+    if not disc["reconstructed"]:
+        return f"The residual force was not reconstructed ({disc['why_not']}); the diagnosis rests on the features alone."
+    rf = disc["residual_force"]
+    picked = "; ".join(f"{t['term']} (stable in {100 * t['stability']:.0f}% of the resamples, {100 * t['share_removed']:.1f}% "
+                       f"of the residual power)" for t in rf["terms"]) or "nothing"
+    return (f"Residual force RMS {rf['rms_N']:.3g} N ({rf['rms_in_contact_N']:.3g} N in contact, "
+            f"{rf['rms_out_of_contact_N']:.3g} N out of contact); the sparse regression selects: {picked}.")

@@ -1,0 +1,180 @@
+"""Physics outside the catalogue: the library terms' kernel slots against closed forms, the residual
+force against the calibrated model, the sparse selection, and a discovery end to end."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from typer.testing import CliRunner
+
+from rubsweep import config
+from rubsweep.cli import app
+from rubsweep.diagnose import diagnose, public
+from rubsweep.diagnose.residual import NotReconstructable, reconstruct, select_terms
+from rubsweep.identify import unbalance_angle
+from rubsweep.io import RunData
+from rubsweep.simulate import simulate
+from rubsweep.synth import recording, stepped_plan
+from rubsweep.terms import LIBRARY, residue_columns
+
+from .conftest import ROOT
+
+runner = CliRunner()
+CFG = config.load(ROOT / "configs" / "paper_rig.toml")
+RIG = CFG.rig
+
+
+def _rec(effect=None, params=None, seed=1, noise_m=1e-6):
+    cols, meta = recording(RIG.model(0.12), RIG, *stepped_plan(RIG), effect=effect, params=params or {}, seed=seed,
+                           noise_m=noise_m)
+    return RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta=meta, path="<rec>", speed=cols["speed"],
+                   keyphasor=cols["keyphasor"])
+
+
+def _theta(run):
+    return unbalance_angle(run, RIG.unbalance_phase_deg)[0]
+
+
+# -- kernel slots: the free rotor's synchronous circle in closed form -----------------------------
+
+def _radius(m, om, extra):
+    """R of the synchronous circle R |beta - om^2 + 2 i zeta om + extra(R)| = om^2 (harmonic balance,
+    exact for a circular orbit)."""
+    return brentq(lambda R: R * abs(m.beta - om**2 + 2j * m.zeta * om + extra(R)) - om**2, 1e-6, 50.0)
+
+
+@pytest.mark.parametrize("om", [0.3, 0.4])
+def test_support_cubic_slot_is_the_hardening_circle(om):
+    p = {"k3_N_per_m3": 2e12}
+    m = LIBRARY["support_cubic"].apply(RIG.model(0.12), RIG, p)
+    k3 = p["k3_N_per_m3"] * RIG.eccentricity_m**2 / RIG.kb_N_per_m
+    R = _radius(m, om, lambda R: k3 * R * R)
+    run = simulate(m, om, ic=0)
+    assert run.result.regime == "no_rub" and R < m.R0
+    assert run.features["r_mean"] == pytest.approx(R, rel=2e-3)
+    # and it differs from the linear rotor by more than that tolerance
+    assert abs(_radius(m, om, lambda R: 0.0) / R - 1) > 0.01
+
+
+def test_damping_cubic_slot_is_the_damped_circle():
+    om = 0.4  # near resonance (0.54), where damping matters, and out of contact
+    p = {"c3_Ns3_per_m3": 3e5}
+    m = LIBRARY["damping_cubic"].apply(RIG.model(0.12), RIG, p)
+    c3 = p["c3_Ns3_per_m3"] * RIG.eccentricity_m**2 * RIG.omega0**3 / RIG.kb_N_per_m
+    R = _radius(m, om, lambda R: 1j * c3 * om**3 * R * R)
+    run = simulate(m, om, ic=0)
+    assert run.result.regime == "no_rub"
+    assert run.features["r_mean"] == pytest.approx(R, rel=2e-3)
+    assert abs(_radius(m, om, lambda R: 0.0) / R - 1) > 0.01
+
+
+def test_shaft_force_slot_adds_a_bow_to_the_unbalance():
+    om = 0.3
+    p = {"force_N": 2.0, "phase_deg": 90.0}
+    m = LIBRARY["shaft_force_1x"].apply(RIG.model(0.12), RIG, p)
+    b = p["force_N"] / (RIG.kb_N_per_m * RIG.eccentricity_m) * np.exp(1j * math.radians(p["phase_deg"]))
+    R = abs(om**2 + b) / abs(m.beta - om**2 + 2j * m.zeta * om)
+    run = simulate(m, om, ic=0)
+    assert run.features["r_mean"] == pytest.approx(R, rel=2e-3)
+
+
+def test_a_corrected_config_takes_a_library_term(tmp_path):
+    text = (ROOT / "configs" / "paper_rig.toml").read_text() + "\n[effects]\nsupport_cubic = { k3_N_per_m3 = 1.3e12 }\n"
+    f = tmp_path / "rig.toml"
+    f.write_text(text)
+    cfg = config.load(f)
+    assert cfg.model.terms["support_k3"] == pytest.approx(1.3e12 * RIG.eccentricity_m**2 / RIG.kb_N_per_m)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("support_cubic", "bore_harmonic_9"))
+    r = runner.invoke(app, ["map", str(bad), "-o", str(tmp_path / "m.parquet")])
+    assert r.exit_code == 2 and "bore_harmonic_9" in r.output.splitlines()[-1]
+
+
+# -- the residual force and the selection -------------------------------------------------------
+
+def test_residual_force_of_the_true_model_is_the_noise():
+    """Against the rig that made a noise-free recording, the reconstructed force is nearly zero:
+    a calibration change fitted to it is under 1% of each value."""
+    run = _rec(noise_m=1e-9)
+    st, f = reconstruct(run, _theta(run), RIG, 0.12)
+    res = residue_columns(st)
+    X = np.column_stack(list(res.values()))
+    A = np.concatenate([X.real, X.imag])
+    y = np.concatenate([f.real, f.imag])
+    c = dict(zip(res, np.linalg.lstsq(A, y, rcond=None)[0]))
+    assert abs(c["calibration.ks"]) < 0.01 * RIG.ks_N_per_m
+    assert abs(c["calibration.kb"]) < 0.01 * RIG.kb_N_per_m
+    assert abs(c["calibration.eccentricity"]) < 0.01 * RIG.eccentricity_m
+    assert abs(c["calibration.mu"]) < 0.01 * 0.12
+
+
+@pytest.mark.parametrize("term,params", [("support_cubic", {"k3_N_per_m3": 1.3e12}),
+                                         ("shaft_force_1x", {"force_N": 2.0, "phase_deg": 90.0})])
+def test_selection_finds_a_hidden_term(term, params):
+    """With 1 um of probe noise, the regression picks the hidden term alone, stable under
+    resampling, with its parameters within 5% (phase within 5 degrees)."""
+    run = _rec(term, params)
+    sel = select_terms(run, _theta(run), RIG, 0.12)
+    assert [t["term"] for t in sel.terms] == [term], sel.terms
+    t = sel.terms[0]
+    assert t["stability"] >= 0.8
+    for k, truth in params.items():
+        got = t["parameters"][k]
+        if k.endswith("_deg"):
+            assert abs((got - truth + 180) % 360 - 180) < 5
+        else:
+            assert got == pytest.approx(truth, rel=0.05)
+
+
+@pytest.mark.parametrize("effect,params", [(None, {}), ("side_load", {"force_N": 3.0, "angle_deg": -90.0})])
+def test_selection_leaves_the_catalogue_and_the_noise_alone(effect, params):
+    """No library term on a recording with no effect, nor on one with a catalogue effect (the
+    regression carries the catalogue's forces)."""
+    run = _rec(effect, params, seed=4)
+    sel = select_terms(run, _theta(run), RIG, 0.12)
+    assert sel.terms == []
+
+
+def test_what_cannot_be_reconstructed_says_why():
+    run = _rec()
+    every = 12  # 833 Hz: 8 samples per period of the fastest whirl
+    slow = replace(run, t=run.t[::every], x=run.x[::every], y=run.y[::every], speed=run.speed[::every],
+                   keyphasor=run.keyphasor[::every])
+    with pytest.raises(NotReconstructable, match="samples per period"):
+        reconstruct(slow, _theta(run)[::every], RIG, 0.12)
+    with pytest.raises(NotReconstructable, match="saturated"):
+        reconstruct(run, _theta(run), RIG, 0.12, saturated=0.2)
+    with pytest.raises(NotReconstructable, match="keyphasor"):
+        reconstruct(run, None, RIG, 0.12)
+
+
+# -- end to end -----------------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_a_hardening_support_is_discovered(tmp_path):
+    """A cubic support no catalogue effect has: the verdict is `discovered`, the term verified
+    through the full simulation (adequate), k3 within 15%, its formula in words; the corrected
+    config carries it and `rubsweep map` reads it."""
+    run = _rec("support_cubic", {"k3_N_per_m3": 1.3e12})
+    rep = diagnose(run, CFG, jobs=2)
+    d = public(rep)
+    v = d["verdict"]
+    assert v["effect"] == "discovered", v["sentence"]
+    assert v["adequate"] and [t["term"] for t in v["terms"]] == ["support_cubic"]
+    t = v["terms"][0]
+    assert t["parameters"]["k3_N_per_m3"] == pytest.approx(1.3e12, rel=0.15)
+    assert "hardens" in t["formula"] and "k3" in t["formula"]
+    assert d["discovery"]["reconstructed"] and d["discovery"]["residual_force"]["terms"][0]["term"] == "support_cubic"
+    assert rep.figures.residual_force["support_cubic"]["x"]
+    from rubsweep.diagnose.report import corrected_config_text
+
+    f = tmp_path / "fitted.toml"
+    f.write_text(corrected_config_text(rep, CFG, "rec"))
+    cfg = config.load(f)
+    assert cfg.effects["support_cubic"]["k3_N_per_m3"] == pytest.approx(t["parameters"]["k3_N_per_m3"])
+    json.dumps(d)  # strict JSON
