@@ -178,3 +178,31 @@ def test_a_hardening_support_is_discovered(tmp_path):
     cfg = config.load(f)
     assert cfg.effects["support_cubic"]["k3_N_per_m3"] == pytest.approx(t["parameters"]["k3_N_per_m3"])
     json.dumps(d)  # strict JSON
+
+
+def test_discovery_says_why_it_could_not_reconstruct():
+    """When the force cannot be reconstructed, the search outside the catalogue gives the reason
+    and fits nothing (the diagnosis then rests on the features): a clipped probe, too slow a DAQ."""
+    from types import SimpleNamespace
+
+    from rubsweep.diagnose.discovery import discover, summary
+    from rubsweep.diagnose.features import FEATURES
+
+    run = _rec()
+    rec = np.zeros((3, len(FEATURES)))
+
+    def never(*a, **k):
+        raise AssertionError("nothing is fitted without a reconstructed force")
+
+    clipped = rec.copy()
+    clipped[1, FEATURES.index("saturated")] = 0.2
+    d = SimpleNamespace(run=run, sim=SimpleNamespace(theta=_theta(run)), rig=RIG, rec=clipped)
+    out = discover(d, SimpleNamespace(mu=0.12), never, 1, None, {})
+    assert out.verified is None and "saturated" in out.reason
+    every = 12
+    slow = replace(run, t=run.t[::every], x=run.x[::every], y=run.y[::every], speed=run.speed[::every],
+                   keyphasor=run.keyphasor[::every])
+    d = SimpleNamespace(run=slow, sim=SimpleNamespace(theta=_theta(run)[::every]), rig=RIG, rec=rec)
+    out = discover(d, SimpleNamespace(mu=0.12), never, 1, None, {})
+    assert out.verified is None and "samples per period" in out.reason
+    assert "not reconstructed" in summary(out.to_dict())

@@ -294,7 +294,11 @@ def _select(G, b, yy, labels, n_eff: float, rows: float, noise: float) -> list[s
     # the noise correction can leave the Gram slightly indefinite: the nearest positive one
     w, V = np.linalg.eigh(0.5 * (Gn + Gn.T))
     Gn = (V * np.maximum(w, 1e-9 * max(w.max(), 1e-300))) @ V.T
-    path = orthogonal_mp_gram(Gn, bn, n_nonzero_coefs=min(2 * MAX_TERMS, len(bn)), return_path=True, copy_Gram=True)
+    import warnings
+
+    with warnings.catch_warnings():  # OMP stops early where the library's columns are dependent: fine here
+        warnings.simplefilter("ignore", RuntimeWarning)
+        path = orthogonal_mp_gram(Gn, bn, n_nonzero_coefs=min(2 * MAX_TERMS, len(bn)), return_path=True, copy_Gram=True)
     coefs = path if path.ndim == 2 else path[:, None]
     order = []
     for k in range(coefs.shape[1]):
