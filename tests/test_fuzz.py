@@ -281,7 +281,75 @@ def test_fuzz_run_files(tmp_path_factory, table, truncate, csv):
     CASES["file"] += 1
 
 
+# ---- rig files and channel descriptions (rubsweep ingest) ------------------------------------
+
+CASES["ingest"] = 0
+CHANNEL_KEYS = [("file", "format"), ("file", "time_column"), ("file", "delimiter"), ("file", "decimal"),
+                ("probes.x", "column"), ("probes.x", "units"), ("probes.x", "sensitivity_V_per_m"),
+                ("probes.x", "angle_deg"), ("probes.x", "gap"), ("probes.y", "angle_deg"), ("probes.y", "gap"),
+                ("rotation", "direction"), ("keyphasor", "column"), ("keyphasor", "threshold_V"),
+                ("keyphasor", "edge"), ("keyphasor", "hysteresis_V"), ("keyphasor", "mark_angle_deg")]
+junk_values = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=12),
+                        st.booleans(), st.lists(st.integers(-3, 3), max_size=3))
+
+
+@pytest.fixture(scope="module")
+def small_rig_file(tmp_path_factory):
+    """A short DAQ-style CSV (volts, 45-degree probes, clockwise, pulse keyphasor) and its channels."""
+    from rubsweep import config
+    from rubsweep.synth import recording, stepped_plan
+
+    from . import rigfiles as R
+
+    rig = config.load(ROOT / "configs" / "paper_rig.toml").rig
+    cols, _ = recording(rig.model(0.12), rig, *stepped_plan(rig, speeds=(0.3, 0.5), holds_s=(0.3, 0.3)), seed=3)
+    d = tmp_path_factory.mktemp("rigfile")
+    raw = d / "rig.csv"
+    R.write_csv(raw, cols["t"], R.rig_channels(cols, missed=None, doubled=None))
+    return raw, R.channels_toml("csv")
+
+
+@FUZZ_SETTINGS
+@given(edits=st.lists(st.tuples(st.sampled_from(CHANNEL_KEYS), junk_values), min_size=1, max_size=3),
+       drop=st.lists(st.sampled_from(CHANNEL_KEYS), max_size=2))
+def test_fuzz_ingest_channels(tmp_path_factory, small_rig_file, edits, drop):
+    """Mutated channel descriptions: every case ends with exit 0 or one line and exit 2, no output left."""
+    import tomllib
+
+    raw, text = small_rig_file
+    doc = tomllib.loads(text)
+    for (table, key), value in edits:
+        node = doc
+        for part in table.split("."):
+            node = node.setdefault(part, {})
+        node[key] = value
+    for table, key in drop:
+        node = doc
+        for part in table.split("."):
+            node = node.get(part, {})
+        node.pop(key, None)
+    d = tmp_path_factory.mktemp("ingest")
+    ch = d / "channels.toml"
+    flat = {}
+
+    def walk(prefix, node):
+        scalars = {k: v for k, v in node.items() if not isinstance(v, dict)}
+        if scalars or not prefix:
+            flat[prefix] = scalars
+        for k, v in node.items():
+            if isinstance(v, dict):
+                walk(f"{prefix}.{k}" if prefix else k, v)
+
+    walk("", doc)
+    flat.pop("", None)
+    ch.write_text(render(flat))
+    out = d / "rec.parquet"
+    check(["ingest", raw, "--channels", ch, "-o", out], [out])
+    CASES["ingest"] += 1
+
+
 def test_fuzz_case_count():
-    """Runs after the two fuzz tests (file order): they ran their cases."""
-    print(f"fuzz cases: {CASES['config']} configs x 3 commands, {CASES['file']} run files x 6 commands")
-    assert CASES["config"] >= 100 and CASES["file"] >= 100
+    """Runs after the fuzz tests (file order): they ran their cases."""
+    print(f"fuzz cases: {CASES['config']} configs x 3 commands, {CASES['file']} run files x 6 commands, "
+          f"{CASES['ingest']} channel descriptions")
+    assert CASES["config"] >= 100 and CASES["file"] >= 100 and CASES["ingest"] >= 100
