@@ -9,7 +9,6 @@ from __future__ import annotations
 import functools
 import json
 
-import numpy as np
 import os
 import sys
 from pathlib import Path

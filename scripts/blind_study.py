@@ -44,7 +44,7 @@ from rubsweep import config  # noqa: E402
 from rubsweep.diagnose import Diagnosis, diagnose  # noqa: E402
 from rubsweep.effects import CATALOGUE, stribeck_mu  # noqa: E402
 from rubsweep.io import RunData  # noqa: E402
-from rubsweep.synth import recording, stepped_plan  # noqa: E402
+from rubsweep.synth import recording  # noqa: E402
 
 PARAMETERS = ("eccentricity_m", "zeta", "ks_N_per_m", "kb_N_per_m", "clearance_m")
 CLASSES = ("none", "parameter", *CATALOGUE, "offset+effect", "two_effects", "run_up")

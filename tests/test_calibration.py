@@ -7,10 +7,8 @@ configs/paper_rig.toml."""
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import replace
 
-import numpy as np
 import pyarrow as pa
 import pytest
 from typer.testing import CliRunner

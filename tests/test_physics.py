@@ -123,7 +123,6 @@ def test_stator_mount_limits(paper):
     """A stator on a very stiff mount is the rigid stator; on a soft, light, undamped mount full
     annular rub follows the quasi-static analysis: the stator deflects by U = F/k_mount under the
     contact force (normal and friction), the contact acts on d = Z - U."""
-    from dataclasses import replace
 
     from scipy.optimize import brentq
 

@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..calibration import MAX_LOG, NAMES, calibrated, prior
+from ..calibration import MAX_LOG, calibrated, prior
 from ..config import Config, Model
-from ..effects import CATALOGUE, Coord, Effect, lookup
+from ..effects import Coord, Effect, lookup
 from ..errors import InputError
-from .features import FEATURES, QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, noise_sigma, sigmas, unlocked_share
+from .features import QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, noise_sigma, sigmas, unlocked_share
 from .fit import Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
 

@@ -109,8 +109,6 @@ def _calibration_start(d, nominal, sel) -> dict:
 
 def term_rows(fit, sel) -> list[dict]:
     """verdict.terms: each verified term's family, parameters, 1-sigma and formula (at the fitted values)."""
-    from .residual import ForceState  # noqa: F401  (the formula reads the reconstructed state)
-
     rows = []
     for name in fit.effects:
         term = LIBRARY[name]

@@ -9,7 +9,6 @@ least squares from the best ones, and gives the covariance of the reported value
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Callable
 

@@ -7,7 +7,6 @@ npTDMS and h5py are the ``rig-files`` extra: a command that needs one says what 
 
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
