@@ -164,8 +164,8 @@ def test_ctrl_c_then_resume(tmp_path):
     parts = tmp_path / "map.parquet.parts"
     p = subprocess.Popen([sys.executable, "-m", "rubsweep.cli", "map", str(cfg), "-o", str(out), "--jobs", "2"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 120
-    while time.time() < deadline and len(list(parts.glob("part-*.parquet"))) < 3:
+    deadline = time.time() + 300  # a fresh clone compiles the kernels first (no numba cache yet)
+    while time.time() < deadline and len(list(parts.glob("part-*.parquet"))) < 3 and p.poll() is None:
         time.sleep(0.05)
     assert p.poll() is None, "the map finished before the interrupt: make the grid larger"
     p.send_signal(signal.SIGINT)
