@@ -162,20 +162,16 @@ def test_ctrl_c_then_resume(tmp_path):
     cfg.write_text(PAPER.read_text().replace("num = 27", "num = 150").replace("initial_conditions = 4", "initial_conditions = 8"))
     out = tmp_path / "map.parquet"
     parts = tmp_path / "map.parquet.parts"
+    # as from a terminal: a test run in the background (nohup ... &) starts with SIGINT ignored, which
+    # a child would inherit, and then no Ctrl-C reaches it
     p = subprocess.Popen([sys.executable, "-m", "rubsweep.cli", "map", str(cfg), "-o", str(out), "--jobs", "2"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 300  # a fresh clone compiles the kernels first (no numba cache yet)
     while time.time() < deadline and len(list(parts.glob("part-*.parquet"))) < 3 and p.poll() is None:
         time.sleep(0.05)
     assert p.poll() is None, "the map finished before the interrupt: make the grid larger"
-    # Ctrl-C; again if the first one lands where joblib's dispatch swallows it (seen on a loaded machine)
-    for _ in range(5):
-        p.send_signal(signal.SIGINT)
-        try:
-            p.wait(timeout=5)
-            break
-        except subprocess.TimeoutExpired:
-            continue
+    p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
     assert "--resume" in err and "Traceback" not in err
