@@ -51,7 +51,7 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 # the parameter vector unpacked once per run into named scalars
 Params = namedtuple("Params", ["zeta", "beta_x", "beta_y", "R0", "Rd", "mu", "mu_s", "v_s", "sx", "sy", "cc",
-                               "fsx", "fsy", "inv_mr", "km", "cm", "k3", "c3"])
+                               "fsx", "fsy", "inv_mr", "km", "cm", "k3", "c3", "cubic"])
 # the state: rotor (x, y, vx, vy) and stator (u, v, vu, vv)
 State = namedtuple("State", ["x", "y", "vx", "vy", "u", "v", "vu", "vv"])
 
@@ -61,7 +61,8 @@ def _unpack(p):
     """The Params of a parameter vector (beta_y 0 means isotropic)."""
     by = p[P_BETA_Y] if p[P_BETA_Y] > 0.0 else p[P_BETA]
     return Params(p[P_ZETA], p[P_BETA], by, p[P_R0], p[P_RD], p[P_MU], p[P_MU_S], p[P_V_S], p[P_SX], p[P_SY],
-                  p[P_CC], p[P_FX], p[P_FY], p[P_INV_MR], p[P_KM], p[P_CM], p[P_K3], p[P_C3])
+                  p[P_CC], p[P_FX], p[P_FY], p[P_INV_MR], p[P_KM], p[P_CM], p[P_K3], p[P_C3],
+                  p[P_K3] != 0.0 or p[P_C3] != 0.0)
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
@@ -74,14 +75,11 @@ def _nonfriction(q, z, fx, fy):
     """
     ax = -2.0 * q.zeta * z.vx - q.beta_x * z.x + fx + q.fsx
     ay = -2.0 * q.zeta * z.vy - q.beta_y * z.y + fy + q.fsy
-    if q.k3 != 0.0:  # a support that hardens (or softens): -k3 |r|^2 r
+    if q.cubic:  # library terms: a support that hardens (or softens), -k3 |r|^2 r; damping -c3 |v|^2 v
         r2 = z.x * z.x + z.y * z.y
-        ax -= q.k3 * r2 * z.x
-        ay -= q.k3 * r2 * z.y
-    if q.c3 != 0.0:  # nonlinear support damping: -c3 |v|^2 v
         v2 = z.vx * z.vx + z.vy * z.vy
-        ax -= q.c3 * v2 * z.vx
-        ay -= q.c3 * v2 * z.vy
+        ax -= q.k3 * r2 * z.x + q.c3 * v2 * z.vx
+        ay -= q.k3 * r2 * z.y + q.c3 * v2 * z.vy
     dx = z.x - q.sx - z.u
     dy = z.y - q.sy - z.v
     r = math.sqrt(dx * dx + dy * dy)
@@ -370,6 +368,7 @@ def run_steady(p, y0, s):
     # the unbalance force om^2 e^{i theta} and a shaft-locked force (b1c + i b1s) e^{i theta} (a bow)
     amp = om * om + p[P_B1C]
     b1s = p[P_B1S]
+    bow = b1s != 0.0
     ch = math.cos(0.5 * om * h)
     sh = math.sin(0.5 * om * h)
 
@@ -397,8 +396,11 @@ def run_steady(p, y0, s):
             sm = sn * ch + c * sh
             ce = cm * ch - sm * sh
             se = sm * ch + cm * sh
-            f = (amp * c - b1s * sn, amp * sn + b1s * c, amp * cm - b1s * sm, amp * sm + b1s * cm,
-                 amp * ce - b1s * se, amp * se + b1s * ce)
+            if bow:
+                f = (amp * c - b1s * sn, amp * sn + b1s * c, amp * cm - b1s * sm, amp * sm + b1s * cm,
+                     amp * ce - b1s * se, amp * se + b1s * ce)
+            else:
+                f = (amp * c, amp * sn, amp * cm, amp * sm, amp * ce, amp * se)
             if mounted:
                 z0, z, r, contact, sticking, vrel_prev = _step(q, z, f, w, sticking, vrel_prev, eta, h, inv_tc,
                                                                False)

@@ -148,9 +148,8 @@ def run_figure(view, *, title: str, outputs) -> list[Path]:
     gs = fig.add_gridspec(1, 3, width_ratios=[1.0, 1.25, 1.25])
     ax = fig.add_subplot(gs[0])
     lim = 1.15 * max(np.max(np.hypot(x, y)), clearance)
-    th = np.linspace(0, 2 * np.pi, 400)
     ax.plot(x, y, lw=0.5, color="#1f4e9c", label="orbit")
-    ax.plot(clearance * np.cos(th), clearance * np.sin(th), "r--", lw=1.6, label="clearance", zorder=3)
+    _clearance(ax, clearance, lw=1.6, zorder=3)
     ax.set_aspect("equal")
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
@@ -271,6 +270,24 @@ def vrel_figure(t, vrel, surface_speed: float, outputs, *, title: str = "", time
     return _save(fig, outputs)
 
 
+def _clearance(ax, radius: float, lw: float = 1.0, **kw) -> None:
+    """The clearance circle (radius in the axes' units), dashed red."""
+    th = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(radius * np.cos(th), radius * np.sin(th), "r--", lw=lw, label="clearance", **kw)
+
+
+def _speed_path(ax, z: np.ndarray, speed: np.ndarray, clearance: float | None, unit: str, s: float = 10):
+    """Complex points z in the plane coloured by speed (rpm), joined in speed order, with the
+    clearance circle, equal axes and a colour bar: the polar plot and the shaft centreline."""
+    sc = ax.scatter(z.real, z.imag, c=speed, s=s, cmap="viridis")
+    ax.plot(z.real, z.imag, "-", color="0.6", lw=0.6, zorder=0)
+    if clearance is not None:
+        _clearance(ax, clearance)
+        ax.legend(fontsize=8, loc="upper right")
+    ax.set_aspect("equal")
+    ax.figure.colorbar(sc, ax=ax, label=unit, shrink=0.8)
+
+
 def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
     """Features against speed (recorded, nominal, corrected) and the orbits at the worst plateaus
     (a :class:`rubsweep.diagnose.report.Figures`)."""
@@ -299,12 +316,11 @@ def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
         orbits = fig_data.orbits
         fig, axes = plt.subplots(1, len(orbits), figsize=(4.2 * len(orbits), 4.2), squeeze=False)
         for ax, o in zip(axes[0], orbits):
-            th = np.linspace(0, 2 * np.pi, 300)
             u = 1e6  # micrometres
             ax.plot(o.recorded[0] * u, o.recorded[1] * u, "k.", ms=1, alpha=0.4, label="recorded")
             ax.plot(o.nominal[0] * u, o.nominal[1] * u, "-", color="#ff7f00", lw=0.9, label="nominal")
             ax.plot(o.corrected[0] * u, o.corrected[1] * u, "-", color="#1f4e9c", lw=0.9, label=f"with {effect}")
-            ax.plot(o.clearance * u * np.cos(th), o.clearance * u * np.sin(th), "r--", lw=1, label="clearance")
+            _clearance(ax, o.clearance * u)
             ax.set_xlabel("x (um)", fontsize=8)
             ax.set_ylabel("y (um)", fontsize=8)
             ax.set_aspect("equal")
@@ -364,23 +380,21 @@ def recording_figures(v, outdir: Path, *, title: str = "") -> list[Path]:
     fig.tight_layout()
     written += _save(fig, [outdir / "bode.png"])
     # polar
+    clear = v.clearance * u if v.clearance is not None else None
     fig, ax = plt.subplots(figsize=(6.4, 6.0))
-    sc = ax.scatter(vec.fwd.real * u, vec.fwd.imag * u, c=sp, s=10, cmap="viridis")
-    ax.plot(vec.fwd.real * u, vec.fwd.imag * u, "-", color="0.6", lw=0.6, zorder=0)
-    if v.clearance is not None:
-        th = np.linspace(0, 2 * np.pi, 300)
-        ax.plot(v.clearance * u * np.cos(th), v.clearance * u * np.sin(th), "r--", lw=1, label="clearance")
-        ax.legend(fontsize=8, loc="upper right")
+    _speed_path(ax, vec.fwd * u, sp, clear, "rpm")
+    labelled = set()
     for j in np.unique(np.linspace(0, len(sp) - 1, min(len(sp), 6)).astype(int)) if len(sp) else []:
+        if round(sp[j]) in labelled:  # two windows at one speed: one label
+            continue
+        labelled.add(round(sp[j]))
         ax.annotate(f"{sp[j]:.0f} rpm", (vec.fwd[j].real * u, vec.fwd[j].imag * u), fontsize=7, xytext=(4, 4),
                     textcoords="offset points")
     ax.axhline(0, color="0.7", lw=0.5)
     ax.axvline(0, color="0.7", lw=0.5)
     ax.margins(0.15)
-    ax.set_aspect("equal")
     ax.set_xlabel(f"1X, in phase with the mark ({lu})")
     ax.set_ylabel(f"1X, 90 deg ahead of the mark ({lu})")
-    fig.colorbar(sc, ax=ax, label="rpm", shrink=0.8)
     ax.set_title("polar plot of the forward 1X vector", fontsize=10)
     fig.tight_layout()
     written += _save(fig, [outdir / "polar.png"])
@@ -393,9 +407,8 @@ def recording_figures(v, outdir: Path, *, title: str = "") -> list[Path]:
             ax.plot(o.x1 * u, o.y1 * u, "-", color="#ff7f00", lw=1.4, label="1X filtered")
             if len(o.marks):
                 ax.plot(o.x[o.marks] * u, o.y[o.marks] * u, "o", mfc="w", mec="k", ms=6, zorder=5, label="keyphasor")
-            if v.clearance is not None:
-                th = np.linspace(0, 2 * np.pi, 300)
-                ax.plot(v.clearance * u * np.cos(th), v.clearance * u * np.sin(th), "r--", lw=1, label="clearance")
+            if clear is not None:
+                _clearance(ax, clear)
             ax.set_aspect("equal")
             ax.set_title(f"{o.speed * rpm:.0f} rpm ({o.speed:.0f} rad/s)" if si else f"Omega {o.speed:.3g}", fontsize=9)
             ax.set_xlabel(f"x ({lu})", fontsize=8)
@@ -407,16 +420,9 @@ def recording_figures(v, outdir: Path, *, title: str = "") -> list[Path]:
         written += _save(fig, [outdir / "orbits.png"])
     # shaft centreline
     fig, ax = plt.subplots(figsize=(6.4, 6.0))
-    sc = ax.scatter(vec.centre.real * u, vec.centre.imag * u, c=sp, s=12, cmap="viridis")
-    ax.plot(vec.centre.real * u, vec.centre.imag * u, "-", color="0.6", lw=0.6, zorder=0)
-    if v.clearance is not None:
-        th = np.linspace(0, 2 * np.pi, 300)
-        ax.plot(v.clearance * u * np.cos(th), v.clearance * u * np.sin(th), "r--", lw=1, label="clearance")
-        ax.legend(fontsize=8, loc="upper right")
-    ax.set_aspect("equal")
+    _speed_path(ax, vec.centre * u, sp, clear, "rpm", s=12)
     ax.set_xlabel(f"x ({lu})")
     ax.set_ylabel(f"y ({lu})")
-    fig.colorbar(sc, ax=ax, label="rpm", shrink=0.8)
     ax.set_title("shaft centreline: the orbit centre against speed", fontsize=10)
     fig.tight_layout()
     written += _save(fig, [outdir / "centreline.png"])

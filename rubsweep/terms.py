@@ -94,8 +94,18 @@ class CubicTerm(LibraryTerm):
     def key(self) -> str:
         return self.params[0].name
 
+    slot: ClassVar[str]  # its kernel term (rubsweep.layout.TERMS)
+
     def _scale(self, rig) -> float:
         raise NotImplementedError
+
+    def _dimensionless(self, rig) -> float:
+        """The kernel's k per SI k: lengths in e, forces in kb e, time in 1 / omega0."""
+        e = rig.eccentricity_m
+        return e * e / rig.kb_N_per_m * (rig.omega0**3 if self.state == "v" else 1.0)
+
+    def apply(self, m, rig, p):
+        return m.with_terms(**{self.slot: p[self.key] * self._dimensionless(rig)})
 
     def regressors(self, st):
         s = getattr(st, self.state)
@@ -122,7 +132,7 @@ class CubicTerm(LibraryTerm):
 
 @register
 class SupportCubic(CubicTerm):
-    name, family, state = "support_cubic", "support", "r"
+    name, family, state, slot = "support_cubic", "support", "r", "support_k3"
     doc = "isotropic cubic (hardening or softening) support, F = -k3 |r|^2 r"
     params = (Param("k3_N_per_m3", "N/m^3"),)
     coefficients = ("k3",)
@@ -141,17 +151,13 @@ class SupportCubic(CubicTerm):
             s += f"; at the largest orbit radius {rmax * 1e6:.0f} um this adds {100 * k3 * rmax**2 / st.ks:+.0f}% to ks"
         return s
 
-    def apply(self, m, rig, p):
-        e = rig.eccentricity_m
-        return m.with_terms(support_k3=p["k3_N_per_m3"] * e * e / rig.kb_N_per_m)
-
     def draw(self, rng, rig):
         return {"k3_N_per_m3": float(rng.uniform(0.1, 0.5)) * self._scale(rig) * rng.choice([1.0, 1.0, -0.5])}
 
 
 @register
 class DampingCubic(CubicTerm):
-    name, family, state = "damping_cubic", "velocity", "v"
+    name, family, state, slot = "damping_cubic", "velocity", "v", "damping_c3"
     doc = "nonlinear support damping, F = -c3 |v|^2 v"
     params = (Param("c3_Ns3_per_m3", "N s^3/m^3", minimum=0.0),)
     coefficients = ("c3",)
@@ -173,10 +179,6 @@ class DampingCubic(CubicTerm):
             vmax = float(np.percentile(np.abs(st.v), 99))
             s += f"; at the largest orbit speed {vmax:.3g} m/s this adds {100 * c3 * vmax**2 / st.c:+.0f}% to the damping"
         return s
-
-    def apply(self, m, rig, p):
-        e, w0 = rig.eccentricity_m, rig.omega0
-        return m.with_terms(damping_c3=p["c3_Ns3_per_m3"] * e * e * w0**3 / rig.kb_N_per_m)
 
     def draw(self, rng, rig):
         return {"c3_Ns3_per_m3": float(rng.uniform(0.5, 3.0)) * self._scale(rig)}

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
+from .spectrum import harmonics_1x
 
 REVS_PER_POINT = 4  # revolutions per point of the Bode and polar plots
 ORBIT_REVS = 3  # revolutions drawn of an orbit
@@ -59,14 +60,6 @@ class RecordingViews:
     theta_source: str = ""
 
 
-def _shaft_angle(run):
-    """The shaft angle from the keyphasor mark (rad), and where it came from."""
-    from .identify import unbalance_angle
-
-    th, src = unbalance_angle(run, 0.0)
-    return th, src
-
-
 def vectors_1x(t, x, y, theta, speed, revs: int = REVS_PER_POINT) -> Vector1X:
     """The forward and backward 1X vectors and the orbit centre over consecutive stretches of
     ``revs`` whole revolutions."""
@@ -78,10 +71,10 @@ def vectors_1x(t, x, y, theta, speed, revs: int = REVS_PER_POINT) -> Vector1X:
         if b - a < 16 or (b == len(t) and turns[-1] == turns[a] and (theta[-1] - theta[a]) < 2 * math.pi * revs * 0.9):
             continue
         z = x[a:b] + 1j * y[a:b]
-        e = np.exp(-1j * theta[a:b])
+        f1, b1 = harmonics_1x(t[a:b], z, 0.0, theta[a:b])
         sp.append(float(np.mean(speed[a:b])))
-        fw.append(complex(np.mean(z * e)))
-        bw.append(complex(np.mean(z * np.conj(e))))
+        fw.append(f1)
+        bw.append(b1)
         dc.append(complex(np.mean(z)))
     return Vector1X(np.array(sp), np.array(fw), np.array(bw), np.array(dc))
 
@@ -99,9 +92,9 @@ def orbit_at(t, x, y, theta, speed, marks, at: float, revs: int = ORBIT_REVS) ->
     if b + 1 - a < 16:
         return None
     z = x[a:b + 1] + 1j * y[a:b + 1]
+    f1, b1 = harmonics_1x(t[a:b + 1], z, 0.0, theta[a:b + 1])
     e = np.exp(1j * theta[a:b + 1])
-    f1, b1, dc = np.mean(z / e), np.mean(z * e), np.mean(z)
-    z1 = dc + f1 * e + b1 / e
+    z1 = np.mean(z) + f1 * e + b1 / e
     m = marks[(marks >= a) & (marks <= b)] - a
     return OrbitView(float(np.mean(speed[a:b + 1])), z.real, z.imag, z1.real, z1.imag, m)
 
@@ -114,7 +107,9 @@ def recording_views(run, config=None, n_orbits: int = 4) -> RecordingViews:
     if run.speed is None and run.meta.get("omega") is None:
         raise InputError("has no speed: the views need a 'speed' column (or a keyphasor through ingest)", run.path)
     speed = run.speed if run.speed is not None else np.full(len(run.t), float(run.meta["omega"]))
-    theta, src = _shaft_angle(run)
+    from .identify import unbalance_angle
+
+    theta, src = unbalance_angle(run, 0.0)  # the shaft angle from the keyphasor mark
     ctx = context(run, config) if (run.units == "dimensionless" or config is not None or "clearance_m" in run.meta) else None
     clearance = ctx.R0 if ctx is not None else None
     vec = vectors_1x(run.t, run.x, run.y, theta, speed)

@@ -144,6 +144,7 @@ class FitContext:
     peak: float  # the largest |x| or |y| of the recording
     free_plateaus: list = field(default_factory=list)  # no contact, the rotor alone: w (rad/s), f1, b1, dc (complex, m)
     estimates: dict = field(default_factory=dict)  # library term -> parameters the residual force's regression gave
+    calibration_start: dict = field(default_factory=dict)  # ... and the calibration beside them (fit coordinates)
 
 
 def measured_friction(run, cfg):
@@ -205,6 +206,9 @@ class Diagnosis:
         self.noise_chi2: float | None = None  # set by noise_reference()
         self.noise_chi2_sd: float | None = None
         self.n_end: int | None = None  # during a stage of a fit: the samples its plateaus need
+        # set by the search outside the catalogue before it verifies library terms
+        self.term_estimates: dict = {}
+        self.calibration_start: dict = {}
 
     def stages(self) -> list[np.ndarray]:
         """The plateaus a fit takes on before all of them (row masks): the free ones (the rotor
@@ -336,7 +340,7 @@ class Diagnosis:
                             "f1": complex(self.rec[k, J["fwd1_re"]], self.rec[k, J["fwd1_im"]]),
                             "b1": complex(self.rec[k, J["bwd1_re"]], self.rec[k, J["bwd1_im"]]),
                             "dc": complex(self.rec[k, J["dc_x"]], self.rec[k, J["dc_y"]])} for k in self.free()],
-            estimates=dict(getattr(self, "term_estimates", {})))
+            estimates=dict(self.term_estimates), calibration_start=dict(self.calibration_start))
 
     def free(self) -> list[int]:
         """The plateaus where the rotor runs free: recorded radius under LINEAR_SHARE of the
@@ -557,7 +561,7 @@ class Diagnosis:
         # the calibration, mu and phase of the nominal fit, and the config's own calibration: a
         # nominal fit may have bent the calibration to imitate an effect
         config_cal = dict({k: 0.0 for k in base if k.startswith(CAL)}, mu=nominal.mu, dphase=nominal.dphase)
-        cal_est = ctx.estimates.get("_calibration")
+        cal_est = ctx.calibration_start
         if cal_est and grid and all(e.name in ctx.estimates for e in effects):
             # library terms: from the calibration and the terms the residual force's regression gave
             fill = {e.name: e.starts(ctx)[0] for e in effects}

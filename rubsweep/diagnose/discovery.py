@@ -50,7 +50,7 @@ def discover(d, nominal, fit_all, jobs: int, progress, seconds: dict) -> Discove
     if sat > CLIPPED_MAX:
         return Discovery(reason=f"{100 * sat:.1f}% of a plateau's samples are saturated: a clipped probe hides the force")
     try:
-        sel = select_terms(d.run, d.sim.theta, d.rig, nominal.mu)
+        sel = select_terms(d.run, d.sim.theta, d.rig, nominal.mu, noise_m=getattr(d, "noise", None))
     except NotReconstructable as exc:
         return Discovery(reason=str(exc))
     out = Discovery(selection=sel)
@@ -65,7 +65,7 @@ def discover(d, nominal, fit_all, jobs: int, progress, seconds: dict) -> Discove
     if not names:
         return out
     d.term_estimates = {t["term"]: t["parameters"] for t in stable if t["kernel"]}
-    d.term_estimates["_calibration"] = _calibration_start(d, nominal, sel)
+    d.calibration_start = _calibration_start(d, nominal, sel)
     fit = fit_all(d, jobs, [(names, [])], nominal, progress, seconds)[0]
     if not fit.error and not fit.adequate:
         # once more from its own end point: a large shaft-locked force leaves a narrow valley in the

@@ -163,9 +163,6 @@ def reconstruct(run, theta: np.ndarray, rig, mu: float, saturated: float = 0.0) 
                     vref=float(np.median(np.abs(vrel[contact > 0]))) if np.any(contact > 0) else float(np.median(om) * rd),
                     fref=float(np.median(fn[contact > 0])) if np.any(contact > 0) else kb * 0.1 * r0,
                     decimate=dec, fs=fs, fc=fc)
-    from .features import noise_sigma
-
-    st.noise_N = noise_force(noise_sigma(run.x, run.y), m, fc, fs)
     if len(st.t) < 200:
         raise NotReconstructable("too few samples with a known friction law (the rotor rolls or sticks nearly everywhere)")
     return st, f[use]
@@ -192,6 +189,8 @@ class Normal:
     gram: np.ndarray
     xy: np.ndarray
     yy: np.ndarray
+    labels: list = field(default_factory=list)  # the library's columns: (term, coefficient index)
+    residue: list = field(default_factory=list)  # the residue columns' names
 
     def total(self, weights: np.ndarray | None = None):
         w = np.ones(len(self.yy)) if weights is None else weights
@@ -199,7 +198,7 @@ class Normal:
 
 
 def _normal(st: ForceState, f: np.ndarray, blocks: int) -> Normal:
-    _, G, _, R = _design(st)
+    labels, G, residue, R = _design(st)
     X = np.column_stack([G, R])
     edges = np.linspace(0, len(f), blocks + 1).astype(int)
     gram, xy, yy = [], [], []
@@ -209,7 +208,7 @@ def _normal(st: ForceState, f: np.ndarray, blocks: int) -> Normal:
         gram.append(np.real(Xb.conj().T @ Xb))
         xy.append(np.real(Xb.conj().T @ fb))
         yy.append(float(np.sum(np.abs(fb) ** 2)))
-    return Normal(np.array(gram), np.array(xy), np.array(yy))
+    return Normal(np.array(gram), np.array(xy), np.array(yy), labels, residue)
 
 
 def _simex(run, theta, rig, mu, noise_m: float, blocks: int, seed: int) -> tuple[ForceState, np.ndarray, Normal, Normal]:
@@ -233,7 +232,7 @@ def _simex(run, theta, rig, mu, noise_m: float, blocks: int, seed: int) -> tuple
         g0, g1, g2 = getattr(n0, k), getattr(levels[1.0], k), getattr(levels[2.0], k)
         slope = (g2 - g0) / 2.0
         out.append((g0 + g1 + g2) / 3.0 - 2.0 * slope)  # the least-squares line at lambda = -1
-    return st, f, Normal(*out), n0
+    return st, f, Normal(*out, n0.labels, n0.residue), n0
 
 
 def _with_noise(run, sigma: float, rng):
@@ -343,16 +342,20 @@ def _priors(st: ForceState, rig, names: list[str], rows: int, n_eff: float) -> n
     return np.array([noise / sig[n] if sig.get(n, 0) > 0 else 0.0 for n in names])
 
 
-def select_terms(run, theta, rig, mu: float, seed: int = 0) -> Selection:
+def select_terms(run, theta, rig, mu: float, seed: int = 0, noise_m: float | None = None) -> Selection:
     """Reconstruct the residual force against ``rig`` (the config's, with friction ``mu``) and
     select library terms by sparse regression, with the forces of a calibration change (held by the
     rig's priors) and of the catalogue's effects (free) eliminated first and the probe noise's bias
-    removed (SIMEX); stability by a block bootstrap over time."""
-    from .features import noise_sigma
+    removed (SIMEX); stability by a block bootstrap over time. ``noise_m``: the probe noise (m RMS),
+    estimated from the recording when not given."""
+    if noise_m is None:
+        from .features import noise_sigma
 
-    st, f, ne, raw = _simex(run, theta, rig, mu, noise_sigma(run.x, run.y), BLOCKS, seed)
+        noise_m = noise_sigma(run.x, run.y)
+    st, f, ne, raw = _simex(run, theta, rig, mu, noise_m, BLOCKS, seed)
+    st.noise_N = noise_force(noise_m, st.m, st.fc, st.fs)
     noise = max(float(raw.yy.sum() - ne.yy.sum()), 0.0)  # the probe noise's share of y'y
-    labels, _, res_names, _ = _design(st)
+    labels, res_names = ne.labels, ne.residue
     n_lib = len(labels)
     rows = 2.0 * len(f)
     # the effective number of independent samples: the low-pass band holds 2 fc per second
