@@ -85,6 +85,8 @@ class Effect:
     profile: ClassVar[str | None] = None  # a coordinate profiled for its sigma (not one quadratic valley)
     needs_clean_recording: ClassVar[bool] = False  # draw() is finished from an effect-free recording
     acts_free: ClassVar[bool] = True  # it shows where the rotor runs free, out of contact (else only in contact)
+    clips: ClassVar[bool] = False  # it shows only where the recording saturates
+    imitated: ClassVar[tuple[str, ...]] = ()  # [rig] keys a model without the effect bends to imitate it
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -279,6 +281,7 @@ class StatorMount(Effect):
               Param("damping_Ns_per_m", "N s/m", minimum=0.0))
     example = {"mass_kg": 0.01, "stiffness_N_per_m": 3e5, "damping_Ns_per_m": 20.0}
     max_nfev = 15  # the mounted stator's mode needs a small step: fewer evaluations for it
+    imitated = ("kb_N_per_m",)  # below its mode, a mount is a spring in series with the contact
 
     def apply(self, m, rig, p):
         return m.with_terms(stator_inv_mass=rig.mass_kg / p["mass_kg"], mount_stiffness=p["stiffness_N_per_m"] / rig.kb_N_per_m,
@@ -292,7 +295,13 @@ class StatorMount(Effect):
 
     def starts(self, ctx):
         kb, cc = ctx.rig.kb_N_per_m, _critical_damping(ctx.rig)
-        return list(product((0.005, 0.02), (0.3 * kb, kb, 3 * kb), (0.005 * cc, 0.03 * cc)))
+        grid = list(product((0.005, 0.02), (0.3 * kb, kb, 3 * kb), (0.005 * cc, 0.03 * cc)))
+        # the nominal fit's softer stator as the contact in series with the mount: 1/kb_fit = 1/kb + 1/k
+        soft = math.exp(ctx.nominal_calibration.get("kb_N_per_m", 0.0))
+        if soft < 0.98:
+            k = kb * soft / (1.0 - soft)
+            grid = list(product((0.005, 0.015, 0.04), (k,), (0.005 * cc, 0.03 * cc))) + grid
+        return grid
 
     def draw(self, rng, rig):
         return {"mass_kg": rng.uniform(0.005, 0.05), "stiffness_N_per_m": rig.kb_N_per_m * rng.uniform(0.3, 3.0),
@@ -321,6 +330,9 @@ class StribeckFriction(Effect):
     example_rtol = 0.5  # the plan slides at 10-18 m/s only: the law beyond is extrapolation
     owns_mu = True
     profile = "v_stribeck_m_per_s"
+    # a Coulomb model takes a friction that falls with speed for a stiffer stator or a smaller
+    # contact radius (a slower sliding): both change where the whirl regimes part
+    imitated = ("kb_N_per_m", "contact_radius_m")
 
     def apply(self, m, rig, p):
         return replace(m, mu=p["mu_kinetic"]).with_terms(
@@ -345,7 +357,17 @@ class StribeckFriction(Effect):
         laws = stribeck_starts(ctx.friction, ctx.vsurf) + [
             (r * ctx.mu0, v * ctx.vsurf, k * mu) for r, v, k, mu in product((1.2, 1.6, 2.2), (0.3, 1.0, 3.0), (0.8, 1.0), mus)]
         va, vb = ctx.sliding_speeds
-        return [(stribeck_mu(va, ms, mk, vs), vs, stribeck_mu(vb, ms, mk, vs)) for ms, vs, mk in laws]
+        out = [(stribeck_mu(va, ms, mk, vs), vs, stribeck_mu(vb, ms, mk, vs)) for ms, vs, mk in laws]
+        # a falling friction at the nominal fit's level: the Coulomb mu it found is the mean over
+        # the test, and the measured curve's fall from v_a to v_b is biased less than its level
+        mf = ctx.mu_fit
+        falls = [mf * f for f in (0.05, 0.15, 0.3)]
+        if ctx.friction is not None and len(ctx.friction.curve) >= 2:
+            curve = [b["mu"] for b in sorted(ctx.friction.curve, key=lambda b: b["v_mid"])]
+            falls.append(max(curve[0] - curve[-1], 0.0))
+        for fall in falls:
+            out += [(mf + fall, ctx.vsurf, mf), (mf + fall / 2, ctx.vsurf, mf - fall / 2)]
+        return out
 
     def nested(self, ctx):
         return (ctx.mu_fit, ctx.vsurf, ctx.mu_fit)  # the same friction at every sliding speed: Coulomb
@@ -441,6 +463,11 @@ class ProbeClipping(Effect):
     params = (Param("limit_m", "m", positive=True),)
     example = {"limit_m": 1.4e-4}
     needs_clean_recording = True
+    clips = True
+    # it shows only where the signal reaches the limit, above the free plateaus' radii: out of
+    # contact the limit is held at its start (the recording's own full-scale value), not left to
+    # wander where it clips nothing
+    acts_free = False
 
     def measure(self, x, y, theta, p):
         lim = p["limit_m"]

@@ -34,6 +34,20 @@ def full_spectrum(t: np.ndarray, z: np.ndarray, pad: int = 1) -> tuple[np.ndarra
     return freq, np.abs(spec)
 
 
+def strongest_line(freq: np.ndarray, amp: np.ndarray) -> float:
+    """The frequency of the strongest line of a Hann-windowed spectrum (rad/s), between bins: a
+    parabola through the log amplitudes of its bin and the two beside it. Unlike the bin itself,
+    it moves smoothly with the whirl, so a fit can follow it (a line's frequency to a fraction of a
+    bin, not to a bin)."""
+    k = int(np.argmax(amp))
+    if 0 < k < len(amp) - 1 and amp[k - 1] > 0 and amp[k + 1] > 0:
+        a, b, c = np.log(amp[k - 1:k + 2])
+        den = a - 2.0 * b + c
+        if den < 0:
+            return float(freq[k] + 0.5 * (a - c) / den * (freq[k + 1] - freq[k]))
+    return float(freq[k])
+
+
 @functools.lru_cache(maxsize=32)
 def _hann(n: int) -> np.ndarray:
     return np.hanning(n)

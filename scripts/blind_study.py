@@ -145,7 +145,8 @@ def _record(rig, effects, case, noise=1e-6):
 
 def visibility(d: Diagnosis, rig, effects: dict) -> dict:
     """How much each effect alone changes the recording's features, in their sigmas (noise-free,
-    the kernel through the recording's speed history, on the true rig)."""
+    the kernel through the recording's speed history, on the true rig); a friction law, against
+    the constant friction between its static and kinetic values that comes closest."""
     m0 = rig.model(rig.mu)
     xn, yn = d.sim.simulate(rig, m0)
     fn = d.features(xn, yn)
@@ -154,7 +155,14 @@ def visibility(d: Diagnosis, rig, effects: dict) -> dict:
         eff = CATALOGUE[e]
         chain = ((eff, p),) if eff.kind == "measurement" else ()
         xt, yt = d.sim.simulate(rig, eff.apply(m0, rig, p), chain)
-        out[e] = float(np.max(np.abs(((d.features(xt, yt) - fn) / d.sig)[d.active])))
+        ft = d.features(xt, yt)
+        out[e] = float(np.max(np.abs(((ft - fn) / d.sig)[d.active])))
+        if eff.owns_mu:
+            # a friction law against the Coulomb friction that imitates it best: mu is always
+            # fitted, so only what no constant mu gives is the law's to show
+            for mu in np.linspace(p["mu_kinetic"], p["mu_static"], 41):
+                xc, yc = d.sim.simulate(rig, rig.model(float(mu)))
+                out[e] = min(out[e], float(np.max(np.abs(((ft - d.features(xc, yc)) / d.sig)[d.active]))))
     return out
 
 

@@ -10,8 +10,9 @@ the fit gets with it (``rubsweep diagnose``).
    comes first; its largest residuals are the ``mismatch`` list.
 3. Each effect of the catalogue is added and fitted (:mod:`.candidates`, through the generic
    fitter :mod:`.fit`), starting from the calibrated nominal fit among its starts, so that it never
-   ends above the model it contains. A second effect is added to the best few (forward selection)
-   where one is not enough: only when the best single effect does not reach the noise. Models are ranked by BIC gain; an effect is named on strong evidence
+   ends above the model it contains. A second effect is added (forward selection) where one is
+   not enough, only when the best single effect does not reach the noise: pairs of the best few,
+   and the best one with each other effect. Models are ranked by BIC gain; an effect is named on strong evidence
    (BIC_SIGNIFICANT), a second one only on strong evidence over the first.
 4. Adequacy: the verdict's model must reach the noise (chi^2 within ADEQUATE_SIGMAS of its degrees
    of freedom). The verdict is ``none`` when the calibrated nominal model does, the effect(s) when
@@ -159,6 +160,10 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT and not best1.adequate:
         top = ranked[:PAIR_TOP]
         tasks = [((a.effects[0], b.effects[0]), [a, b]) for i, a in enumerate(top) for b in top[i + 1:]]
+        # forward selection: the best single with every other effect as well (a second effect
+        # whose single fit ranks low, because alone it explains little of what the first one
+        # leaves, can still be the one that is missing)
+        tasks += [((best1.effects[0], b.effects[0]), [best1, b]) for b in ranked[PAIR_TOP:]]
         pairs = _fit_all(d, jobs, tasks, nominal, progress, seconds)
         # reverse nesting: a pair contains each of its singles, so where a pair ended well below one
         # of them (its other effect near null, typically), that single is refitted from the pair's
@@ -234,6 +239,11 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
                  and _gain(nominal, chosen, n) - c["bic_gain"] < AMBIGUOUS]
         if close:
             verdict["equally_good"] = [c["effect"] for c in close]
+            from .separate import separation
+
+            fits = {f.name: f for f in singles + pairs}
+            ctx = d.context(nominal)
+            verdict["separation"] = [separation(d, chosen, fits[c["effect"]], ctx) for c in close if c["effect"] in fits]
     if not adequate:
         best = min([nominal] + [f for f in singles + pairs if not f.error], key=lambda f: f.bic(n))
         verdict["unexplained"] = _remaining(d, best, nominal)
@@ -249,8 +259,8 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         others = [c for c in cands if c["effect"] in verdict["equally_good"]]
         verdict["sentence"] += (" It is not the only explanation: " + ", ".join(
             f"{c['effect']} (reduced chi^2 {c['reduced_chi2']:.2f}, {_gain(nominal, chosen, n) - c['bic_gain']:.1f} BIC behind)"
-            for c in others) + " also reach the noise, without strong evidence (6 BIC) between them; a test plan over the "
-            "speeds where their features part would separate them.")
+            for c in others) + " also reach the noise, without strong evidence (6 BIC) between them. To separate them: "
+            + "; ".join(s["advice"] for s in verdict.get("separation", [])) + ".")
     for extra in chosen.extra.items() if adequate else ():
         verdict[extra[0]] = extra[1]
     verdict["cost_by_feature"] = cost_by_feature(d.rec.shape, nominal.z, chosen.z)

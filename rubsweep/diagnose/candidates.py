@@ -52,6 +52,9 @@ CHANGE_MIN = 0.05  # ... and by at least this much: no rig value is known better
 DETERMINED = 0.5  # ... and is determined by the recording when its posterior sigma is under this share of its prior's
 LINEAR_SHARE = 0.7  # plateaus whose recorded radius stays under this share of the clearance: the rotor alone
 TRANSIENT = ("transient_r_std", "transient_r_max")
+WHIP_RATIO = 0.5  # a backward whirl faster than this share of the speed: dry whip, at the coupled natural frequency
+PARTIAL = 0.05  # a plateau in contact for a share between this and 1 - this of its samples: a partial rub
+SATURATED = 0.01  # a plateau with this share of its samples at the probe's extreme is clipped
 RAMP_KNOWN = 0.005  # the relative speed error under which the ramp into a plateau is known well enough for its transient
 
 
@@ -145,6 +148,7 @@ class FitContext:
     free_plateaus: list = field(default_factory=list)  # no contact, the rotor alone: w (rad/s), f1, b1, dc (complex, m)
     estimates: dict = field(default_factory=dict)  # library term -> parameters the residual force's regression gave
     calibration_start: dict = field(default_factory=dict)  # ... and the calibration beside them (fit coordinates)
+    nominal_calibration: dict = field(default_factory=dict)  # [rig] key -> ln(fitted / config) of the nominal fit
 
 
 def measured_friction(run, cfg):
@@ -213,14 +217,22 @@ class Diagnosis:
     def stages(self) -> list[np.ndarray]:
         """The plateaus a fit takes on before all of them (row masks): the free ones (the rotor
         without contact: the linear response, where side load, anisotropy, eccentricity, shaft
-        stiffness and damping show alone), then the synchronous ones (no regime jump in their
-        cost), where they are fewer than all and enough."""
+        stiffness and damping show alone), then the synchronous unclipped ones, then the
+        synchronous ones (no regime jump in their cost), each where they are fewer than all and
+        enough."""
         n = len(self.sim.pls)
         free = np.zeros(n, bool)
         free[self.free()] = True
         sync = self.synchronous()
+        # ... and of these the unclipped ones first: a clipped plateau bends every model that does
+        # not clip, and a clipping model needs the calibration the others give
+        clean = sync & ~self.clipped()
+        # then every plateau but the partial rubs: full annular rub and backward whirl are steady
+        # orbits whose features move smoothly with the parameters, a partial rub's jump
+        cf = self.rec[:, J["contact_fraction"]]
+        steady = (cf <= PARTIAL) | (cf >= 1.0 - PARTIAL)
         out = []
-        for mask, least in ((free, 2), (sync, 3)):
+        for mask, least in ((free, 2), (clean, 3), (sync, 3), (steady, 3)):
             if least <= mask.sum() < n and not any(np.array_equal(mask, o) for o in out):
                 out.append(mask)
         return out
@@ -340,7 +352,8 @@ class Diagnosis:
                             "f1": complex(self.rec[k, J["fwd1_re"]], self.rec[k, J["fwd1_im"]]),
                             "b1": complex(self.rec[k, J["bwd1_re"]], self.rec[k, J["bwd1_im"]]),
                             "dc": complex(self.rec[k, J["dc_x"]], self.rec[k, J["dc_y"]])} for k in self.free()],
-            estimates=dict(self.term_estimates), calibration_start=dict(self.calibration_start))
+            estimates=dict(self.term_estimates), calibration_start=dict(self.calibration_start),
+            nominal_calibration={k.split(".", 1)[1]: v for k, v in nominal.values.items() if k.startswith(CAL + ".")})
 
     def free(self) -> list[int]:
         """The plateaus where the rotor runs free: recorded radius under LINEAR_SHARE of the
@@ -396,6 +409,8 @@ class Diagnosis:
                     prob.carried = carried
                     if free:  # out of contact: what acts only in contact is held at each start's values
                         prob.hold = frozenset(c.name for c in prob.coords if self._contact_only(c.name, effects))
+                    if not np.any(rows & self.clipped()):  # ... and on unclipped plateaus, a clipping's limit
+                        prob.hold |= {c.name for c in prob.coords for e in effects if e.clips and c.name.startswith(e.name + ".")}
                     sol = fit(prob)
                 finally:
                     self._restrict(None)
@@ -464,6 +479,10 @@ class Diagnosis:
         sol.sigma = profile_sigmas(prob, sol)
         return self._result(f.effects, effects, ctx, prob, sol, None)
 
+    def clipped(self) -> np.ndarray:
+        """The plateaus where the recording saturates (SATURATED of their samples at its extreme)."""
+        return self.rec[:, J["saturated"]] >= SATURATED
+
     def synchronous(self) -> np.ndarray:
         """The plateaus whose recorded orbit is synchronous (forward 1X carries the power)."""
         f1sq = self.rec[:, J["fwd1_re"]] ** 2 + self.rec[:, J["fwd1_im"]] ** 2
@@ -496,6 +515,23 @@ class Diagnosis:
             out[f"{CAL}.zeta"] = float(res.x[2])
         return {k: v for k, v in out.items() if k in {c.name for c in self.cal_coords()} | {"dphase"}}
 
+    def whip_start(self) -> dict[str, float] | None:
+        """The stator's stiffness from a plateau in dry whip (in contact throughout, whirling
+        backward faster than -WHIP_RATIO of the speed): the rotor then whirls at the natural
+        frequency of shaft and stator together, so kb = m w_whirl^2 - ks. A model at another kb
+        whirls at another frequency, a discrete jump of the cost least squares cannot cross. None
+        without such a plateau."""
+        cf, wf = self.rec[:, J["contact_fraction"]], self.rec[:, J["whirl_frequency"]]
+        whip = [k for k in range(len(self.sim.pls)) if cf[k] >= 1.0 - PARTIAL and wf[k] < -WHIP_RATIO]
+        if not whip or f"{CAL}.kb_N_per_m" not in {c.name for c in self.cal_coords()}:
+            return None
+        rig = self.rig
+        kb = np.median([rig.mass_kg * (wf[k] * self.sim.pls[k].speed) ** 2 for k in whip]) - rig.ks_N_per_m
+        if kb <= 0:
+            return None
+        c = self.cal_coords()[[c.name for c in self.cal_coords()].index(f"{CAL}.kb_N_per_m")]
+        return {c.name: float(np.clip(math.log(kb / rig.kb_N_per_m), c.lo, c.hi))}
+
     def nominal(self) -> Fit:
         """The calibrated Eq. (1) with mu and the unbalance phase: the calibration starts at the
         config's values and at the rotor's linear response on the free plateaus; mu from a scan of
@@ -507,6 +543,9 @@ class Diagnosis:
         lin = self.linear_start()
         if lin is not None:
             cals.append({**cal0, **lin})
+        whip = self.whip_start()
+        if whip is not None:
+            cals += [{**c, **whip} for c in cals]
         starts = [dict(c, mu=mu) for c in cals for mu in mus]
         # one quantity at a time across its prior: a regime change (backward whirl entered at a
         # lower damping, contact at a smaller clearance) makes the cost jump, and least squares
@@ -573,7 +612,17 @@ class Diagnosis:
             pass
         elif len(effects) == 1:
             e = effects[0]
-            for b in (base, config_cal):
+            bases = [base]
+            lin = self.linear_start()
+            if lin is not None:
+                # the nominal fit's calibration with e, ks, zeta and the phase the free plateaus give
+                # alone: the nominal fit may have bent them to imitate an effect in contact
+                bases.append(dict(base, **lin))
+            if any(base.get(f"{CAL}.{k}", 0.0) for k in e.imitated):
+                # ... and with what it bent to imitate the effect at the config's values
+                reset = {f"{CAL}.{k}": 0.0 for k in e.imitated if f"{CAL}.{k}" in base}
+                bases += [dict(b, **reset) for b in bases]
+            for b in bases + [config_cal]:
                 for g in e.starts(ctx):
                     for mu in ([None] if owns_mu else ctx.mus):
                         s = start(b, {e.name: g})

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..spectrum import full_spectrum
+from ..spectrum import full_spectrum, strongest_line
 
 PLATEAU_TOL = 0.003  # relative speed variation within a plateau
 MIN_PLATEAU_S = 0.1
@@ -152,7 +152,7 @@ class FeatureTable:
         for k, p in enumerate(self.pls):
             z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
             freq, amp = full_spectrum(self.t[p.i0:p.i1], z)
-            out[k, J["whirl_frequency"]] = float(freq[np.argmax(amp)] / p.speed) if len(amp) else 1.0
+            out[k, J["whirl_frequency"]] = strongest_line(freq, amp) / p.speed if len(amp) else 1.0
         return out
 
 
@@ -291,7 +291,7 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
         out[k, J["transient_r_max"]] = out[k, J["r_max"]]
         n_all = max(p.i1 - p.start, 1)
         out[k, J["saturated"]] = SAT_SIGMA + 3.0 * math.sqrt(rec[k, J["saturated"]] / n_all)
-        out[k, J["whirl_frequency"]] = 2 * math.pi / (ts * n * p.speed)  # one bin of the full spectrum, in multiples of the speed
+        out[k, J["whirl_frequency"]] = 2 * math.pi / (ts * n * p.speed)  # one bin of the full spectrum (the line is read between bins, to better)
         out[k, J["vrel_ratio"]] = VREL_SIGMA
         if phase_sigma is not None:  # a shaft angle known to d rad turns a phasor of order q by q d
             d = float(np.mean(phase_sigma[p.i0:p.i1]))
