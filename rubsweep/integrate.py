@@ -23,7 +23,8 @@ force is within the bound, the velocity is projected onto vrel = 0 at the start 
 Rolling without slip is therefore an exact state of the integrator (vrel = 0 to round-off at
 every step start), not a smeared one, and a step that jumps over vrel = 0 is caught by the
 sign change of vrel between step starts. Contact is ``R > R0`` with normal force
-``Fn = R - R0`` (continuous, slope discontinuous at R0).
+``Fn = R - R0`` (continuous, slope discontinuous at R0); a bore that is not round has R0 of the
+contact angle there (bore_harmonic).
 
 In the steady kernel the forcing cos/sin come from a phasor recurrence (two complex multiplies
 per step) which is re-set to (1, 0) at every forcing period: the step divides the period exactly.
@@ -40,7 +41,7 @@ from numba import njit
 from .layout import (  # noqa: F401  (the constants are part of this module's interface)
     B_CONTACT, B_PVX, B_PVY, B_PX, B_PY, B_RMAX, B_RMEAN, B_RMIN, B_STICK, B_WHIRL, C_CONTACT, C_OMEGA, C_STICK,
     C_TAU, C_THETA, C_VX, C_VY, C_X, C_Y, N_BLOCK, N_COLS, N_COLS_PROFILE, N_PARAMS, N_SETTINGS, P_BETA, P_BETA_Y,
-    P_B1C, P_B1S, P_C3, P_CC, P_CM, P_FX, P_FY, P_INV_MR, P_K3, P_KM, P_MU, P_MU_S, P_OMEGA, P_R0, P_RD, P_SX, P_SY, P_V_S, P_ZETA, S_ETA, S_H,
+    P_B1C, P_B1S, P_BC, P_BK, P_BS, P_C3, P_CC, P_CM, P_FX, P_FY, P_INV_MR, P_K3, P_KM, P_MU, P_MU_S, P_OMEGA, P_R0, P_RD, P_SX, P_SY, P_V_S, P_ZETA, S_ETA, S_H,
     S_KEEP_TRANSIENT, S_MAX_PERIODS, S_MIN_PERIODS, S_R_DIVERGE, S_RECORD_PERIODS, S_SAMPLE_EVERY,
     S_STEPS_PER_PERIOD, S_TOL_PERIODIC, S_TOL_WINDOW, S_WINDOW, STATUS_CAP, STATUS_DIVERGED, STATUS_PERIODIC,
     STATUS_STATIONARY,
@@ -51,7 +52,7 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 # the parameter vector unpacked once per run into named scalars
 Params = namedtuple("Params", ["zeta", "beta_x", "beta_y", "R0", "Rd", "mu", "mu_s", "v_s", "sx", "sy", "cc",
-                               "fsx", "fsy", "inv_mr", "km", "cm", "k3", "c3", "cubic"])
+                               "fsx", "fsy", "inv_mr", "km", "cm", "k3", "c3", "cubic", "bk", "bc", "bs"])
 # the state: rotor (x, y, vx, vy) and stator (u, v, vu, vv)
 State = namedtuple("State", ["x", "y", "vx", "vy", "u", "v", "vu", "vv"])
 
@@ -62,7 +63,23 @@ def _unpack(p):
     by = p[P_BETA_Y] if p[P_BETA_Y] > 0.0 else p[P_BETA]
     return Params(p[P_ZETA], p[P_BETA], by, p[P_R0], p[P_RD], p[P_MU], p[P_MU_S], p[P_V_S], p[P_SX], p[P_SY],
                   p[P_CC], p[P_FX], p[P_FY], p[P_INV_MR], p[P_KM], p[P_CM], p[P_K3], p[P_C3],
-                  p[P_K3] != 0.0 or p[P_C3] != 0.0)
+                  p[P_K3] != 0.0 or p[P_C3] != 0.0, int(p[P_BK]), p[P_BC], p[P_BS])
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _clearance(q, dx, dy, r):
+    """The clearance at the contact angle psi of (dx, dy): R0, or for a bore of k lobes (bore_harmonic)
+    R0 (1 + bc cos(k psi) + bs sin(k psi)), with cos and sin of k psi from the k-th power of the unit
+    vector (no trigonometric call)."""
+    if q.bk == 0 or r <= 0.0:
+        return q.R0
+    c = dx / r
+    s = dy / r
+    ck = c
+    sk = s
+    for _ in range(q.bk - 1):
+        ck, sk = ck * c - sk * s, ck * s + sk * c
+    return q.R0 * (1.0 + q.bc * ck + q.bs * sk)
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
@@ -85,8 +102,9 @@ def _nonfriction(q, z, fx, fy):
     r = math.sqrt(dx * dx + dy * dy)
     ncx = 0.0
     ncy = 0.0
-    if r > q.R0:
-        k = 1.0 - q.R0 / r
+    rc = _clearance(q, dx, dy, r)
+    if r > rc:
+        k = 1.0 - rc / r
         ncx = -k * dx
         ncy = -k * dy
         if q.cc > 0.0:
@@ -124,16 +142,17 @@ def _stick_force(dx, dy, wx, wy, arx, ary, r, q, om, dom, inv_tc):
     vrel = om * q.Rd + vt
     ft = arx * etx + ary * ety
     freq = (-vrel * inv_tc - dom * q.Rd - ft + vt * vr * inv_r) / (1.0 + q.inv_mr)
-    return freq, q.mu_s * (r - q.R0), vrel
+    return freq, q.mu_s * (r - _clearance(q, dx, dy, r)), vrel
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
 def _with_friction(q, z, ax, ay, ncx, ncy, r, om, dom, stick, sgn, inv_tc):
     """Rotor and stator accelerations with the friction of the mode chosen for this step."""
     asx, asy = _stator_accel(q, z, ncx, ncy)
-    if r > q.R0 and q.mu_s > 0.0:
-        dx = z.x - q.sx - z.u
-        dy = z.y - q.sy - z.v
+    dx = z.x - q.sx - z.u
+    dy = z.y - q.sy - z.v
+    rc = _clearance(q, dx, dy, r)
+    if r > rc and q.mu_s > 0.0:
         if stick:
             ff, bound, _ = _stick_force(dx, dy, z.vx - z.vu, z.vy - z.vv, ax - asx, ay - asy, r, q, om, dom, inv_tc)
             if ff > bound:
@@ -145,7 +164,7 @@ def _with_friction(q, z, ax, ay, ncx, ncy, r, om, dom, stick, sgn, inv_tc):
             if q.v_s > 0.0:  # Stribeck: friction falls from static to kinetic with the sliding speed
                 vrel = om * q.Rd + ((z.vy - z.vv) * dx - (z.vx - z.vu) * dy) / r
                 mu += (q.mu_s - q.mu) * math.exp(-abs(vrel) / q.v_s)
-            ff = -mu * (r - q.R0) * sgn
+            ff = -mu * (r - rc) * sgn
         inv_r = 1.0 / r
         fxf = ff * (-dy * inv_r)
         fyf = ff * (dx * inv_r)
@@ -176,7 +195,7 @@ def _mode(q, z, fx, fy, om, dom, sticking, vrel_prev, eta, inv_tc):
     ax0, ay0, ncx, ncy, r = _nonfriction(q, z, fx, fy)
     dx = z.x - q.sx - z.u
     dy = z.y - q.sy - z.v
-    contact = r > q.R0
+    contact = r > _clearance(q, dx, dy, r)
     stick = False
     sgn = 1.0
     if contact and q.mu_s > 0.0:

@@ -58,15 +58,20 @@ TERMS: tuple[Term, ...] = (
     Term("damping_c3", 18, 0.0, None, "cubic support damping c3 e^2 omega0^3 / kb: F = -c3 |v|^2 v (damping_cubic)"),
     Term("shaft_force_c", 19, 0.0, None, "shaft-locked force in phase with the unbalance (kb e): shaft_force_1x"),
     Term("shaft_force_s", 20, 0.0, None, "shaft-locked force 90 degrees ahead of the unbalance (kb e): shaft_force_1x"),
+    Term("bore_order", 21, 0.0, 0.0, "lobes k of a bore that is not round (0: round): bore_harmonic"),
+    Term("bore_c", 22, 0.0, None, "the clearance R0 (1 + bore_c cos(k psi) + bore_s sin(k psi)), psi the contact "
+                                  "angle: a cos(k psi_k) of bore_harmonic"),
+    Term("bore_s", 23, 0.0, None, "... a sin(k psi_k) of bore_harmonic"),
 )
 TERM = {t.name: t for t in TERMS}
 N_PARAMS = 1 + max(t.index for t in TERMS)
 
 # named indices for the kernels (numba reads module-level ints as compile-time constants)
-P_MU_S, P_V_S, P_BETA_Y, P_SX, P_SY, P_CC, P_FX, P_FY, P_INV_MR, P_KM, P_CM, P_K3, P_C3, P_B1C, P_B1S = (
+P_MU_S, P_V_S, P_BETA_Y, P_SX, P_SY, P_CC, P_FX, P_FY, P_INV_MR, P_KM, P_CM, P_K3, P_C3, P_B1C, P_B1S, P_BK, P_BC, P_BS = (
     TERM[n].index for n in ("mu_static", "v_stribeck", "beta_y", "stator_x", "stator_y", "contact_damping",
                             "force_x", "force_y", "stator_inv_mass", "mount_stiffness", "mount_damping",
-                            "support_k3", "damping_c3", "shaft_force_c", "shaft_force_s"))
+                            "support_k3", "damping_c3", "shaft_force_c", "shaft_force_s", "bore_order", "bore_c",
+                            "bore_s"))
 
 
 def term_value(core: dict[str, float], terms: dict[str, float], name: str) -> float:

@@ -274,8 +274,13 @@ def _contact_direction(st) -> np.ndarray:
     return st.normal * (1.0 + 1j * st.mu * st.sliding_sign)
 
 
-class BoreHarmonic(RegressionTerm):
-    family = "bore"
+class BoreHarmonic(LibraryTerm):
+    """The clearance r0 (1 + a cos(k (psi - psi_k))) at the contact angle psi (the normal stays
+    radial: to first order in a). Fitted in (a cos(k psi_k), a sin(k psi_k)), which move smoothly
+    where the amplitude and angle do not (the angle is lost at a = 0)."""
+
+    family, kernel = "bore", True
+    acts_free = False
     params = (Param("order", "-"), Param("amplitude", "-"), Param("angle_deg", "deg"))
     coefficients = ("cos", "sin")
     order: ClassVar[int]
@@ -286,9 +291,11 @@ class BoreHarmonic(RegressionTerm):
         return np.column_stack([g * np.cos(k * st.psi), g * np.sin(k * st.psi)])
 
     def from_coefficients(self, c, st):
+        return self._polar(float(c[0]), float(c[1]))
+
+    def _polar(self, c: float, s: float) -> dict[str, float]:
         k = self.order
-        return {"order": float(k), "amplitude": float(math.hypot(c[0], c[1])),
-                "angle_deg": math.degrees(math.atan2(c[1], c[0])) / k}
+        return {"order": float(k), "amplitude": math.hypot(c, s), "angle_deg": math.degrees(math.atan2(s, c)) / k}
 
     def variable(self, st):
         return "contact angle psi (deg)", np.degrees(st.psi) % 360.0
@@ -298,17 +305,47 @@ class BoreHarmonic(RegressionTerm):
         return (f"the bore is not round ({shape}): clearance r0 (1 + a cos({self.order} (psi - psi_k))) with a = "
                 f"{p['amplitude']:.3g}, psi_k = {p['angle_deg']:.0f} deg (psi the contact angle)")
 
+    def apply(self, m, rig, p):
+        a, ang = p["amplitude"], self.order * math.radians(p["angle_deg"])
+        return m.with_terms(bore_order=float(self.order), bore_c=a * math.cos(ang), bore_s=a * math.sin(ang))
+
+    def null(self, rig, mu):
+        return {"order": float(self.order), "amplitude": 0.0, "angle_deg": 0.0}
+
+    def coordinates(self, ctx):
+        return [Coord("a_cos", -0.5, 0.5, 0.01), Coord("a_sin", -0.5, 0.5, 0.01)]
+
+    def parameters(self, v, ctx, rig):
+        return self._polar(v["a_cos"], v["a_sin"])
+
+    def starts(self, ctx):
+        est = ctx.estimates.get(self.name)
+        own = []
+        if est:
+            ang = self.order * math.radians(est["angle_deg"])
+            own = [(est["amplitude"] * math.cos(ang), est["amplitude"] * math.sin(ang))]
+        return own + [(a * math.cos(t), a * math.sin(t)) for a in (0.05, 0.15) for t in np.linspace(0, 2 * math.pi, 4, endpoint=False)]
+
+    def nested(self, ctx):
+        return (0.0, 0.0)
+
+    def draw(self, rng, rig):
+        return {"order": float(self.order), "amplitude": float(rng.uniform(0.05, 0.15)),
+                "angle_deg": float(rng.uniform(-180, 180) / self.order)}
+
 
 @register
 class BoreHarmonic2(BoreHarmonic):
     name, order = "bore_harmonic", 2
     doc = "a bore that is not round: clearance r0 (1 + a cos(k (psi - psi_k))), psi the contact angle (k = 2)"
+    example = {"order": 2.0, "amplitude": 0.1, "angle_deg": 30.0}
 
 
 @register
 class BoreHarmonic3(BoreHarmonic):
     name, order = "bore_harmonic_3", 3
     doc = "a three-lobed bore: clearance r0 (1 + a cos(3 (psi - psi_k)))"
+    example = {"order": 3.0, "amplitude": 0.1, "angle_deg": 10.0}
 
 
 @register

@@ -7,17 +7,17 @@ Classes:
 * support_cubic     a hardening (or softening) support, random k3   } made by rubsweep's kernel with
 * damping_cubic     nonlinear support damping, random c3            } the library term switched on,
 * shaft_force_1x    a bow: a shaft-locked force, random size/phase  } one family at a time
-* bore_harmonic     an elliptical bore (random a, angle), by the independent simulator: the library
-                    has its regressors but no kernel slot, so it can be a lead, not a discovery
+* bore_harmonic     an elliptical bore (random a, angle), by the independent simulator (the kernel's
+                    bore slot is not what made it)
 * support_deadband  a support with a clearance of its own (piecewise linear beyond a gap), by the
                     independent simulator: no library term expresses it exactly
 
     python scripts/discovery_study.py [--seed 0] [--per-class 2] [--jobs 2] [--json out.json]
 
 "Right": a kernel class: the verdict is `discovered` with the right term, and its parameters come
-with the error against the truth; bore_harmonic: `unexplained` with the bore among the leads (or a
-catalogue proxy, stator_offset, honestly labelled); support_deadband: `unexplained`, or `discovered`
-support_cubic as a labelled proxy (counted apart); none: verdict none (never `discovered`).
+with the error against the truth (a bore's angle modulo 360/k deg); bore_harmonic: the same;
+support_deadband: `unexplained`, or `discovered` support_cubic as a labelled proxy (counted apart);
+none: verdict none (never `discovered`).
 """
 
 from __future__ import annotations
@@ -89,16 +89,19 @@ def run_case(case: dict) -> dict:
     elif klass in KERNEL:
         right = v["effect"] == "discovered" and list(terms) == [klass]
     elif klass == "bore_harmonic":
-        right = (v["effect"] == "unexplained" and "bore_harmonic" in leads) or v["effect"] == "stator_offset"
-        proxy = v["effect"] == "stator_offset"
+        right = v["effect"] == "discovered" and list(terms) == ["bore_harmonic"]
     else:  # support_deadband: no exact term
         proxy = v["effect"] == "discovered" and list(terms) == ["support_cubic"]
         right = v["effect"] == "unexplained" or proxy
     errors = {}
-    if klass in KERNEL and klass in terms:
+    if klass in KERNEL + ("bore_harmonic",) and klass in terms:
+        # an angle modulo its period: 360 deg, or 360 / k for a bore of k lobes
+        period = 360.0 / case["params"].get("order", 1) if klass == "bore_harmonic" else 360.0
         for key, truth in case["params"].items():
+            if key == "order":
+                continue
             got = terms[klass]["parameters"][key]
-            errors[key] = abs((got - truth + 180) % 360 - 180) if key.endswith("_deg") else abs(got / truth - 1)
+            errors[key] = abs((got - truth + period / 2) % period - period / 2) if key.endswith("_deg") else abs(got / truth - 1)
     return {"case": case["k"], "class": klass, "source": source, "params": case["params"], "verdict": v["effect"],
             "model": v["model"], "adequate": v["adequate"], "reduced_chi2": v["reduced_chi2"], "terms": terms,
             "selected": selected, "leads": leads, "why_not": disc.get("why_not"), "right": bool(right), "proxy": proxy,
@@ -121,7 +124,7 @@ def report(results: list[dict], seed: int, wall: float) -> None:
             print(f"      case {r['case']:2d}: {r['verdict']:12s} model {r['model']:20s} rchi2 {r['reduced_chi2']:.3g}; "
                   f"selected {r['selected']}; leads {r['leads']}" + (f"; errors {err}" if err else "")
                   + (f"; not reconstructed: {r['why_not']}" if r["why_not"] else ""))
-    kern = [r for r in results if r["class"] in KERNEL]
+    kern = [r for r in results if r["class"] in KERNEL + ("bore_harmonic",)]
     if kern:
         print(f"  right family on the kernel classes: {sum(r['right'] for r in kern)} of {len(kern)}")
         errs = [e for r in kern if r["right"] for k, e in r["errors"].items() if not k.endswith("_deg")]

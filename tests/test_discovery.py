@@ -83,6 +83,29 @@ def test_shaft_force_slot_adds_a_bow_to_the_unbalance():
     assert run.features["r_mean"] == pytest.approx(R, rel=2e-3)
 
 
+@pytest.mark.parametrize("term,order", [("bore_harmonic", 2), ("bore_harmonic_3", 3)])
+def test_bore_slot_is_the_clearance_of_the_contact_angle(term, order):
+    """The normal force of a bore that is not round: -(r - r0 (1 + a cos(k (psi - psi_k)))) along the
+    radius at every contact angle psi (no friction, at rest), none inside that clearance."""
+    from rubsweep.integrate import acceleration
+    from rubsweep.layout import pack
+
+    p = {"order": float(order), "amplitude": 0.12, "angle_deg": 25.0}
+    m = LIBRARY[term].apply(RIG.model(0.0), RIG, p)
+    q = pack(m, 0.0)
+    for psi in np.linspace(0.0, 2 * math.pi, 13):
+        rc = m.R0 * (1 + p["amplitude"] * math.cos(order * (psi - math.radians(p["angle_deg"]))))
+        for r in (0.98 * rc, 1.03 * rc):
+            x, y = r * math.cos(psi), r * math.sin(psi)
+            ax, ay = acceleration(q, np.array([x, y, 0.0, 0.0]), 0.0, 0.0, 0.0, False, 1.0)
+            contact = max(r - rc, 0.0)
+            assert ax == pytest.approx(-m.beta * x - contact * math.cos(psi), rel=1e-9, abs=1e-12)
+            assert ay == pytest.approx(-m.beta * y - contact * math.sin(psi), rel=1e-9, abs=1e-12)
+    # a round bore is the config's stator
+    m0 = LIBRARY[term].apply(RIG.model(0.0), RIG, dict(p, amplitude=0.0))
+    assert np.array_equal(pack(m0, 0.0)[:21], pack(RIG.model(0.0), 0.0)[:21])
+
+
 def test_a_corrected_config_takes_a_library_term(tmp_path):
     text = (ROOT / "configs" / "paper_rig.toml").read_text() + "\n[effects]\nsupport_cubic = { k3_N_per_m3 = 1.3e12 }\n"
     f = tmp_path / "rig.toml"
