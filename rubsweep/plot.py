@@ -346,7 +346,39 @@ def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
         fig.suptitle("the force the model is short of (binned means), before and after the discovered term", fontsize=10)
         fig.tight_layout()
         written += _save(fig, [outdir / "residual_force.png"])
+    if fig_data.separation:
+        written += separation_figure(fig_data.separation, outdir / "separation.png")
     return written
+
+
+def separation_figure(separation: list[dict], out: Path) -> list[Path]:
+    """For each pair of equally good models: the feature that parts them along the proposed test,
+    both models' values per plateau (up solid, down dashed), the noise's 3 sigma about the first,
+    and the plateau that separates them most."""
+    fig, axes = plt.subplots(1, len(separation), figsize=(6.0 * len(separation), 4.0), squeeze=False)
+    for ax, sep in zip(axes[0], separation):
+        c = sep["curve"]
+        w, a, b, sg = (np.array(c[k], float) for k in ("speed_rad_s", "a", "b", "sigma"))
+        length = sep["feature"] not in ("contact_fraction", "saturated", "whirl_frequency", "vrel_ratio")
+        u = 1e6 if length else 1.0
+        for way, ls in (("up", "-"), ("down", "--")):
+            k = np.array([d == way for d in c["direction"]])
+            if not k.any():
+                continue
+            ax.fill_between(w[k], (a[k] - 3 * sg[k]) * u, (a[k] + 3 * sg[k]) * u, color="#1f4e9c", alpha=0.12, lw=0)
+            ax.plot(w[k], a[k] * u, ls, marker="o", ms=3, color="#1f4e9c", label=f"{sep['models'][0]} ({way})")
+            ax.plot(w[k], b[k] * u, ls, marker="^", ms=3, color="#e41a1c", label=f"{sep['models'][1]} ({way})")
+        ax.axvline(sep["speed_rad_s"], color="0.4", lw=0.8, ls=":")
+        ax.set_title(f"{sep['feature']}: {sep['sigma']:.0f} sigma apart at {sep['speed_rad_s']:.0f} rad/s "
+                     f"({sep['direction']})", fontsize=9)
+        ax.set_xlabel("speed of the proposed test plateau (rad/s)", fontsize=8)
+        ax.set_ylabel(sep["feature"] + (" (um)" if length else ""), fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.legend(fontsize=7)
+    fig.suptitle("which test separates equally good models: the proposed stepped test, up and down\n"
+                 "(band: 3 sigma of the recording's noise about the first model)", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, [out])
 
 
 def recording_figures(v, outdir: Path, *, title: str = "") -> list[Path]:

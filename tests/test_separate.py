@@ -37,3 +37,14 @@ def test_a_model_is_not_separated_from_itself_and_an_offset_is():
     diff = separation(d, a, b, ctx)
     assert diff["separates"] and diff["sigma"] > 10 * SEPARATES
     assert diff["direction"] in ("up", "down") and "rad/s" in diff["advice"]
+
+
+def test_the_separation_figure_is_drawn(tmp_path):
+    from rubsweep.plot import separation_figure
+
+    d = Diagnosis(rec(seed=2)[0], CFG)
+    a, b = _fits(d, 2e-5)
+    sep = separation(d, a, b, None)
+    assert len(sep["curve"]["a"]) == len(sep["curve"]["speed_rad_s"]) == len(sep["plan"]["speeds_rad_s"])
+    (out,) = separation_figure([sep], tmp_path / "separation.png")
+    assert out.stat().st_size > 10_000

@@ -278,7 +278,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         noise_m=d.noise,
         seconds=time.perf_counter() - t0,
         seconds_by_fit=seconds,
-        figures=_figures(d, nominal, chosen, verdict["model"], discovery),
+        figures=_figures(d, nominal, chosen, verdict["model"], discovery, verdict.get("separation", [])),
         corrected=_corrected(d, chosen) if adequate else None,
         discovery=discovery.to_dict() if discovery is not None else None,
     )
@@ -324,7 +324,7 @@ def _corrected(d: Diagnosis, fit: Fit) -> dict:
             "mu": fit.mu, "measurement_effects": {e: fit.parameters[e] for e in fit.effects if lookup(e).kind != "dynamic"}}
 
 
-def _figures(d: Diagnosis, nominal: Fit, best: Fit, effect: str, discovery=None) -> Figures:
+def _figures(d: Diagnosis, nominal: Fit, best: Fit, effect: str, discovery=None, separation=()) -> Figures:
     """Features of the recording, the nominal and the chosen model per plateau, and the orbits at
     the nominal model's worst plateaus."""
     if best.sim is None:
@@ -339,7 +339,7 @@ def _figures(d: Diagnosis, nominal: Fit, best: Fit, effect: str, discovery=None)
                             (best.sim[0][sl], best.sim[1][sl]), d.rig.clearance_m))
     sel = discovery.selection if discovery is not None else None
     return Figures([p.speed for p in d.sim.pls], FEATURES, d.rec, d.features(*nominal.sim), d.features(*best.sim),
-                   orbits, effect, residual_force=sel.curves if sel is not None else {})
+                   orbits, effect, residual_force=sel.curves if sel is not None else {}, separation=list(separation))
 
 
 def public(report: Report) -> dict:

@@ -35,6 +35,7 @@ class Figures:
     orbits: list[Orbit]
     effect: str
     residual_force: dict = field(default_factory=dict)  # term -> the residual force against its variable, before/after
+    separation: list = field(default_factory=list)  # verdict.separation: where equally good models part
 
 
 @dataclass

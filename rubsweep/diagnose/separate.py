@@ -80,6 +80,9 @@ def separation(d, a, b, ctx) -> dict:
     out = {"models": [a.name, b.name], "speed_rad_s": w, "direction": direction, "feature": feature,
            "values": [float(fa[k, j]), float(fb[k, j])], "sigma": float(abs(z[k, j])), "separates": bool(abs(z[k, j]) >= SEPARATES),
            "on_the_recording_sigma": own,
+           # the separating feature along the proposed plan, for the figure
+           "curve": {"speed_rad_s": [pl.speed for pl in sim.pls], "direction": [_direction(sim.pls, steps, i) for i in range(len(sim.pls))],
+                     "a": [float(v) for v in fa[:, j]], "b": [float(v) for v in fb[:, j]], "sigma": [float(v) for v in sig[:, j]]},
            "plan": {"speeds_rad_s": [s for s, _ in steps], "hold_s": HOLD_S, "revolutions_at_least": HOLD_REVS}}
     if out["separates"]:
         out["advice"] = (f"a plateau at {w:.0f} rad/s ({w * 30 / math.pi:.0f} rpm) on the way {direction} separates "
