@@ -409,13 +409,15 @@ class Diagnosis:
                     prob.carried = carried
                     if free:  # out of contact: what acts only in contact is held at each start's values
                         prob.hold = frozenset(c.name for c in prob.coords if self._contact_only(c.name, effects))
-                    if not np.any(rows & self.clipped()):  # ... and on unclipped plateaus, a clipping's limit
+                    # ... and on unclipped plateaus, a clipping's limit
+                    unclipped = any(e.clips for e in effects) and not np.any(rows & self.clipped())
+                    if unclipped:
                         prob.hold |= {c.name for c in prob.coords for e in effects if e.clips and c.name.startswith(e.name + ".")}
                     sol = fit(prob)
                 finally:
                     self._restrict(None)
-                if free:
-                    # every start takes what the free plateaus determined, and keeps its own contact coordinates
+                if free or unclipped:
+                    # every start takes what these plateaus determined, and keeps its own held coordinates
                     starts = [dict(s0, **{k: v for k, v in sol.values.items() if k not in prob.hold}) for s0 in starts]
                     order = list(np.argsort(sol.start_costs))
                     starts = [starts[i] for i in order]
