@@ -219,7 +219,8 @@ class Diagnosis:
         without contact: the linear response, where side load, anisotropy, eccentricity, shaft
         stiffness and damping show alone), then the synchronous unclipped ones, then the
         synchronous ones (no regime jump in their cost), each where they are fewer than all and
-        enough."""
+        enough. (A stage of every plateau but the partial rubs, tried for a Stribeck recording it did
+        not turn, cost a third of a diagnosis' time: it was taken out.)"""
         n = len(self.sim.pls)
         free = np.zeros(n, bool)
         free[self.free()] = True
@@ -227,12 +228,8 @@ class Diagnosis:
         # ... and of these the unclipped ones first: a clipped plateau bends every model that does
         # not clip, and a clipping model needs the calibration the others give
         clean = sync & ~self.clipped()
-        # then every plateau but the partial rubs: full annular rub and backward whirl are steady
-        # orbits whose features move smoothly with the parameters, a partial rub's jump
-        cf = self.rec[:, J["contact_fraction"]]
-        steady = (cf <= PARTIAL) | (cf >= 1.0 - PARTIAL)
         out = []
-        for mask, least in ((free, 2), (clean, 3), (sync, 3), (steady, 3)):
+        for mask, least in ((free, 2), (clean, 3), (sync, 3)):
             if least <= mask.sum() < n and not any(np.array_equal(mask, o) for o in out):
                 out.append(mask)
         return out
