@@ -463,10 +463,10 @@ class ProbeClipping(Effect):
     params = (Param("limit_m", "m", positive=True),)
     example = {"limit_m": 1.4e-4}
     needs_clean_recording = True
+    # it shows only where the signal reaches the limit, above the free plateaus' radii: on plateaus
+    # that are not clipped the limit is held at its start (the recording's own full-scale value),
+    # not left to wander where it clips nothing
     clips = True
-    # it shows only where the signal reaches the limit, above the free plateaus' radii: out of
-    # contact the limit is held at its start (the recording's own full-scale value), not left to
-    # wander where it clips nothing
     acts_free = False
 
     def measure(self, x, y, theta, p):

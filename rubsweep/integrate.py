@@ -84,7 +84,8 @@ def _clearance(q, dx, dy, r):
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
 def _nonfriction(q, z, fx, fy):
-    """Rotor acceleration without friction, its contact (normal) part, and the contact radius.
+    """Rotor acceleration without friction, its contact (normal) part, the contact radius R and
+    the clearance at the contact angle (R0, or a bore's: computed once per state, here).
 
     Support (damping zeta, stiffness beta per axis), unbalance force (fx, fy), the constant force
     of a side load, and the normal contact force against the stator centred at (sx, sy) + (u, v)
@@ -113,7 +114,7 @@ def _nonfriction(q, z, fx, fy):
             ncy -= q.cc * vr * dy / r
         ax += ncx
         ay += ncy
-    return ax, ay, ncx, ncy, r
+    return ax, ay, ncx, ncy, r, rc
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
@@ -125,7 +126,7 @@ def _stator_accel(q, z, ncx, ncy):
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _stick_force(dx, dy, wx, wy, arx, ary, r, q, om, dom, inv_tc):
+def _stick_force(dx, dy, wx, wy, arx, ary, r, rc, q, om, dom, inv_tc):
     """Tangential friction that holds vrel at 0, and the Coulomb bound mu_s Fn.
 
     (dx, dy) is the rotor relative to the stator centre, (wx, wy) the relative velocity and
@@ -142,19 +143,19 @@ def _stick_force(dx, dy, wx, wy, arx, ary, r, q, om, dom, inv_tc):
     vrel = om * q.Rd + vt
     ft = arx * etx + ary * ety
     freq = (-vrel * inv_tc - dom * q.Rd - ft + vt * vr * inv_r) / (1.0 + q.inv_mr)
-    return freq, q.mu_s * (r - _clearance(q, dx, dy, r)), vrel
+    return freq, q.mu_s * (r - rc), vrel
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _with_friction(q, z, ax, ay, ncx, ncy, r, om, dom, stick, sgn, inv_tc):
-    """Rotor and stator accelerations with the friction of the mode chosen for this step."""
+def _with_friction(q, z, ax, ay, ncx, ncy, r, rc, om, dom, stick, sgn, inv_tc):
+    """Rotor and stator accelerations with the friction of the mode chosen for this step (r, rc:
+    the contact radius and the clearance there, from :func:`_nonfriction`)."""
     asx, asy = _stator_accel(q, z, ncx, ncy)
-    dx = z.x - q.sx - z.u
-    dy = z.y - q.sy - z.v
-    rc = _clearance(q, dx, dy, r)
     if r > rc and q.mu_s > 0.0:
+        dx = z.x - q.sx - z.u
+        dy = z.y - q.sy - z.v
         if stick:
-            ff, bound, _ = _stick_force(dx, dy, z.vx - z.vu, z.vy - z.vv, ax - asx, ay - asy, r, q, om, dom, inv_tc)
+            ff, bound, _ = _stick_force(dx, dy, z.vx - z.vu, z.vy - z.vv, ax - asx, ay - asy, r, rc, q, om, dom, inv_tc)
             if ff > bound:
                 ff = bound
             elif ff < -bound:
@@ -178,8 +179,8 @@ def _with_friction(q, z, ax, ay, ncx, ncy, r, om, dom, stick, sgn, inv_tc):
 @njit(cache=True, inline="always", fastmath=FASTMATH)
 def _accel(q, z, fx, fy, om, dom, stick, sgn, inv_tc):
     """Rotor and stator accelerations in the mode chosen for this step (the right-hand side)."""
-    ax, ay, ncx, ncy, r = _nonfriction(q, z, fx, fy)
-    return _with_friction(q, z, ax, ay, ncx, ncy, r, om, dom, stick, sgn, inv_tc)
+    ax, ay, ncx, ncy, r, rc = _nonfriction(q, z, fx, fy)
+    return _with_friction(q, z, ax, ay, ncx, ncy, r, rc, om, dom, stick, sgn, inv_tc)
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
@@ -192,16 +193,16 @@ def _mode(q, z, fx, fy, om, dom, sticking, vrel_prev, eta, inv_tc):
     masses, so momentum is kept). Returns the (projected) state, the non-friction acceleration,
     its contact part and R at the start, and (contact, stick, sgn, sticking, vrel).
     """
-    ax0, ay0, ncx, ncy, r = _nonfriction(q, z, fx, fy)
+    ax0, ay0, ncx, ncy, r, rc = _nonfriction(q, z, fx, fy)
     dx = z.x - q.sx - z.u
     dy = z.y - q.sy - z.v
-    contact = r > _clearance(q, dx, dy, r)
+    contact = r > rc
     stick = False
     sgn = 1.0
     if contact and q.mu_s > 0.0:
         asx, asy = _stator_accel(q, z, ncx, ncy)
-        freq, bound, vrel = _stick_force(dx, dy, z.vx - z.vu, z.vy - z.vv, ax0 - asx, ay0 - asy, r, q, om, dom,
-                                         inv_tc)
+        freq, bound, vrel = _stick_force(dx, dy, z.vx - z.vu, z.vy - z.vv, ax0 - asx, ay0 - asy, r, rc, q, om,
+                                         dom, inv_tc)
         if sticking or abs(vrel) <= eta or vrel * vrel_prev < 0.0:
             stick = True
         elif vrel < 0.0:
@@ -214,11 +215,11 @@ def _mode(q, z, fx, fy, om, dom, sticking, vrel_prev, eta, inv_tc):
             z = State(z.x, z.y, z.vx + share * vrel * dy / r, z.vy - share * vrel * dx / r, z.u, z.v,
                       z.vu - q.inv_mr * share * vrel * dy / r, z.vv + q.inv_mr * share * vrel * dx / r)
             vrel = 0.0
-            ax0, ay0, ncx, ncy, r = _nonfriction(q, z, fx, fy)
+            ax0, ay0, ncx, ncy, r, rc = _nonfriction(q, z, fx, fy)
     else:
         sticking = False
         vrel = om * q.Rd + (dx * (z.vy - z.vv) - dy * (z.vx - z.vu)) / r if r > 0.0 else om * q.Rd
-    return z, ax0, ay0, ncx, ncy, r, contact, stick, sgn, sticking, vrel
+    return z, ax0, ay0, ncx, ncy, r, rc, contact, stick, sgn, sticking, vrel
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
@@ -231,14 +232,14 @@ def _advance(z, hh, zs, d):
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
 def _rk4(q, z, a0, f, w, stick, sgn, h, inv_tc, rigid):
-    """One classical RK4 step in a fixed friction mode. ``a0`` = (ax, ay, ncx, ncy, r): the
+    """One classical RK4 step in a fixed friction mode. ``a0`` = (ax, ay, ncx, ncy, r, rc): the
     non-friction acceleration at the start (from the mode decision); ``f`` = the forcing (fx, fy)
     at the start, middle and end of the step; ``w`` = Omega there and Omega'. ``rigid``: the
     stator is at rest (a literal at the call site, so the stator terms fold away)."""
     hh = 0.5 * h
     s6 = h / 6.0
     om0, omm, ome, dom = w
-    d1 = _with_friction(q, z, a0[0], a0[1], a0[2], a0[3], a0[4], om0, dom, stick, sgn, inv_tc)
+    d1 = _with_friction(q, z, a0[0], a0[1], a0[2], a0[3], a0[4], a0[5], om0, dom, stick, sgn, inv_tc)
     z2 = _advance(z, hh, z, d1)
     if rigid:
         z2 = State(z2.x, z2.y, z2.vx, z2.vy, 0.0, 0.0, 0.0, 0.0)
@@ -270,11 +271,11 @@ def _step(q, z, f, w, sticking, vrel_prev, eta, h, inv_tc, rigid):
     velocity projection), then RK4 in that mode. Returns the start state as projected (what is
     stored and counted), the end state, R and contact at the start, and the mode memory
     (sticking, vrel)."""
-    z0, ax0, ay0, ncx, ncy, r, contact, stick, sgn, sticking, vrel = _mode(
+    z0, ax0, ay0, ncx, ncy, r, rc, contact, stick, sgn, sticking, vrel = _mode(
         q, z, f[0], f[1], w[0], w[3], sticking, vrel_prev, eta, inv_tc)
     if rigid:
         z0 = State(z0.x, z0.y, z0.vx, z0.vy, 0.0, 0.0, 0.0, 0.0)
-    z1 = _rk4(q, z0, (ax0, ay0, ncx, ncy, r), f, w, stick, sgn, h, inv_tc, rigid)
+    z1 = _rk4(q, z0, (ax0, ay0, ncx, ncy, r, rc), f, w, stick, sgn, h, inv_tc, rigid)
     return z0, z1, r, contact, sticking, vrel
 
 

@@ -359,7 +359,7 @@ def separation_figure(separation: list[dict], out: Path) -> list[Path]:
     for ax, sep in zip(axes[0], separation):
         c = sep["curve"]
         w, a, b, sg = (np.array(c[k], float) for k in ("speed_rad_s", "a", "b", "sigma"))
-        length = sep["feature"] not in ("contact_fraction", "saturated", "whirl_frequency", "vrel_ratio")
+        length = sep["length"]
         u = 1e6 if length else 1.0
         for way, ls in (("up", "-"), ("down", "--")):
             k = np.array([d == way for d in c["direction"]])

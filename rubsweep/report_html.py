@@ -71,8 +71,9 @@ def render(report, source: str) -> str:
            f" <span class='small'>{e(v['adequacy_test'])}</span></p>"]
     if v.get("equally_good"):
         out.append(f"<p>Also adequate, without strong evidence (6 BIC) against them: {e(', '.join(v['equally_good']))}.</p>")
-        if "separation" in images:
-            out.append(f"<h2>Which test separates them</h2><img alt='separation' src='{images['separation']}'>")
+        if v.get("separation"):
+            out.append("<h2>Which test separates them</h2>" + "".join(f"<p>{e(x['advice'])}.</p>" for x in v["separation"])
+                       + (f"<img alt='separation' src='{images['separation']}'>" if "separation" in images else ""))
     if v.get("unexplained"):
         u = v["unexplained"]
         out.append("<h2>Where the mismatch remains</h2><table><tr><th class='l'>feature</th><th>chi&sup2;</th><th>share</th></tr>")

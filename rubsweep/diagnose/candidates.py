@@ -16,6 +16,7 @@ coordinates without a prior); it is adequate when its chi^2 reaches the noise (:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -53,7 +54,7 @@ DETERMINED = 0.5  # ... and is determined by the recording when its posterior si
 LINEAR_SHARE = 0.7  # plateaus whose recorded radius stays under this share of the clearance: the rotor alone
 TRANSIENT = ("transient_r_std", "transient_r_max")
 WHIP_RATIO = 0.5  # a backward whirl faster than this share of the speed: dry whip, at the coupled natural frequency
-PARTIAL = 0.05  # a plateau in contact for a share between this and 1 - this of its samples: a partial rub
+PARTIAL = 0.05  # a plateau in contact for more than 1 - this of its samples is in contact throughout
 SATURATED = 0.01  # a plateau with this share of its samples at the probe's extreme is clipped
 RAMP_KNOWN = 0.005  # the relative speed error under which the ramp into a plateau is known well enough for its transient
 
@@ -214,33 +215,35 @@ class Diagnosis:
         self.term_estimates: dict = {}
         self.calibration_start: dict = {}
 
-    def stages(self) -> list[np.ndarray]:
+    def stages(self, effects=()) -> list[np.ndarray]:
         """The plateaus a fit takes on before all of them (row masks): the free ones (the rotor
         without contact: the linear response, where side load, anisotropy, eccentricity, shaft
-        stiffness and damping show alone), then the synchronous unclipped ones, then the
-        synchronous ones (no regime jump in their cost), each where they are fewer than all and
+        stiffness and damping show alone), then, for a model that clips, the synchronous unclipped
+        ones, then the synchronous ones (no regime jump in their cost), each where they are fewer than all and
         enough. (A stage of every plateau but the partial rubs, tried for a Stribeck recording it did
         not turn, cost a third of a diagnosis' time: it was taken out.)"""
         n = len(self.sim.pls)
         free = np.zeros(n, bool)
         free[self.free()] = True
         sync = self.synchronous()
-        # ... and of these the unclipped ones first: a clipped plateau bends every model that does
-        # not clip, and a clipping model needs the calibration the others give
-        clean = sync & ~self.clipped()
+        # ... and, for a model that clips, the unclipped ones of these first: its limit shows only
+        # on the clipped plateaus, and it needs the calibration the others give
+        clean = sync & ~self.clipped() if any(e.clips for e in effects) else sync
         out = []
         for mask, least in ((free, 2), (clean, 3), (sync, 3)):
             if least <= mask.sum() < n and not any(np.array_equal(mask, o) for o in out):
                 out.append(mask)
         return out
 
-    @staticmethod
-    def _contact_only(name: str, effects) -> bool:
-        """A coordinate that acts only in contact: mu, the stator's stiffness, the clearance, the
-        contact radius, and the coordinates of effects that act only in contact."""
-        if name in ("mu", f"{CAL}.kb_N_per_m", f"{CAL}.clearance_m", f"{CAL}.contact_radius_m"):
+    def _unseen(self, name: str, effects, rows: np.ndarray) -> bool:
+        """A coordinate the plateaus ``rows`` cannot see: on the free plateaus, what acts only in
+        contact (mu, the stator's stiffness, the clearance, the contact radius, the coordinates of
+        effects that act only in contact); on plateaus that are not clipped, a clipping's."""
+        own = [e for e in effects if name.startswith(e.name + ".")]
+        if self._is_free(rows) and (name in ("mu", f"{CAL}.kb_N_per_m", f"{CAL}.clearance_m", f"{CAL}.contact_radius_m")
+                                    or any(not e.acts_free for e in own)):
             return True
-        return any(name.startswith(e.name + ".") and not e.acts_free for e in effects)
+        return any(e.clips for e in own) and not np.any(rows & self.clipped())
 
     def _is_free(self, rows: np.ndarray) -> bool:
         free = np.zeros(len(self.sim.pls), bool)
@@ -395,25 +398,20 @@ class Diagnosis:
         effects = tuple(lookup(n) for n in names)
         carried = False
         if staged:
-            stages = self.stages()
+            stages = self.stages(effects)
             if effects and not any(e.acts_free for e in effects) and stages and self._is_free(stages[0]):
                 stages = stages[1:]  # effects only in contact: the free plateaus hold nothing of them
             for rows in stages:
-                free = self._is_free(rows)
                 self._restrict(rows)
                 try:
                     prob = self.problem(effects, ctx, starts)
                     prob.carried = carried
-                    if free:  # out of contact: what acts only in contact is held at each start's values
-                        prob.hold = frozenset(c.name for c in prob.coords if self._contact_only(c.name, effects))
-                    # ... and on unclipped plateaus, a clipping's limit
-                    unclipped = any(e.clips for e in effects) and not np.any(rows & self.clipped())
-                    if unclipped:
-                        prob.hold |= {c.name for c in prob.coords for e in effects if e.clips and c.name.startswith(e.name + ".")}
+                    # what these plateaus cannot see is held at each start's values
+                    prob.hold = frozenset(c.name for c in prob.coords if self._unseen(c.name, effects, rows))
                     sol = fit(prob)
                 finally:
                     self._restrict(None)
-                if free or unclipped:
+                if prob.hold:
                     # every start takes what these plateaus determined, and keeps its own held coordinates
                     starts = [dict(s0, **{k: v for k, v in sol.values.items() if k not in prob.hold}) for s0 in starts]
                     order = list(np.argsort(sol.start_costs))
@@ -487,11 +485,13 @@ class Diagnosis:
         f1sq = self.rec[:, J["fwd1_re"]] ** 2 + self.rec[:, J["fwd1_im"]] ** 2
         return (f1sq >= QUASI_PERIODIC * self.rec[:, J["r_mean"]] ** 2) & (self.unlocked <= UNLOCKED)
 
+    @functools.cached_property
     def linear_start(self) -> dict[str, float] | None:
         """Calibration coordinates from the plateaus where the rotor runs free (recorded radius
         under LINEAR_SHARE of the clearance): their forward 1X is the linear response
         e w^2 e^(i dphase) / (ks/m - w^2 + i (c/m) w), which gives e, ks and zeta (and the phase)
-        in closed form but for a small least squares. None with fewer than two such plateaus."""
+        in closed form but for a small least squares. None with fewer than two such plateaus.
+        Computed once: the nominal fit and every single candidate start there."""
         from scipy.optimize import least_squares
 
         rig = self.rig
@@ -522,13 +522,11 @@ class Diagnosis:
         without such a plateau."""
         cf, wf = self.rec[:, J["contact_fraction"]], self.rec[:, J["whirl_frequency"]]
         whip = [k for k in range(len(self.sim.pls)) if cf[k] >= 1.0 - PARTIAL and wf[k] < -WHIP_RATIO]
-        if not whip or f"{CAL}.kb_N_per_m" not in {c.name for c in self.cal_coords()}:
-            return None
+        c = next((c for c in self.cal_coords() if c.name == f"{CAL}.kb_N_per_m"), None)
         rig = self.rig
-        kb = np.median([rig.mass_kg * (wf[k] * self.sim.pls[k].speed) ** 2 for k in whip]) - rig.ks_N_per_m
-        if kb <= 0:
+        kb = np.median([rig.mass_kg * (wf[k] * self.sim.pls[k].speed) ** 2 for k in whip]) - rig.ks_N_per_m if whip else 0.0
+        if c is None or kb <= 0:
             return None
-        c = self.cal_coords()[[c.name for c in self.cal_coords()].index(f"{CAL}.kb_N_per_m")]
         return {c.name: float(np.clip(math.log(kb / rig.kb_N_per_m), c.lo, c.hi))}
 
     def nominal(self) -> Fit:
@@ -539,7 +537,7 @@ class Diagnosis:
         mus = sorted({self.mu0, *MU_SCAN} | ({self.friction.mu} if self.friction else set()))
         cal0 = {c.name: 0.0 for c in self.cal_coords()}
         cals = [dict(cal0, dphase=0.0)]
-        lin = self.linear_start()
+        lin = self.linear_start
         if lin is not None:
             cals.append({**cal0, **lin})
         whip = self.whip_start()
@@ -612,7 +610,7 @@ class Diagnosis:
         elif len(effects) == 1:
             e = effects[0]
             bases = [base]
-            lin = self.linear_start()
+            lin = self.linear_start
             if lin is not None:
                 # the nominal fit's calibration with e, ks, zeta and the phase the free plateaus give
                 # alone: the nominal fit may have bent them to imitate an effect in contact

@@ -291,7 +291,7 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
         out[k, J["transient_r_max"]] = out[k, J["r_max"]]
         n_all = max(p.i1 - p.start, 1)
         out[k, J["saturated"]] = SAT_SIGMA + 3.0 * math.sqrt(rec[k, J["saturated"]] / n_all)
-        out[k, J["whirl_frequency"]] = 2 * math.pi / (ts * n * p.speed)  # one bin of the full spectrum (the line is read between bins, to better)
+        out[k, J["whirl_frequency"]] = 2 * math.pi / (ts * n * p.speed)  # one bin of the full spectrum (the line itself is read to a fraction of one)
         out[k, J["vrel_ratio"]] = VREL_SIGMA
         if phase_sigma is not None:  # a shaft angle known to d rad turns a phasor of order q by q d
             d = float(np.mean(phase_sigma[p.i0:p.i1]))

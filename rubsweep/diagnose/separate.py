@@ -17,7 +17,8 @@ import numpy as np
 
 from ..effects import lookup
 from ..io import RunData
-from .features import FEATURES, J, FeatureTable, sigmas
+from ..speedrun import shaft_angle
+from .features import FEATURES, LENGTHS, J, FeatureTable, sigmas
 from .forward import Simulator
 
 SPAN = (0.6, 1.3)  # the proposed plan's speeds, as shares of the slowest and the fastest tested speed
@@ -54,7 +55,7 @@ def separation(d, a, b, ctx) -> dict:
     tested = [p.speed for p in d.sim.pls]
     fs = 1.0 / d.sim.ts
     t, speed, steps = plan(tested, fs)
-    theta = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
+    theta = shaft_angle(t, speed)
     run = RunData(t=t, x=np.zeros_like(t), y=np.zeros_like(t), meta={"units": "SI"}, path="<proposed plan>",
                   speed=speed, extra={"theta": theta})
     sim = Simulator(run, d.cfg)
@@ -71,22 +72,25 @@ def separation(d, a, b, ctx) -> dict:
     z[:, [J[f] for f in IGNORED]] = 0.0
     z[~np.isfinite(z)] = 0.0
     k, j = np.unravel_index(int(np.argmax(np.abs(z))), z.shape)
-    # which proposed step a plateau belongs to: the nearest speed in order
-    direction = _direction(sim.pls, steps, k)
+    # a plateau is on the way down once the plan has left its top speed
+    top_end = int(np.flatnonzero(speed >= speed.max())[-1])
+    ways = ["down" if pl.i0 > top_end else "up" for pl in sim.pls]
+    direction = ways[k]
     feature = FEATURES[j]
+    length = j in LENGTHS
     kept = [i for i, f in enumerate(FEATURES) if f not in IGNORED]
     own = float(np.max(np.abs((a.z - b.z)[:, kept]))) if a.z is not None and b.z is not None else None
     w = sim.pls[k].speed
-    out = {"models": [a.name, b.name], "speed_rad_s": w, "direction": direction, "feature": feature,
+    out = {"models": [a.name, b.name], "speed_rad_s": w, "direction": direction, "feature": feature, "length": length,
            "values": [float(fa[k, j]), float(fb[k, j])], "sigma": float(abs(z[k, j])), "separates": bool(abs(z[k, j]) >= SEPARATES),
            "on_the_recording_sigma": own,
            # the separating feature along the proposed plan, for the figure
-           "curve": {"speed_rad_s": [pl.speed for pl in sim.pls], "direction": [_direction(sim.pls, steps, i) for i in range(len(sim.pls))],
+           "curve": {"speed_rad_s": [pl.speed for pl in sim.pls], "direction": ways,
                      "a": [float(v) for v in fa[:, j]], "b": [float(v) for v in fb[:, j]], "sigma": [float(v) for v in sig[:, j]]},
            "plan": {"speeds_rad_s": [s for s, _ in steps], "hold_s": HOLD_S, "revolutions_at_least": HOLD_REVS}}
     if out["separates"]:
         out["advice"] = (f"a plateau at {w:.0f} rad/s ({w * 30 / math.pi:.0f} rpm) on the way {direction} separates "
-                         f"{a.name} from {b.name}: {feature} {_fmt(feature, fa[k, j])} against {_fmt(feature, fb[k, j])}, "
+                         f"{a.name} from {b.name}: {feature} {_fmt(length, fa[k, j])} against {_fmt(length, fb[k, j])}, "
                          f"{abs(z[k, j]):.0f} sigma at this noise")
     else:
         out["advice"] = (f"no stepped test from {steps[0][0]:.0f} to {max(s for s, _ in steps):.0f} rad/s, up and down, "
@@ -95,14 +99,5 @@ def separation(d, a, b, ctx) -> dict:
     return out
 
 
-def _direction(pls, steps, k: int) -> str:
-    """'up' or 'down': the k-th plateau's place in the proposed plan (plateaus come in its order)."""
-    if len(pls) == len(steps):
-        return steps[k][1]
-    return "up" if k < len(pls) / 2 else "down"
-
-
-def _fmt(feature: str, v: float) -> str:
-    if feature in ("contact_fraction", "saturated", "whirl_frequency", "vrel_ratio"):
-        return f"{v:.3g}"
-    return f"{v * 1e6:.1f} um"
+def _fmt(length: bool, v: float) -> str:
+    return f"{v * 1e6:.1f} um" if length else f"{v:.3g}"
