@@ -397,6 +397,9 @@ class Diagnosis:
         stage's best point a start of the next, then all plateaus."""
         effects = tuple(lookup(n) for n in names)
         carried = False
+        # the nested start as given: the stages move every start, so the last fit evaluates it
+        # again as it was, and the model never ends above the one it contains
+        contained = dict(starts[nested]) if nested is not None else None
         if staged:
             stages = self.stages(effects)
             if effects and not any(e.acts_free for e in effects) and stages and self._is_free(stages[0]):
@@ -429,6 +432,8 @@ class Diagnosis:
                     nested = 1 + len(scan) + keep.index(nested)
                 starts = [sol.values] + scan + [starts[i] for i in keep]
                 carried = True
+        if contained is not None and (nested is None or starts[nested] != contained):
+            starts, nested = starts + [contained], len(starts)
         prob = self.problem(effects, ctx, starts)
         prob.carried = carried
         sol = fit(prob)
