@@ -24,7 +24,9 @@ Rolling without slip is therefore an exact state of the integrator (vrel = 0 to 
 every step start), not a smeared one, and a step that jumps over vrel = 0 is caught by the
 sign change of vrel between step starts. Contact is ``R > R0`` with normal force
 ``Fn = R - R0`` (continuous, slope discontinuous at R0); a bore that is not round has R0 of the
-contact angle there (bore_harmonic).
+contact angle there (bore_harmonic), and a contact law that is not linear has
+``Fn = R0 ((R - R0) / R0)^p`` (contact_power). Library terms may also make friction linear in
+the sliding speed and the normal force, and add a stiffness that turns with the shaft.
 
 In the steady kernel the forcing cos/sin come from a phasor recurrence (two complex multiplies
 per step) which is re-set to (1, 0) at every forcing period: the step divides the period exactly.
@@ -41,7 +43,8 @@ from numba import njit
 from .layout import (  # noqa: F401  (the constants are part of this module's interface)
     B_CONTACT, B_PVX, B_PVY, B_PX, B_PY, B_RMAX, B_RMEAN, B_RMIN, B_STICK, B_WHIRL, C_CONTACT, C_OMEGA, C_STICK,
     C_TAU, C_THETA, C_VX, C_VY, C_X, C_Y, N_BLOCK, N_COLS, N_COLS_PROFILE, N_PARAMS, N_SETTINGS, P_BETA, P_BETA_Y,
-    P_B1C, P_B1S, P_BC, P_BK, P_BS, P_C3, P_CC, P_CM, P_FX, P_FY, P_INV_MR, P_K3, P_KM, P_MU, P_MU_S, P_OMEGA, P_R0, P_RD, P_SX, P_SY, P_V_S, P_ZETA, S_ETA, S_H,
+    P_B1C, P_B1S, P_BC, P_BK, P_BS, P_C3, P_CC, P_CM, P_FX, P_FY, P_INV_MR, P_K2C, P_K2S, P_K3, P_KM, P_MU, P_MU1,
+    P_MU2, P_MU_S, P_PW, P_OMEGA, P_R0, P_RD, P_SX, P_SY, P_V_S, P_ZETA, S_ETA, S_H,
     S_KEEP_TRANSIENT, S_MAX_PERIODS, S_MIN_PERIODS, S_R_DIVERGE, S_RECORD_PERIODS, S_SAMPLE_EVERY,
     S_STEPS_PER_PERIOD, S_TOL_PERIODIC, S_TOL_WINDOW, S_WINDOW, STATUS_CAP, STATUS_DIVERGED, STATUS_PERIODIC,
     STATUS_STATIONARY,
@@ -52,7 +55,8 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 # the parameter vector unpacked once per run into named scalars
 Params = namedtuple("Params", ["zeta", "beta_x", "beta_y", "R0", "Rd", "mu", "mu_s", "v_s", "sx", "sy", "cc",
-                               "fsx", "fsy", "inv_mr", "km", "cm", "k3", "c3", "cubic", "bk", "bc", "bs"])
+                               "fsx", "fsy", "inv_mr", "km", "cm", "k3", "c3", "cubic", "bk", "bc", "bs", "k2c", "k2s",
+                               "crack", "pw", "power", "mu1", "mu2", "mu_var"])
 # the state: rotor (x, y, vx, vy) and stator (u, v, vu, vv)
 State = namedtuple("State", ["x", "y", "vx", "vy", "u", "v", "vu", "vv"])
 
@@ -63,7 +67,9 @@ def _unpack(p):
     by = p[P_BETA_Y] if p[P_BETA_Y] > 0.0 else p[P_BETA]
     return Params(p[P_ZETA], p[P_BETA], by, p[P_R0], p[P_RD], p[P_MU], p[P_MU_S], p[P_V_S], p[P_SX], p[P_SY],
                   p[P_CC], p[P_FX], p[P_FY], p[P_INV_MR], p[P_KM], p[P_CM], p[P_K3], p[P_C3],
-                  p[P_K3] != 0.0 or p[P_C3] != 0.0, int(p[P_BK]), p[P_BC], p[P_BS])
+                  p[P_K3] != 0.0 or p[P_C3] != 0.0, int(p[P_BK]), p[P_BC], p[P_BS], p[P_K2C], p[P_K2S],
+                  p[P_K2C] != 0.0 or p[P_K2S] != 0.0, p[P_PW], p[P_PW] != 1.0, p[P_MU1], p[P_MU2],
+                  p[P_MU1] != 0.0 or p[P_MU2] != 0.0)
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
@@ -83,13 +89,15 @@ def _clearance(q, dx, dy, r):
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _nonfriction(q, z, fx, fy):
+def _nonfriction(q, z, fx, fy, c, s):
     """Rotor acceleration without friction, its contact (normal) part, the contact radius R and
-    the clearance at the contact angle (R0, or a bore's: computed once per state, here).
+    the elastic normal force Fn (positive in contact only; computed once per state, here).
 
     Support (damping zeta, stiffness beta per axis), unbalance force (fx, fy), the constant force
     of a side load, and the normal contact force against the stator centred at (sx, sy) + (u, v)
-    with its optional damping. R = |Z - S - U|.
+    with its optional damping. R = |Z - S - U|; (c, s) = e^(i theta), the unbalance's angle, for
+    a stiffness that turns with the shaft. Fn = R - R0 (a bore's R0 of the contact angle), or
+    R0 (pen / R0)^p for a contact law that is not linear (contact_power).
     """
     ax = -2.0 * q.zeta * z.vx - q.beta_x * z.x + fx + q.fsx
     ay = -2.0 * q.zeta * z.vy - q.beta_y * z.y + fy + q.fsy
@@ -98,14 +106,24 @@ def _nonfriction(q, z, fx, fy):
         v2 = z.vx * z.vx + z.vy * z.vy
         ax -= q.k3 * r2 * z.x + q.c3 * v2 * z.vx
         ay -= q.k3 * r2 * z.y + q.c3 * v2 * z.vy
+    if q.crack:  # a stiffness turning with the shaft: -A conj(r), A = (k2c + i k2s) e^(2i theta)
+        c2 = c * c - s * s
+        s2 = 2.0 * c * s
+        a_c = q.k2c * c2 - q.k2s * s2
+        a_s = q.k2c * s2 + q.k2s * c2
+        ax -= a_c * z.x + a_s * z.y
+        ay -= a_s * z.x - a_c * z.y
     dx = z.x - q.sx - z.u
     dy = z.y - q.sy - z.v
     r = math.sqrt(dx * dx + dy * dy)
     ncx = 0.0
     ncy = 0.0
     rc = _clearance(q, dx, dy, r)
-    if r > rc:
-        k = 1.0 - rc / r
+    fn = r - rc
+    if fn > 0.0:
+        if q.power:
+            fn = q.R0 * (fn / q.R0) ** q.pw
+        k = fn / r if q.power else 1.0 - rc / r
         ncx = -k * dx
         ncy = -k * dy
         if q.cc > 0.0:
@@ -114,7 +132,7 @@ def _nonfriction(q, z, fx, fy):
             ncy -= q.cc * vr * dy / r
         ax += ncx
         ay += ncy
-    return ax, ay, ncx, ncy, r, rc
+    return ax, ay, ncx, ncy, r, fn
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
@@ -126,14 +144,15 @@ def _stator_accel(q, z, ncx, ncy):
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _stick_force(dx, dy, wx, wy, arx, ary, r, rc, q, om, dom, inv_tc):
+def _stick_force(dx, dy, wx, wy, arx, ary, r, fn, q, om, dom, inv_tc):
     """Tangential friction that holds vrel at 0, and the Coulomb bound mu_s Fn.
 
     (dx, dy) is the rotor relative to the stator centre, (wx, wy) the relative velocity and
     (arx, ary) the relative acceleration without friction. d(vrel)/dtau = Omega' Rd + a_t - vt vr / R,
     and friction F moves both bodies: the relative acceleration gains F (1 + m / m_stator). The
     required force makes d(vrel)/dtau = -vrel / Tc. Returns (f_required, bound, vrel); only
-    meaningful in contact (r > R0).
+    meaningful in contact (Fn > 0). A friction that grows with the load has the bound
+    (mu_s + mu_load Fn) Fn.
     """
     inv_r = 1.0 / r
     etx = -dy * inv_r
@@ -143,19 +162,20 @@ def _stick_force(dx, dy, wx, wy, arx, ary, r, rc, q, om, dom, inv_tc):
     vrel = om * q.Rd + vt
     ft = arx * etx + ary * ety
     freq = (-vrel * inv_tc - dom * q.Rd - ft + vt * vr * inv_r) / (1.0 + q.inv_mr)
-    return freq, q.mu_s * (r - rc), vrel
+    bound = (q.mu_s + q.mu2 * fn) * fn if q.mu2 != 0.0 else q.mu_s * fn
+    return freq, bound, vrel
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _with_friction(q, z, ax, ay, ncx, ncy, r, rc, om, dom, stick, sgn, inv_tc):
-    """Rotor and stator accelerations with the friction of the mode chosen for this step (r, rc:
-    the contact radius and the clearance there, from :func:`_nonfriction`)."""
+def _with_friction(q, z, ax, ay, ncx, ncy, r, fn, om, dom, stick, sgn, inv_tc):
+    """Rotor and stator accelerations with the friction of the mode chosen for this step (r, fn:
+    the contact radius and the elastic normal force, from :func:`_nonfriction`)."""
     asx, asy = _stator_accel(q, z, ncx, ncy)
-    if r > rc and q.mu_s > 0.0:
+    if fn > 0.0 and q.mu_s > 0.0:
         dx = z.x - q.sx - z.u
         dy = z.y - q.sy - z.v
         if stick:
-            ff, bound, _ = _stick_force(dx, dy, z.vx - z.vu, z.vy - z.vv, ax - asx, ay - asy, r, rc, q, om, dom, inv_tc)
+            ff, bound, _ = _stick_force(dx, dy, z.vx - z.vu, z.vy - z.vv, ax - asx, ay - asy, r, fn, q, om, dom, inv_tc)
             if ff > bound:
                 ff = bound
             elif ff < -bound:
@@ -165,7 +185,12 @@ def _with_friction(q, z, ax, ay, ncx, ncy, r, rc, om, dom, stick, sgn, inv_tc):
             if q.v_s > 0.0:  # Stribeck: friction falls from static to kinetic with the sliding speed
                 vrel = om * q.Rd + ((z.vy - z.vv) * dx - (z.vx - z.vu) * dy) / r
                 mu += (q.mu_s - q.mu) * math.exp(-abs(vrel) / q.v_s)
-            ff = -mu * (r - rc) * sgn
+            if q.mu_var:  # library terms: friction linear in the sliding speed and in the normal force
+                vrel = om * q.Rd + ((z.vy - z.vv) * dx - (z.vx - z.vu) * dy) / r
+                mu += q.mu1 * abs(vrel) + q.mu2 * fn
+                if mu < 0.0:
+                    mu = 0.0
+            ff = -mu * fn * sgn
         inv_r = 1.0 / r
         fxf = ff * (-dy * inv_r)
         fyf = ff * (dx * inv_r)
@@ -177,14 +202,14 @@ def _with_friction(q, z, ax, ay, ncx, ncy, r, rc, om, dom, stick, sgn, inv_tc):
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _accel(q, z, fx, fy, om, dom, stick, sgn, inv_tc):
+def _accel(q, z, fx, fy, c, s, om, dom, stick, sgn, inv_tc):
     """Rotor and stator accelerations in the mode chosen for this step (the right-hand side)."""
-    ax, ay, ncx, ncy, r, rc = _nonfriction(q, z, fx, fy)
-    return _with_friction(q, z, ax, ay, ncx, ncy, r, rc, om, dom, stick, sgn, inv_tc)
+    ax, ay, ncx, ncy, r, fn = _nonfriction(q, z, fx, fy, c, s)
+    return _with_friction(q, z, ax, ay, ncx, ncy, r, fn, om, dom, stick, sgn, inv_tc)
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _mode(q, z, fx, fy, om, dom, sticking, vrel_prev, eta, inv_tc):
+def _mode(q, z, fx, fy, c, s, om, dom, sticking, vrel_prev, eta, inv_tc):
     """Friction mode of the next step, from its start state (the switch model).
 
     Stick-candidate if the last step ended rolling, |vrel| <= eta, or vrel changed sign since
@@ -193,15 +218,15 @@ def _mode(q, z, fx, fy, om, dom, sticking, vrel_prev, eta, inv_tc):
     masses, so momentum is kept). Returns the (projected) state, the non-friction acceleration,
     its contact part and R at the start, and (contact, stick, sgn, sticking, vrel).
     """
-    ax0, ay0, ncx, ncy, r, rc = _nonfriction(q, z, fx, fy)
+    ax0, ay0, ncx, ncy, r, fn = _nonfriction(q, z, fx, fy, c, s)
     dx = z.x - q.sx - z.u
     dy = z.y - q.sy - z.v
-    contact = r > rc
+    contact = fn > 0.0
     stick = False
     sgn = 1.0
     if contact and q.mu_s > 0.0:
         asx, asy = _stator_accel(q, z, ncx, ncy)
-        freq, bound, vrel = _stick_force(dx, dy, z.vx - z.vu, z.vy - z.vv, ax0 - asx, ay0 - asy, r, rc, q, om,
+        freq, bound, vrel = _stick_force(dx, dy, z.vx - z.vu, z.vy - z.vv, ax0 - asx, ay0 - asy, r, fn, q, om,
                                          dom, inv_tc)
         if sticking or abs(vrel) <= eta or vrel * vrel_prev < 0.0:
             stick = True
@@ -215,11 +240,11 @@ def _mode(q, z, fx, fy, om, dom, sticking, vrel_prev, eta, inv_tc):
             z = State(z.x, z.y, z.vx + share * vrel * dy / r, z.vy - share * vrel * dx / r, z.u, z.v,
                       z.vu - q.inv_mr * share * vrel * dy / r, z.vv + q.inv_mr * share * vrel * dx / r)
             vrel = 0.0
-            ax0, ay0, ncx, ncy, r, rc = _nonfriction(q, z, fx, fy)
+            ax0, ay0, ncx, ncy, r, fn = _nonfriction(q, z, fx, fy, c, s)
     else:
         sticking = False
         vrel = om * q.Rd + (dx * (z.vy - z.vv) - dy * (z.vx - z.vu)) / r if r > 0.0 else om * q.Rd
-    return z, ax0, ay0, ncx, ncy, r, rc, contact, stick, sgn, sticking, vrel
+    return z, ax0, ay0, ncx, ncy, r, fn, contact, stick, sgn, sticking, vrel
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
@@ -232,9 +257,10 @@ def _advance(z, hh, zs, d):
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
 def _rk4(q, z, a0, f, w, stick, sgn, h, inv_tc, rigid):
-    """One classical RK4 step in a fixed friction mode. ``a0`` = (ax, ay, ncx, ncy, r, rc): the
+    """One classical RK4 step in a fixed friction mode. ``a0`` = (ax, ay, ncx, ncy, r, fn): the
     non-friction acceleration at the start (from the mode decision); ``f`` = the forcing (fx, fy)
-    at the start, middle and end of the step; ``w`` = Omega there and Omega'. ``rigid``: the
+    at the start, middle and end of the step, then e^(i theta) (cos, sin) there; ``w`` = Omega
+    there and Omega'. ``rigid``: the
     stator is at rest (a literal at the call site, so the stator terms fold away)."""
     hh = 0.5 * h
     s6 = h / 6.0
@@ -243,15 +269,15 @@ def _rk4(q, z, a0, f, w, stick, sgn, h, inv_tc, rigid):
     z2 = _advance(z, hh, z, d1)
     if rigid:
         z2 = State(z2.x, z2.y, z2.vx, z2.vy, 0.0, 0.0, 0.0, 0.0)
-    d2 = _accel(q, z2, f[2], f[3], omm, dom, stick, sgn, inv_tc)
+    d2 = _accel(q, z2, f[2], f[3], f[8], f[9], omm, dom, stick, sgn, inv_tc)
     z3 = _advance(z, hh, z2, d2)
     if rigid:
         z3 = State(z3.x, z3.y, z3.vx, z3.vy, 0.0, 0.0, 0.0, 0.0)
-    d3 = _accel(q, z3, f[2], f[3], omm, dom, stick, sgn, inv_tc)
+    d3 = _accel(q, z3, f[2], f[3], f[8], f[9], omm, dom, stick, sgn, inv_tc)
     z4 = _advance(z, h, z3, d3)
     if rigid:
         z4 = State(z4.x, z4.y, z4.vx, z4.vy, 0.0, 0.0, 0.0, 0.0)
-    d4 = _accel(q, z4, f[4], f[5], ome, dom, stick, sgn, inv_tc)
+    d4 = _accel(q, z4, f[4], f[5], f[10], f[11], ome, dom, stick, sgn, inv_tc)
     x = z.x + s6 * (z.vx + 2.0 * z2.vx + 2.0 * z3.vx + z4.vx)
     y = z.y + s6 * (z.vy + 2.0 * z2.vy + 2.0 * z3.vy + z4.vy)
     vx = z.vx + s6 * (d1[0] + 2.0 * d2[0] + 2.0 * d3[0] + d4[0])
@@ -271,11 +297,11 @@ def _step(q, z, f, w, sticking, vrel_prev, eta, h, inv_tc, rigid):
     velocity projection), then RK4 in that mode. Returns the start state as projected (what is
     stored and counted), the end state, R and contact at the start, and the mode memory
     (sticking, vrel)."""
-    z0, ax0, ay0, ncx, ncy, r, rc, contact, stick, sgn, sticking, vrel = _mode(
-        q, z, f[0], f[1], w[0], w[3], sticking, vrel_prev, eta, inv_tc)
+    z0, ax0, ay0, ncx, ncy, r, fn, contact, stick, sgn, sticking, vrel = _mode(
+        q, z, f[0], f[1], f[6], f[7], w[0], w[3], sticking, vrel_prev, eta, inv_tc)
     if rigid:
         z0 = State(z0.x, z0.y, z0.vx, z0.vy, 0.0, 0.0, 0.0, 0.0)
-    z1 = _rk4(q, z0, (ax0, ay0, ncx, ncy, r, rc), f, w, stick, sgn, h, inv_tc, rigid)
+    z1 = _rk4(q, z0, (ax0, ay0, ncx, ncy, r, fn), f, w, stick, sgn, h, inv_tc, rigid)
     return z0, z1, r, contact, sticking, vrel
 
 
@@ -418,9 +444,9 @@ def run_steady(p, y0, s):
             se = sm * ch + cm * sh
             if bow:
                 f = (amp * c - b1s * sn, amp * sn + b1s * c, amp * cm - b1s * sm, amp * sm + b1s * cm,
-                     amp * ce - b1s * se, amp * se + b1s * ce)
+                     amp * ce - b1s * se, amp * se + b1s * ce, c, sn, cm, sm, ce, se)
             else:
-                f = (amp * c, amp * sn, amp * cm, amp * sm, amp * ce, amp * se)
+                f = (amp * c, amp * sn, amp * cm, amp * sm, amp * ce, amp * se, c, sn, cm, sm, ce, se)
             if mounted:
                 z0, z, r, contact, sticking, vrel_prev = _step(q, z, f, w, sticking, vrel_prev, eta, h, inv_tc,
                                                                False)
@@ -555,7 +581,7 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
         a0, am, ae = om0 * om0 + b1c, omm * omm + b1c, ome * ome + b1c
         f = (a0 * c0 + (slope - b1s) * s0, a0 * s0 - (slope - b1s) * c0,
              am * cm + (slope - b1s) * sm, am * sm - (slope - b1s) * cm,
-             ae * ce + (slope - b1s) * se, ae * se - (slope - b1s) * ce)
+             ae * ce + (slope - b1s) * se, ae * se - (slope - b1s) * ce, c0, s0, cm, sm, ce, se)
         eta = eta_rel * (1.0 + abs(om0) * q.Rd)
         w = (om0, omm, ome, slope)
         if mounted:
@@ -580,11 +606,11 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def acceleration(p, state, fx, fy, om, stick, sgn):
+def acceleration(p, state, fx, fy, om, stick, sgn, theta=0.0):
     """The right-hand side at one rotor state (x, y, vx, vy) with a rigid stator: the rotor's
-    acceleration (ax, ay) under the unbalance force (fx, fy) in the given friction mode. For
-    tests against closed-form states and Jacobians."""
+    acceleration (ax, ay) under the unbalance force (fx, fy) in the given friction mode, at the
+    unbalance's angle ``theta`` (rad). For tests against closed-form states and Jacobians."""
     q = _unpack(p)
     z = State(state[0], state[1], state[2], state[3], 0.0, 0.0, 0.0, 0.0)
-    a = _accel(q, z, fx, fy, om, 0.0, stick, sgn, 1.0)
+    a = _accel(q, z, fx, fy, math.cos(theta), math.sin(theta), om, 0.0, stick, sgn, 1.0)
     return a[0], a[1]

@@ -62,16 +62,26 @@ TERMS: tuple[Term, ...] = (
     Term("bore_c", 22, 0.0, None, "the clearance R0 (1 + bore_c cos(k psi) + bore_s sin(k psi)), psi the contact "
                                   "angle: a cos(k psi_k) of bore_harmonic"),
     Term("bore_s", 23, 0.0, None, "... a sin(k psi_k) of bore_harmonic"),
+    Term("shaft_k2_c", 24, 0.0, None, "a stiffness that turns with the shaft, dk e^(2i phi) / kb (real part): "
+                                      "F = -dk e^(2i (theta + phi)) conj(r), theta the unbalance's angle "
+                                      "(shaft_stiffness_2x)"),
+    Term("shaft_k2_s", 25, 0.0, None, "... its imaginary part (shaft_stiffness_2x)"),
+    Term("contact_exponent", 26, 1.0, 0.0, "the normal force R0 (pen / R0)^p in the penetration pen (1: linear): "
+                                           "contact_power"),
+    Term("mu_speed", 27, 0.0, None, "friction's slope in the sliding speed, per e omega0: mu + mu_speed |vrel| "
+                                    "(friction_speed)"),
+    Term("mu_load", 28, 0.0, None, "friction's slope in the normal force, per kb e: mu + mu_load Fn (friction_load)"),
 )
 TERM = {t.name: t for t in TERMS}
 N_PARAMS = 1 + max(t.index for t in TERMS)
 
 # named indices for the kernels (numba reads module-level ints as compile-time constants)
-P_MU_S, P_V_S, P_BETA_Y, P_SX, P_SY, P_CC, P_FX, P_FY, P_INV_MR, P_KM, P_CM, P_K3, P_C3, P_B1C, P_B1S, P_BK, P_BC, P_BS = (
+(P_MU_S, P_V_S, P_BETA_Y, P_SX, P_SY, P_CC, P_FX, P_FY, P_INV_MR, P_KM, P_CM, P_K3, P_C3, P_B1C, P_B1S, P_BK, P_BC, P_BS,
+ P_K2C, P_K2S, P_PW, P_MU1, P_MU2) = (
     TERM[n].index for n in ("mu_static", "v_stribeck", "beta_y", "stator_x", "stator_y", "contact_damping",
                             "force_x", "force_y", "stator_inv_mass", "mount_stiffness", "mount_damping",
                             "support_k3", "damping_c3", "shaft_force_c", "shaft_force_s", "bore_order", "bore_c",
-                            "bore_s"))
+                            "bore_s", "shaft_k2_c", "shaft_k2_s", "contact_exponent", "mu_speed", "mu_load"))
 
 
 def term_value(core: dict[str, float], terms: dict[str, float], name: str) -> float:

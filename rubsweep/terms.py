@@ -12,8 +12,9 @@ Each term is one object, as a catalogue effect is, and owns:
   as well (``kernel = True``), so the diagnosis fits them through the full simulation exactly as it
   fits catalogue effects, and a corrected config's ``[effects]`` switches them on for ``map``.
 
-Terms without a kernel slot (``kernel = False``) can be selected by the regression but not verified
-by simulation: the report lists them as leads, never as a discovery.
+Every term of the library has a kernel slot. A term without one (``kernel = False``) could be
+selected by the regression but not verified by simulation: the report would list it as a lead,
+never as a discovery.
 
 Forces are complex (x + i y), in N; the state's lengths in m, speeds in m/s, angles in rad.
 """
@@ -232,31 +233,28 @@ class ShaftForce1X(LibraryTerm):
         return {"force_N": float(rng.uniform(1.0, 4.0)), "phase_deg": float(rng.uniform(-180, 180))}
 
 
-# -- terms the regression can select but the kernel cannot yet simulate ------------------------
-
-class RegressionTerm(LibraryTerm):
-    """A library term with regressors only: selected, it is a lead to verify, not a discovery."""
-
-    def apply(self, m, rig, p):
-        raise NotImplementedError(f"{self.name} has no kernel slot yet")
-
-    def coordinates(self, ctx):
-        raise NotImplementedError(f"{self.name} has no kernel slot yet")
-
-
 @register
-class ShaftStiffness2X(RegressionTerm):
-    name, family = "shaft_stiffness_2x", "shaft_2x"
+class ShaftStiffness2X(LibraryTerm):
+    """A stiffness that turns with the shaft: ks + dk along one shaft-fixed axis and ks - dk across
+    it (a crack held open, a slot), F = -dk e^(2i (theta + phi)) conj(r). Fitted in (dk cos 2 phi,
+    dk sin 2 phi), which move smoothly where dk and phi do not (phi is lost at dk = 0)."""
+
+    name, family, kernel = "shaft_stiffness_2x", "shaft_2x", True
     doc = "stiffness that rotates with the shaft (cracked or slotted shaft)"
     params = (Param("dk_N_per_m", "N/m", minimum=0.0), Param("phase_deg", "deg"))
     coefficients = ("in_phase", "quadrature")
+    example = {"dk_N_per_m": 6.0e3, "phase_deg": 30.0}
 
     def regressors(self, st):
         u2 = np.exp(2j * st.theta) * np.conj(st.r)
         return np.column_stack([-u2, -1j * u2])
 
     def from_coefficients(self, c, st):
-        return {"dk_N_per_m": float(math.hypot(c[0], c[1])), "phase_deg": 0.5 * math.degrees(math.atan2(c[1], c[0]))}
+        return self._polar(float(c[0]), float(c[1]))
+
+    @staticmethod
+    def _polar(c: float, s: float) -> dict[str, float]:
+        return {"dk_N_per_m": math.hypot(c, s), "phase_deg": 0.5 * math.degrees(math.atan2(s, c))}
 
     def variable(self, st):
         return "shaft angle (deg)", np.degrees(st.theta) % 360.0
@@ -267,6 +265,38 @@ class ShaftStiffness2X(RegressionTerm):
         if st is not None and st.ks:
             s += f" ({100 * p['dk_N_per_m'] / st.ks:.1f}% of ks)"
         return s
+
+    def apply(self, m, rig, p):
+        a = 2.0 * math.radians(p["phase_deg"])
+        k = p["dk_N_per_m"] / rig.kb_N_per_m
+        return m.with_terms(shaft_k2_c=k * math.cos(a), shaft_k2_s=k * math.sin(a))
+
+    def null(self, rig, mu):
+        return {"dk_N_per_m": 0.0, "phase_deg": 0.0}
+
+    def coordinates(self, ctx):
+        ks = ctx.rig.ks_N_per_m
+        return [Coord("dk_cos", -0.3 * ks, 0.3 * ks, 1e-3 * ks), Coord("dk_sin", -0.3 * ks, 0.3 * ks, 1e-3 * ks)]
+
+    def parameters(self, v, ctx, rig):
+        return self._polar(v["dk_cos"], v["dk_sin"])
+
+    def starts(self, ctx):
+        est = ctx.estimates.get(self.name)
+        own = []
+        if est:
+            a = 2.0 * math.radians(est["phase_deg"])
+            own = [(est["dk_N_per_m"] * math.cos(a), est["dk_N_per_m"] * math.sin(a))]
+        ks = ctx.rig.ks_N_per_m
+        return own + [(f * ks * math.cos(t), f * ks * math.sin(t)) for f in (0.03, 0.1)
+                      for t in np.linspace(0, 2 * math.pi, 4, endpoint=False)]
+
+    def nested(self, ctx):
+        return (0.0, 0.0)
+
+    def draw(self, rng, rig):
+        # up to 12% of ks: below the parametric instability of the critical speed at this damping
+        return {"dk_N_per_m": float(rng.uniform(0.04, 0.12)) * rig.ks_N_per_m, "phase_deg": float(rng.uniform(-90, 90))}
 
 
 def _contact_direction(st) -> np.ndarray:
@@ -349,11 +379,16 @@ class BoreHarmonic3(BoreHarmonic):
 
 
 @register
-class ContactPower(RegressionTerm):
-    name, family = "contact_power", "contact_law"
+class ContactPower(LibraryTerm):
+    """A contact force that is not linear in the penetration, Fn = kb r0 (pen / r0)^p (p > 1:
+    Hertzian-like, soft at first touch; p < 1: stiff at first touch); p = 1 is Eq. (1)'s law."""
+
+    name, family, kernel = "contact_power", "contact_law", True
+    acts_free = False
     doc = "a contact force that is not linear in the penetration, kb r0 (pen / r0)^p"
-    params = (Param("exponent", "-"),)
+    params = (Param("exponent", "-", minimum=0.0),)
     coefficients = ("p_minus_1",)
+    example = {"exponent": 1.3}
 
     def regressors(self, st):
         pen = np.maximum(st.pen, 1e-12)
@@ -367,19 +402,54 @@ class ContactPower(RegressionTerm):
         return "penetration (um)", st.pen * 1e6
 
     def formula(self, p, st=None):
-        return (f"the contact force is not linear in the penetration: Fn = kb r0 (pen / r0)^p with p = {p['exponent']:.3g}"
-                + (" (Hertzian-like)" if p["exponent"] > 1 else ""))
+        s = (f"the contact force is not linear in the penetration: Fn = kb r0 (pen / r0)^p with p = {p['exponent']:.3g}"
+             + (" (Hertzian-like)" if p["exponent"] > 1 else ""))
+        if st is not None and np.any(st.contact > 0):
+            pen = float(np.percentile(st.pen[st.contact > 0], 90))
+            s += (f"; at a penetration of {pen * 1e6:.2g} um the contact is {100 * ((pen / st.r0) ** (p['exponent'] - 1) - 1):+.0f}% "
+                  f"as stiff as kb")
+        return s
+
+    def apply(self, m, rig, p):
+        return m.with_terms(contact_exponent=p["exponent"])
+
+    def null(self, rig, mu):
+        return {"exponent": 1.0}
+
+    def coordinates(self, ctx):
+        return [Coord("exponent", 0.5, 2.5, 0.01)]
+
+    def starts(self, ctx):
+        est = ctx.estimates.get(self.name)
+        return ([(float(np.clip(est["exponent"], 0.5, 2.5)),)] if est else []) + [(0.9,), (1.1,), (1.3,)]
+
+    def nested(self, ctx):
+        return (1.0,)
+
+    def draw(self, rng, rig):
+        return {"exponent": float(rng.choice([rng.uniform(1.1, 1.4), rng.uniform(0.8, 0.92)]))}
 
 
-class FrictionTerm(RegressionTerm):
+class FrictionTerm(LibraryTerm):
     """Friction whose coefficient changes linearly with a variable q of the contact: mu + k q / q_ref,
-    so its force is the Coulomb friction's direction times Fn q / q_ref."""
+    so its force is the Coulomb friction's direction times Fn q / q_ref. q_ref is a fixed
+    reference of the test (:meth:`reference`), so that k is the change of mu across it."""
 
-    family = "friction"
+    family, kernel = "friction", True
+    acts_free = False
     coefficients = ("k",)
+    slot: ClassVar[str]  # its kernel term: the slope of mu per kernel unit of q
 
     def quantity(self, st) -> tuple[np.ndarray, float]:
         """q at the samples and its reference q_ref (a typical value of the test)."""
+        raise NotImplementedError
+
+    def reference(self, ctx) -> float:
+        """q_ref of a fit, from the test and the config's rig (SI)."""
+        raise NotImplementedError
+
+    def unit(self, rig) -> float:
+        """q's kernel unit in SI (e omega0 for a speed, kb e for a force)."""
         raise NotImplementedError
 
     def regressors(self, st):
@@ -390,15 +460,47 @@ class FrictionTerm(RegressionTerm):
         k, ref = self.param_names
         return {k: float(c[0]), ref: float(self.quantity(st)[1])}
 
+    def apply(self, m, rig, p):
+        k, ref = self.param_names
+        return m.with_terms(**{self.slot: p[k] * self.unit(rig) / p[ref]})
+
+    def null(self, rig, mu):
+        k, ref = self.param_names
+        return {k: 0.0, ref: 1.0}
+
+    def coordinates(self, ctx):
+        return [Coord(self.param_names[0], -0.3, 0.5, 0.005)]
+
+    def parameters(self, v, ctx, rig):
+        k, ref = self.param_names
+        return {k: v[k], ref: self.reference(ctx)}
+
+    def starts(self, ctx):
+        k, ref = self.param_names
+        est = ctx.estimates.get(self.name)
+        # the regression's slope, moved to this fit's reference
+        own = [(float(np.clip(est[k] * self.reference(ctx) / est[ref], -0.3, 0.5)),)] if est else []
+        return own + [(0.03,), (0.1,), (-0.03,)]
+
+    def nested(self, ctx):
+        return (0.0,)
+
 
 @register
 class FrictionSpeed(FrictionTerm):
-    name = "friction_speed"
+    name, slot = "friction_speed", "mu_speed"
     doc = "friction that grows or falls linearly with the sliding speed: mu(v) = mu + mu1 |v| / v_ref"
-    params = (Param("mu1", "-"), Param("v_ref_m_per_s", "m/s"))
+    params = (Param("mu1", "-"), Param("v_ref_m_per_s", "m/s", minimum=0.0))
+    example = {"mu1": 0.08, "v_ref_m_per_s": 2.0}
 
     def quantity(self, st):
         return np.abs(st.vrel), st.vref
+
+    def reference(self, ctx):
+        return float(ctx.vsurf)
+
+    def unit(self, rig):
+        return rig.eccentricity_m * rig.omega0
 
     def variable(self, st):
         return "sliding speed |vrel| (m/s)", np.abs(st.vrel)
@@ -407,15 +509,27 @@ class FrictionSpeed(FrictionTerm):
         return (f"friction depends on the sliding speed: mu(v) = mu + mu1 |v| / v_ref with mu1 = {p['mu1']:.3g}, "
                 f"v_ref = {p['v_ref_m_per_s']:.3g} m/s")
 
+    def draw(self, rng, rig):
+        # friction that rises with the sliding speed (a falling one is the catalogue's Stribeck law)
+        return {"mu1": float(rng.uniform(0.04, 0.12)), "v_ref_m_per_s": 300.0 * rig.contact_radius_m}
+
 
 @register
 class FrictionLoad(FrictionTerm):
-    name = "friction_load"
+    name, slot = "friction_load", "mu_load"
     doc = "friction that depends on the normal force: mu(Fn) = mu + mu2 Fn / F_ref"
-    params = (Param("mu2", "-"), Param("f_ref_N", "N"))
+    params = (Param("mu2", "-"), Param("f_ref_N", "N", minimum=0.0))
+    example = {"mu2": 0.08, "f_ref_N": 5.0}
 
     def quantity(self, st):
         return st.fn, st.fref
+
+    def reference(self, ctx):
+        # the normal force at a penetration of 5% of the clearance, on the config's rig
+        return 0.05 * ctx.rig.kb_N_per_m * ctx.rig.clearance_m
+
+    def unit(self, rig):
+        return rig.kb_N_per_m * rig.eccentricity_m
 
     def variable(self, st):
         return "normal force (N)", st.fn
@@ -423,6 +537,9 @@ class FrictionLoad(FrictionTerm):
     def formula(self, p, st=None):
         return (f"friction depends on the normal force: mu(Fn) = mu + mu2 Fn / F_ref with mu2 = {p['mu2']:.3g}, "
                 f"F_ref = {p['f_ref_N']:.3g} N")
+
+    def draw(self, rng, rig):
+        return {"mu2": float(rng.uniform(0.04, 0.12)), "f_ref_N": 0.05 * rig.kb_N_per_m * rig.clearance_m}
 
 
 # -- what the calibration and the catalogue already give: always in the regression -------------

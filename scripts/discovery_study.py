@@ -7,6 +7,11 @@ Classes:
 * support_cubic     a hardening (or softening) support, random k3   } made by rubsweep's kernel with
 * damping_cubic     nonlinear support damping, random c3            } the library term switched on,
 * shaft_force_1x    a bow: a shaft-locked force, random size/phase  } one family at a time
+* shaft_stiffness_2x  a stiffness turning with the shaft (a crack), random dk/phase  } the same, drawn
+* contact_power     a contact law kb r0 (pen/r0)^p, random p                          } from a second
+* friction_speed    friction rising with the sliding speed, random slope              } generator, so
+* friction_load     friction rising with the normal force, random slope               } the cases above
+                                                                                        stay as they were
 * bore_harmonic     an elliptical bore (random a, angle), by the independent simulator (the kernel's
                     bore slot is not what made it)
 * support_deadband  a support with a clearance of its own (piecewise linear beyond a gap), by the
@@ -15,7 +20,9 @@ Classes:
     python scripts/discovery_study.py [--seed 0] [--per-class 2] [--jobs 2] [--json out.json]
 
 "Right": a kernel class: the verdict is `discovered` with the right term, and its parameters come
-with the error against the truth (a bore's angle modulo 360/k deg); bore_harmonic: the same;
+with the error against the truth (a bore's angle modulo 360/k deg, a turning stiffness' phase modulo
+180 deg, a friction's slope as mu1 / v_ref or mu2 / F_ref, since the fit picks its own reference);
+bore_harmonic: the same;
 support_deadband: `unexplained`, or `discovered` support_cubic as a labelled proxy (counted apart);
 none: verdict none (never `discovered`).
 """
@@ -43,8 +50,10 @@ from rubsweep.io import RunData  # noqa: E402
 from rubsweep.synth import recording, stepped_plan  # noqa: E402
 from rubsweep.terms import LIBRARY  # noqa: E402
 
-KERNEL = ("support_cubic", "damping_cubic", "shaft_force_1x")
-CLASSES = ("none", *KERNEL, "bore_harmonic", "support_deadband")
+NEW = ("shaft_stiffness_2x", "contact_power", "friction_speed", "friction_load")
+KERNEL = ("support_cubic", "damping_cubic", "shaft_force_1x", *NEW)
+CLASSES = ("none", "support_cubic", "damping_cubic", "shaft_force_1x", "bore_harmonic", "support_deadband")
+SLOPES = {"mu1": "v_ref_m_per_s", "mu2": "f_ref_N"}  # a friction's slope and its reference
 
 
 def draw_case(rng, k: int, klass: str, rig) -> dict:
@@ -95,12 +104,16 @@ def run_case(case: dict) -> dict:
         right = v["effect"] == "unexplained" or proxy
     errors = {}
     if klass in KERNEL + ("bore_harmonic",) and klass in terms:
-        # an angle modulo its period: 360 deg, or 360 / k for a bore of k lobes
-        period = 360.0 / case["params"].get("order", 1) if klass == "bore_harmonic" else 360.0
+        # an angle modulo its period: 360 deg, 360 / k for a bore of k lobes, 180 for a turning stiffness
+        period = {"bore_harmonic": 360.0 / case["params"].get("order", 1), "shaft_stiffness_2x": 180.0}.get(klass, 360.0)
+        got_p = terms[klass]["parameters"]
         for key, truth in case["params"].items():
-            if key == "order":
+            if key == "order" or key in SLOPES.values():
                 continue
-            got = terms[klass]["parameters"][key]
+            got = got_p[key]
+            if key in SLOPES:  # the slope per unit of the variable, whatever reference each side took
+                ref = SLOPES[key]
+                got, truth = got / got_p[ref], truth / case["params"][ref]
             errors[key] = abs((got - truth + period / 2) % period - period / 2) if key.endswith("_deg") else abs(got / truth - 1)
     return {"case": case["k"], "class": klass, "source": source, "params": case["params"], "verdict": v["effect"],
             "model": v["model"], "adequate": v["adequate"], "reduced_chi2": v["reduced_chi2"], "terms": terms,
@@ -113,7 +126,7 @@ def report(results: list[dict], seed: int, wall: float) -> None:
     by = defaultdict(list)
     for r in results:
         by[r["class"]].append(r)
-    for klass in CLASSES:
+    for klass in CLASSES + NEW:
         rs = by.get(klass, [])
         if not rs:
             continue
@@ -148,6 +161,8 @@ def main() -> None:
     rig = config.load(ROOT / "configs" / "paper_rig.toml").rig
     rng = np.random.default_rng(1000 + args.seed)
     cases = [draw_case(rng, k, c, rig) for k, c in enumerate(c for _ in range(args.per_class) for c in CLASSES)]
+    rng_new = np.random.default_rng(2000 + args.seed)  # the classes added later, from their own stream
+    cases += [draw_case(rng_new, len(cases) + k, c, rig) for k, c in enumerate(c for _ in range(args.per_class) for c in NEW)]
     if args.classes:
         cases = [c for c in cases if c["class"] in args.classes.split(",")]
     from joblib import Parallel, delayed

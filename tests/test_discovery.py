@@ -106,6 +106,80 @@ def test_bore_slot_is_the_clearance_of_the_contact_angle(term, order):
     assert np.array_equal(pack(m0, 0.0)[:21], pack(RIG.model(0.0), 0.0)[:21])
 
 
+@pytest.mark.parametrize("om", [0.25, 0.35])
+def test_shaft_stiffness_2x_slot_is_the_closed_form_circle(om):
+    """A stiffness turning with the shaft on a synchronous circle R e^(i om tau) adds the force
+    -a conj(R) e^(i om tau) (a = dk e^(2i phi) / kb): the orbit stays a circle with D R + a conj(R)
+    = om^2, D = beta - om^2 + 2 i zeta om, so R = om^2 (conj(D) - a) / (|D|^2 - |a|^2)."""
+    p = {"dk_N_per_m": 0.1 * RIG.ks_N_per_m, "phase_deg": 30.0}
+    m = LIBRARY["shaft_stiffness_2x"].apply(RIG.model(0.12), RIG, p)
+    a = p["dk_N_per_m"] / RIG.kb_N_per_m * np.exp(2j * math.radians(p["phase_deg"]))
+    D = m.beta - om**2 + 2j * m.zeta * om
+    R = om**2 * (np.conj(D) - a) / (abs(D) ** 2 - abs(a) ** 2)
+    run = simulate(m, om, ic=0)
+    assert run.result.regime == "no_rub" and abs(R) < m.R0
+    assert run.features["r_mean"] == pytest.approx(abs(R), rel=2e-3)
+    assert run.features["r_max"] - run.features["r_min"] < 2e-3 * abs(R)  # a circle
+    assert abs(abs(om**2 / D) / abs(R) - 1) > 0.01  # the round shaft's circle is another
+
+
+def test_shaft_stiffness_2x_is_stiffer_along_the_shaft_axis():
+    """At rest (no friction, no contact): a displacement along the shaft-fixed axis theta + phi meets
+    ks + dk, one across it ks - dk, at every shaft angle."""
+    from rubsweep.integrate import acceleration
+    from rubsweep.layout import pack
+
+    p = {"dk_N_per_m": 0.08 * RIG.ks_N_per_m, "phase_deg": -40.0}
+    m = LIBRARY["shaft_stiffness_2x"].apply(RIG.model(0.0), RIG, p)
+    q = pack(m, 0.0)
+    dk = p["dk_N_per_m"] / RIG.kb_N_per_m
+    for theta in np.linspace(0.0, 2 * math.pi, 7):
+        axis = np.exp(1j * (theta + math.radians(p["phase_deg"])))
+        for direction, k in ((axis, m.beta + dk), (1j * axis, m.beta - dk)):
+            r = 0.3 * m.R0 * direction
+            ax, ay = acceleration(q, np.array([r.real, r.imag, 0.0, 0.0]), 0.0, 0.0, 0.0, False, 1.0, theta)
+            assert complex(ax, ay) == pytest.approx(-k * r, rel=1e-9, abs=1e-12)
+
+
+def test_contact_power_slot_is_the_power_law_of_the_penetration():
+    """Fn = R0 (pen / R0)^p (kb e units) along the radius, and nothing inside the clearance."""
+    from rubsweep.integrate import acceleration
+    from rubsweep.layout import pack
+
+    m = LIBRARY["contact_power"].apply(RIG.model(0.0), RIG, {"exponent": 1.4})
+    q = pack(m, 0.0)
+    for psi in (0.3, 2.0):
+        for pen in (-0.02, 0.01, 0.05):
+            r = m.R0 * (1 + pen)
+            ax, ay = acceleration(q, np.array([r * math.cos(psi), r * math.sin(psi), 0.0, 0.0]), 0.0, 0.0, 0.0, False, 1.0)
+            fn = m.R0 * max(pen, 0.0) ** 1.4
+            assert complex(ax, ay) == pytest.approx(-(m.beta * r + fn) * np.exp(1j * psi), rel=1e-9)
+    # p = 1 is Eq. (1)'s linear contact
+    assert np.array_equal(pack(LIBRARY["contact_power"].apply(RIG.model(0.1), RIG, {"exponent": 1.0}), 0.3),
+                          pack(RIG.model(0.1), 0.3))
+
+
+@pytest.mark.parametrize("term,params", [("friction_speed", {"mu1": 0.08, "v_ref_m_per_s": 3.0}),
+                                         ("friction_load", {"mu2": 0.1, "f_ref_N": 4.0})])
+def test_friction_slots_make_mu_linear_in_speed_and_load(term, params):
+    """Sliding at rest in contact (vrel = Omega Rd): the tangential force is -mu(v, Fn) Fn with
+    mu = mu0 + mu1 |vrel| / v_ref or mu0 + mu2 Fn / F_ref, in SI."""
+    from rubsweep.integrate import acceleration
+    from rubsweep.layout import pack
+
+    mu0, om, psi, pen = 0.12, 0.4, 0.7, 0.04
+    m = LIBRARY[term].apply(RIG.model(mu0), RIG, params)
+    q = pack(m, om)
+    r = m.R0 * (1 + pen)
+    ax, ay = acceleration(q, np.array([r * math.cos(psi), r * math.sin(psi), 0.0, 0.0]), 0.0, 0.0, om, False, 1.0)
+    fn = r - m.R0
+    v_si = om * m.Rd * RIG.eccentricity_m * RIG.omega0  # the sliding speed, m/s
+    f_si = fn * RIG.kb_N_per_m * RIG.eccentricity_m  # the normal force, N
+    mu = mu0 + (params["mu1"] * v_si / params["v_ref_m_per_s"] if "mu1" in params else params["mu2"] * f_si / params["f_ref_N"])
+    tangential = complex(ax, ay) + (m.beta * r + fn) * np.exp(1j * psi)
+    assert tangential == pytest.approx(-mu * fn * 1j * np.exp(1j * psi), rel=1e-9)
+
+
 def test_a_corrected_config_takes_a_library_term(tmp_path):
     text = (ROOT / "configs" / "paper_rig.toml").read_text() + "\n[effects]\nsupport_cubic = { k3_N_per_m3 = 1.3e12 }\n"
     f = tmp_path / "rig.toml"
