@@ -439,6 +439,7 @@ class FrictionTerm(LibraryTerm):
     acts_free = False
     coefficients = ("k",)
     slot: ClassVar[str]  # its kernel term: the slope of mu per kernel unit of q
+    grid: ClassVar[tuple[float, ...]]  # starts of the slope
 
     def quantity(self, st) -> tuple[np.ndarray, float]:
         """q at the samples and its reference q_ref (a typical value of the test)."""
@@ -480,7 +481,7 @@ class FrictionTerm(LibraryTerm):
         est = ctx.estimates.get(self.name)
         # the regression's slope, moved to this fit's reference
         own = [(float(np.clip(est[k] * self.reference(ctx) / est[ref], -0.3, 0.5)),)] if est else []
-        return own + [(0.03,), (0.1,), (-0.03,)]
+        return own + [(g,) for g in self.grid]
 
     def nested(self, ctx):
         return (0.0,)
@@ -488,10 +489,10 @@ class FrictionTerm(LibraryTerm):
 
 @register
 class FrictionSpeed(FrictionTerm):
-    name, slot = "friction_speed", "mu_speed"
+    name, slot, grid = "friction_speed", "mu_speed", (0.004, 0.015, -0.03)
     doc = "friction that grows or falls linearly with the sliding speed: mu(v) = mu + mu1 |v| / v_ref"
     params = (Param("mu1", "-"), Param("v_ref_m_per_s", "m/s", minimum=0.0))
-    example = {"mu1": 0.08, "v_ref_m_per_s": 2.0}
+    example = {"mu1": 0.004, "v_ref_m_per_s": 11.0}
 
     def quantity(self, st):
         return np.abs(st.vrel), st.vref
@@ -510,23 +511,25 @@ class FrictionSpeed(FrictionTerm):
                 f"v_ref = {p['v_ref_m_per_s']:.3g} m/s")
 
     def draw(self, rng, rig):
-        # friction that rises with the sliding speed (a falling one is the catalogue's Stribeck law)
-        return {"mu1": float(rng.uniform(0.04, 0.12)), "v_ref_m_per_s": 300.0 * rig.contact_radius_m}
+        # friction that rises with the sliding speed (a falling one is the catalogue's Stribeck law);
+        # gently: on the paper's rig a mu above about 0.135 carries the dry whip of the default plan
+        # at 485 rad/s on to an unbounded orbit (a constant mu of 0.15 does it too)
+        return {"mu1": float(rng.uniform(0.002, 0.006)), "v_ref_m_per_s": 300.0 * rig.contact_radius_m}
 
 
 @register
 class FrictionLoad(FrictionTerm):
-    name, slot = "friction_load", "mu_load"
+    name, slot, grid = "friction_load", "mu_load", (-0.04, -0.1, 0.01)
     doc = "friction that depends on the normal force: mu(Fn) = mu + mu2 Fn / F_ref"
     params = (Param("mu2", "-"), Param("f_ref_N", "N", minimum=0.0))
-    example = {"mu2": 0.08, "f_ref_N": 5.0}
+    example = {"mu2": -0.05, "f_ref_N": 30.0}
 
     def quantity(self, st):
         return st.fn, st.fref
 
     def reference(self, ctx):
-        # the normal force at a penetration of 5% of the clearance, on the config's rig
-        return 0.05 * ctx.rig.kb_N_per_m * ctx.rig.clearance_m
+        # the normal force at a penetration of one clearance, on the config's rig
+        return ctx.rig.kb_N_per_m * ctx.rig.clearance_m
 
     def unit(self, rig):
         return rig.kb_N_per_m * rig.eccentricity_m
@@ -539,7 +542,9 @@ class FrictionLoad(FrictionTerm):
                 f"F_ref = {p['f_ref_N']:.3g} N")
 
     def draw(self, rng, rig):
-        return {"mu2": float(rng.uniform(0.04, 0.12)), "f_ref_N": 0.05 * rig.kb_N_per_m * rig.clearance_m}
+        # friction that falls with the load, as an elastic asperity contact's does (mu ~ Fn^(-1/3));
+        # a rising one carries the default plan's dry whip to an unbounded orbit (see friction_speed)
+        return {"mu2": float(rng.uniform(-0.08, -0.02)), "f_ref_N": rig.kb_N_per_m * rig.clearance_m}
 
 
 # -- what the calibration and the catalogue already give: always in the regression -------------
