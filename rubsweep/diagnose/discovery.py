@@ -13,6 +13,7 @@ from .features import J
 from .residual import STABLE, NotReconstructable, select_terms
 
 POLISH_NFEV = 150  # evaluations of the verification fit's second least squares, from its own end point
+PRUNE_BIC = 6.0  # a term stays in the verified model only on this much evidence (BIC) over the model without it
 
 
 @dataclass
@@ -77,6 +78,10 @@ def discover(d, nominal, fit_all, jobs: int, progress, seconds: dict) -> Discove
             d.max_nfev = cap
         if not again.error and again.cost < fit.cost:
             fit = again
+    fit, dropped = _prune(d, fit, nominal, fit_all, jobs, progress, seconds)
+    for t in stable:
+        if t["term"] in dropped:
+            out.leads.append(dict(t, why=dropped[t["term"]]))
     out.verified = fit
     if not out.verified.adequate:
         for t in stable:
@@ -84,6 +89,29 @@ def discover(d, nominal, fit_all, jobs: int, progress, seconds: dict) -> Discove
                 out.leads.append(dict(t, why=f"the simulation with it does not reach the noise (reduced chi^2 "
                                              f"{out.verified.reduced_chi2:.3g})"))
     return out
+
+
+def _prune(d, fit, nominal, fit_all, jobs: int, progress, seconds: dict):
+    """Backward elimination, as a second catalogue effect needs strong evidence over the first:
+    each term of a verified model with several is taken out in turn (the rest refitted from the
+    model's point), and the best smaller model replaces it where the term brought less than
+    PRUNE_BIC (and the smaller model reaches the noise wherever the larger one did). Returns the
+    model and the terms taken out, each with why."""
+    n, dropped = d.n, {}
+    while len(fit.effects) > 1 and not fit.error:
+        tasks = [(tuple(e for e in fit.effects if e != t), [fit]) for t in fit.effects]
+        subs = [f for f in fit_all(d, jobs, tasks, nominal, progress, seconds, grid=False) if not f.error]
+        if not subs:
+            break
+        best = min(subs, key=lambda f: f.bic(n))
+        gain = best.bic(n) - fit.bic(n)
+        if gain >= PRUNE_BIC or (fit.adequate and not best.adequate):
+            break
+        (gone,) = set(fit.effects) - set(best.effects)
+        dropped[gone] = (f"the simulation does not need it: without it the model is {gain:+.1f} BIC from the one with it "
+                         f"(a term needs {PRUNE_BIC:g})")
+        fit = best
+    return fit, dropped
 
 
 def _calibration_start(d, nominal, sel) -> dict:
