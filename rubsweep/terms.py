@@ -514,7 +514,7 @@ class FrictionSpeed(FrictionTerm):
         # friction that rises with the sliding speed (a falling one is the catalogue's Stribeck law);
         # gently: on the paper's rig a mu above about 0.135 carries the dry whip of the default plan
         # at 485 rad/s on to an unbounded orbit (a constant mu of 0.15 does it too)
-        return {"mu1": float(rng.uniform(0.002, 0.006)), "v_ref_m_per_s": 300.0 * rig.contact_radius_m}
+        return {"mu1": float(rng.uniform(0.005, 0.009)), "v_ref_m_per_s": 300.0 * rig.contact_radius_m}
 
 
 @register

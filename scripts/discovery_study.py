@@ -19,7 +19,9 @@ Classes:
 
     python scripts/discovery_study.py [--seed 0] [--per-class 2] [--jobs 2] [--json out.json]
 
-"Right": a kernel class: the verdict is `discovered` with the right term, and its parameters come
+A kernel class counts only where its term changes the recording by more than 3 sigma (against
+the same rig without it; a friction term against the closest constant mu); the others are listed
+apart. "Right": a kernel class: the verdict is `discovered` with the right term, and its parameters come
 with the error against the truth (a bore's angle modulo 360/k deg, a turning stiffness' phase modulo
 180 deg, a friction's slope as mu1 / v_ref or mu2 / F_ref, since the fit picks its own reference);
 bore_harmonic: the same;
@@ -54,6 +56,7 @@ NEW = ("shaft_stiffness_2x", "contact_power", "friction_speed", "friction_load")
 KERNEL = ("support_cubic", "damping_cubic", "shaft_force_1x", *NEW)
 CLASSES = ("none", "support_cubic", "damping_cubic", "shaft_force_1x", "bore_harmonic", "support_deadband")
 SLOPES = {"mu1": "v_ref_m_per_s", "mu2": "f_ref_N"}  # a friction's slope and its reference
+VISIBLE = 3.0  # sigmas: a term that changes the recording by less is not counted (the issue's rule)
 
 
 def draw_case(rng, k: int, klass: str, rig) -> dict:
@@ -77,6 +80,24 @@ def make_recording(case: dict, rig):
     return cols, "kernel"
 
 
+def visibility(d, rig, klass: str, p: dict) -> float:
+    """How much the term alone changes the recording's features, in their sigmas (noise-free, the
+    kernel through the recording's speed history); a friction term against the constant friction
+    that comes closest (mu is always fitted: what a constant mu gives is not the term's to show)."""
+    term = LIBRARY[klass]
+    m0 = rig.model(rig.mu)
+    ft = d.features(*d.sim.simulate(rig, term.apply(m0, rig, p)))
+
+    def sigmas(m):
+        return float(np.max(np.abs(((ft - d.features(*d.sim.simulate(rig, m))) / d.sig)[d.active])))
+
+    out = sigmas(m0)
+    if term.family == "friction":
+        for mu in np.linspace(0.5 * rig.mu, 1.5 * rig.mu, 41):
+            out = min(out, sigmas(rig.model(float(mu))))
+    return out
+
+
 def run_case(case: dict) -> dict:
     cfg = config.load(ROOT / "configs" / "paper_rig.toml")
     rig = cfg.rig
@@ -86,6 +107,11 @@ def run_case(case: dict) -> dict:
     t0 = time.perf_counter()
     rep = diagnose(run, cfg, jobs=1).to_dict()
     seconds = time.perf_counter() - t0
+    vis = None
+    if case["class"] in KERNEL:
+        from rubsweep.diagnose.candidates import Diagnosis
+
+        vis = visibility(Diagnosis(run, cfg), rig, case["class"], case["params"])
     v = rep["verdict"]
     disc = rep.get("discovery") or {}
     leads = [lead["term"] for lead in (v.get("unexplained") or {}).get("leads", [])]
@@ -115,7 +141,7 @@ def run_case(case: dict) -> dict:
                 ref = SLOPES[key]
                 got, truth = got / got_p[ref], truth / case["params"][ref]
             errors[key] = abs((got - truth + period / 2) % period - period / 2) if key.endswith("_deg") else abs(got / truth - 1)
-    return {"case": case["k"], "class": klass, "source": source, "params": case["params"], "verdict": v["effect"],
+    return {"case": case["k"], "class": klass, "source": source, "params": case["params"], "visibility": vis, "verdict": v["effect"],
             "model": v["model"], "adequate": v["adequate"], "reduced_chi2": v["reduced_chi2"], "terms": terms,
             "selected": selected, "leads": leads, "why_not": disc.get("why_not"), "right": bool(right), "proxy": proxy,
             "errors": errors, "seconds": seconds, "sentence": v.get("sentence", "")}
@@ -134,12 +160,19 @@ def report(results: list[dict], seed: int, wall: float) -> None:
         print(f"  {klass:18s} right {right}/{len(rs)}" + (f" (proxies {sum(r['proxy'] for r in rs)})" if any(r["proxy"] for r in rs) else ""))
         for r in rs:
             err = ", ".join(f"{k} {v:.3f}" for k, v in r["errors"].items())
-            print(f"      case {r['case']:2d}: {r['verdict']:12s} model {r['model']:20s} rchi2 {r['reduced_chi2']:.3g}; "
+            seen = "" if r.get("visibility") is None else f" [{r['visibility']:.1f} sigma]"
+            print(f"      case {r['case']:2d}{seen}: {r['verdict']:12s} model {r['model']:20s} rchi2 {r['reduced_chi2']:.3g}; "
                   f"selected {r['selected']}; leads {r['leads']}" + (f"; errors {err}" if err else "")
                   + (f"; not reconstructed: {r['why_not']}" if r["why_not"] else ""))
     kern = [r for r in results if r["class"] in KERNEL + ("bore_harmonic",)]
+    hidden = [r for r in kern if r.get("visibility") is not None and r["visibility"] <= VISIBLE]
+    kern = [r for r in kern if r not in hidden]
+    if hidden:
+        print(f"  not counted, the term changes the recording by {VISIBLE:g} sigma or less: "
+              + ", ".join(f"case {r['case']} ({r['class']}, {r['visibility']:.1f} sigma, verdict {r['verdict']})" for r in hidden))
     if kern:
-        print(f"  right family on the kernel classes: {sum(r['right'] for r in kern)} of {len(kern)}")
+        print(f"  right family on the kernel classes where the term shows (> {VISIBLE:g} sigma; the bore always): "
+              f"{sum(r['right'] for r in kern)} of {len(kern)}")
         errs = [e for r in kern if r["right"] for k, e in r["errors"].items() if not k.endswith("_deg")]
         if errs:
             print(f"  parameter errors (relative): median {np.median(errs):.3f}, max {np.max(errs):.3f}")
