@@ -18,7 +18,8 @@ kernel (a stator mount). Classes:
 "Right": none/parameter: the verdict is none (and for a parameter draw the offset quantity is the
 largest change of verdict.calibration); an effect class: the verdict names exactly the effects that
 change the recording by more than 3 sigma (the others are not counted, as before). Times are per
-diagnosis on one core (cases run side by side); `rubsweep diagnose --jobs 2` is faster.
+diagnosis on one core (cases run side by side); `--jobs 1 --fit-jobs 2` runs the cases one at a
+time, each with two processes, as `rubsweep diagnose --jobs 2` does: the time a user sees.
 """
 
 from __future__ import annotations
@@ -216,7 +217,7 @@ def param_error(k: str, truth: dict, fitted: dict) -> float:
     return abs(fitted[k] / v - 1) if v else abs(fitted[k])
 
 
-def report(results: list[dict], seed: int, wall: float, jobs: int) -> None:
+def report(results: list[dict], seed: int, wall: float, jobs: int, fit_jobs: int = 1) -> None:
     print(f"blind study: {len(results)} recordings (seed {seed}), {wall:.0f} s on {jobs} jobs; "
           f"{sum(r['source'] == 'rigsim' for r in results)} by the independent simulator")
     by = defaultdict(list)
@@ -276,7 +277,7 @@ def report(results: list[dict], seed: int, wall: float, jobs: int) -> None:
     if ce:
         print(f"  stribeck_friction    mu(v) over the test's sliding speeds: median {np.median(ce):.3f} max {np.max(ce):.3f}")
     secs = np.array([r["seconds"] for r in results])
-    print(f"time per diagnosis (one core): median {np.median(secs):.1f} s, max {np.max(secs):.1f} s; "
+    print(f"time per diagnosis ({'one core' if fit_jobs == 1 else f'--jobs {fit_jobs}'}, {jobs} side by side): median {np.median(secs):.1f} s, max {np.max(secs):.1f} s; "
           f"run-ups median {np.median([r['seconds'] for r in by.get('run_up', [])] or [0]):.1f} s")
 
 
@@ -287,6 +288,8 @@ def main() -> None:
     ap.add_argument("--classes", default="", help="comma-separated classes (default: all)")
     ap.add_argument("--cases", default="", help="comma-separated case numbers to run (of the same draw)")
     ap.add_argument("--jobs", type=int, default=2, help="cases side by side")
+    ap.add_argument("--fit-jobs", type=int, default=1,
+                    help="processes of each diagnosis (its --jobs): --jobs 1 --fit-jobs 2 times each as a user runs it")
     ap.add_argument("--json", default="", help="write every case's result here")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
@@ -300,11 +303,11 @@ def main() -> None:
     from joblib import Parallel, delayed
 
     t0 = time.perf_counter()
-    results = Parallel(n_jobs=args.jobs)(delayed(run_case)(c) for c in cases)
+    results = Parallel(n_jobs=args.jobs)(delayed(run_case)(c, args.fit_jobs) for c in cases)
     wall = time.perf_counter() - t0
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1, default=float))
-    report(results, args.seed, wall, args.jobs)
+    report(results, args.seed, wall, args.jobs, args.fit_jobs)
 
 
 if __name__ == "__main__":
