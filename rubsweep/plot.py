@@ -343,7 +343,10 @@ def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
             ax.set_title(term, fontsize=9)
             ax.tick_params(labelsize=7)
             ax.legend(fontsize=7)
-        fig.suptitle("the force the model is short of (binned means), before and after the discovered term", fontsize=10)
+        what = ("the selected terms (leads: not verified by simulation)" if any(c.get("lead") for c in curves.values())
+                else "the discovered term")
+        fig.suptitle(f"the force the model is short of (binned means), before and after {what}; each term regressed alone",
+                     fontsize=10)
         fig.tight_layout()
         written += _save(fig, [outdir / "residual_force.png"])
     if fig_data.separation:

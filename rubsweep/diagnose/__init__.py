@@ -340,8 +340,13 @@ def _figures(d: Diagnosis, nominal: Fit, best: Fit, effect: str, discovery=None,
         orbits.append(Orbit(p.speed, (d.run.x[sl], d.run.y[sl]), (nominal.sim[0][sl], nominal.sim[1][sl]),
                             (best.sim[0][sl], best.sim[1][sl]), d.rig.clearance_m))
     sel = discovery.selection if discovery is not None else None
+    curves = sel.curves if sel is not None else {}
+    if discovery is not None and best is discovery.verified:
+        curves = {k: c for k, c in curves.items() if k in best.effects}  # the verified terms, not the leads
+    else:
+        curves = {k: dict(c, lead=True) for k, c in curves.items()}
     return Figures([p.speed for p in d.sim.pls], FEATURES, d.rec, d.features(*nominal.sim), d.features(*best.sim),
-                   orbits, effect, residual_force=sel.curves if sel is not None else {}, separation=list(separation))
+                   orbits, effect, residual_force=curves, separation=list(separation))
 
 
 def public(report: Report) -> dict:

@@ -383,13 +383,16 @@ def select_terms(run, theta, rig, mu: float, seed: int = 0, noise_m: float | Non
             k = len(term.coefficients)
             cj, covj = coef[pos:pos + k], cov[pos:pos + k, pos:pos + k]
             alone = [i for i, lab in enumerate(labels) if lab[0] == name]
-            gain = yyr - _rss(G, b, yyr, alone)[0]  # of the residual power beyond the noise
+            rss_alone, c_alone = _rss(G, b, yyr, alone)
+            gain = yyr - rss_alone  # of the residual power beyond the noise
             p = term.from_coefficients(cj, st)
             terms.append({"term": name, "family": term.family, "kernel": term.kernel, "parameters": p,
                           "parameter_sigma": term.sigma_from_coefficients(cj, covj, st),
                           "formula": term.formula(p, st), "stability": counts[name] / BOOTSTRAP,
                           "share_removed": gain / (yyr + noise) if yyr + noise > 0 else 0.0})
-            curves[name] = _curve(term, st, f, cj)
+            # the figure: the term regressed alone (with the calibration and catalogue forces), so
+            # that two collinear terms' opposite coefficients do not draw as forces of thousands of N
+            curves[name] = _curve(term, st, f, c_alone)
             pos += k
     contact = st.contact > 0
     rms = float(np.sqrt(np.mean(np.abs(f) ** 2)))
