@@ -283,13 +283,8 @@ class ShaftStiffness2X(LibraryTerm):
 
     def starts(self, ctx):
         est = ctx.estimates.get(self.name)
-        own = []
-        if est:
-            a = 2.0 * math.radians(est["phase_deg"])
-            own = [(est["dk_N_per_m"] * math.cos(a), est["dk_N_per_m"] * math.sin(a))]
         ks = ctx.rig.ks_N_per_m
-        return own + [(f * ks * math.cos(t), f * ks * math.sin(t)) for f in (0.03, 0.1)
-                      for t in np.linspace(0, 2 * math.pi, 4, endpoint=False)]
+        return _ring_starts(est and (est["dk_N_per_m"], 2.0 * math.radians(est["phase_deg"])), (0.03 * ks, 0.1 * ks))
 
     def nested(self, ctx):
         return (0.0, 0.0)
@@ -297,6 +292,13 @@ class ShaftStiffness2X(LibraryTerm):
     def draw(self, rng, rig):
         # up to 12% of ks: below the parametric instability of the critical speed at this damping
         return {"dk_N_per_m": float(rng.uniform(0.04, 0.12)) * rig.ks_N_per_m, "phase_deg": float(rng.uniform(-90, 90))}
+
+
+def _ring_starts(est: tuple[float, float] | None, sizes: tuple[float, ...]) -> list[tuple[float, float]]:
+    """Starts of a size A at a k-fold angle fitted in (A cos k phi, A sin k phi): the regression's
+    estimate (A, k phi) if there is one, then each of ``sizes`` at four angles."""
+    own = [(est[0] * math.cos(est[1]), est[0] * math.sin(est[1]))] if est else []
+    return own + [(a * math.cos(t), a * math.sin(t)) for a in sizes for t in np.linspace(0, 2 * math.pi, 4, endpoint=False)]
 
 
 def _contact_direction(st) -> np.ndarray:
@@ -350,11 +352,7 @@ class BoreHarmonic(LibraryTerm):
 
     def starts(self, ctx):
         est = ctx.estimates.get(self.name)
-        own = []
-        if est:
-            ang = self.order * math.radians(est["angle_deg"])
-            own = [(est["amplitude"] * math.cos(ang), est["amplitude"] * math.sin(ang))]
-        return own + [(a * math.cos(t), a * math.sin(t)) for a in (0.05, 0.15) for t in np.linspace(0, 2 * math.pi, 4, endpoint=False)]
+        return _ring_starts(est and (est["amplitude"], self.order * math.radians(est["angle_deg"])), (0.05, 0.15))
 
     def nested(self, ctx):
         return (0.0, 0.0)
