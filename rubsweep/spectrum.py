@@ -18,20 +18,38 @@ import numpy as np
 ROLLING_VREL_FRACTION = 0.01
 
 
-def full_spectrum(t: np.ndarray, z: np.ndarray, pad: int = 1) -> tuple[np.ndarray, np.ndarray]:
+def full_spectrum(t: np.ndarray, z: np.ndarray, pad: int = 1, fast: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Signed angular frequencies (sorted) and amplitudes of Z, Hann-windowed.
 
     A whirl A exp(i w t) shows a peak of height ~|A| at +w (forward) or -w (backward).
     ``pad`` > 1 zero-pads to pad times the length (a smoother curve, not more resolution).
+    ``fast`` pads further, to the next length of small prime factors (under 1% more for the
+    lengths of a plateau: the same line, read five times faster than at a length such as the
+    prime 2503).
     """
     n = len(z)
     if n < 4:
         return np.zeros(0), np.zeros(0)
     dt = (t[-1] - t[0]) / (n - 1)
     win = _hann(n)
-    spec = np.fft.fftshift(np.fft.fft((z - z.mean()) * win, n * pad)) / win.sum()
-    freq = np.fft.fftshift(np.fft.fftfreq(n * pad, dt)) * 2.0 * math.pi
-    return freq, np.abs(spec)
+    m = _fast_length(n * pad) if fast else n * pad
+    spec = np.fft.fftshift(np.fft.fft((z - z.mean()) * win, m)) / win.sum()
+    return _frequencies(m, float(dt)), np.abs(spec)
+
+
+@functools.lru_cache(maxsize=64)
+def _fast_length(n: int) -> int:
+    from scipy.fft import next_fast_len
+
+    return next_fast_len(n)
+
+
+@functools.lru_cache(maxsize=64)
+def _frequencies(m: int, dt: float) -> np.ndarray:
+    """The sorted signed angular frequencies of an m-point FFT at sample interval dt (read-only)."""
+    freq = np.fft.fftshift(np.fft.fftfreq(m, dt)) * 2.0 * math.pi
+    freq.flags.writeable = False
+    return freq
 
 
 def strongest_line(freq: np.ndarray, amp: np.ndarray) -> float:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -12,6 +14,16 @@ from rubsweep.config import Model
 
 ROOT = Path(__file__).resolve().parents[1]
 OMEGA0 = 571.1883  # rad/s, Table 2 of the paper
+
+
+def pytest_sessionstart(session):
+    """The two kernels compiled side by side before any test, one process each (a fresh clone
+    has no numba cache: one after the other they take a minute of the run)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+    procs = [subprocess.Popen([sys.executable, "-c", f"from rubsweep.integrate import warm; warm({k!r})"], env=env)
+             for k in ("steady", "profile")]
+    for p in procs:
+        p.wait()
 
 
 def reference_path() -> Path:

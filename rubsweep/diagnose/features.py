@@ -151,7 +151,7 @@ class FeatureTable:
                           self.speed, self.r0, self.rd, top, self.dt, out)
         for k, p in enumerate(self.pls):
             z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
-            freq, amp = full_spectrum(self.t[p.i0:p.i1], z)
+            freq, amp = full_spectrum(self.t[p.i0:p.i1], z, fast=True)
             out[k, J["whirl_frequency"]] = strongest_line(freq, amp) / p.speed if len(amp) else 1.0
         return out
 
