@@ -557,6 +557,12 @@ class Diagnosis:
                 for mu in sorted({self.mu0} | ({self.friction.mu} if self.friction else set())):
                     starts.append(dict(cal0, **{c.name: float(np.clip(f * c.prior, c.lo, c.hi))}, mu=mu, dphase=0.0))
         fit = self._fit((), None, starts)
+        # and every start on every plateau at once: the staged fit ranks its starts on a subset of
+        # the plateaus first, and a narrow basin in mu (a regime that only the plateaus left out
+        # show) can be lost there; the nominal fit is one of some twenty, so this costs little
+        flat = self._fit((), None, starts, staged=False)
+        if flat.cost < fit.cost:
+            fit = flat
         self.noise_reference(fit)
         fit.noise_chi2 = self.noise_chi2
         return fit
