@@ -617,7 +617,7 @@ def acceleration(p, state, fx, fy, om, stick, sgn, theta=0.0):
 
 
 def warm(kernel: str) -> None:
-    """Compile one kernel now, "steady" or "profile" (each with its small companions), or load it
+    """Compile one kernel now, "steady" or "profile" (each with a form of ``acceleration``), or load it
     from numba's cache: two processes compiling the two side by side take half the minute that one
     process takes for both, one after the other (numba's compile is single-threaded Python)."""
     from .config import Model
@@ -634,10 +634,5 @@ def warm(kernel: str) -> None:
         run_profile(p, np.zeros(4), settings(0.05, 1, 10.0), np.array([0.0, 1.0]), np.array([0.7, 0.7]), 0.0,
                     np.empty(0))
         acceleration(p, np.zeros(4), 0.0, 0.0, 0.7, False, 1.0, 0.0)
-        from .diagnose.features import FEATURES, _segment_features
-
-        x = np.zeros(8)
-        _segment_features(x, x, x, x, np.array([[0, 8, 0]], dtype=np.int64), np.ones(1), 1.0, 1.0, 1.0, 1.0,
-                          np.zeros((1, len(FEATURES))))
     else:
         raise ValueError(f"unknown kernel {kernel!r}")
