@@ -864,7 +864,7 @@ def diagnose(
         typer.echo(f"wrote {html_out}")
     if corrected is not None:
         if rep.corrected is None:
-            typer.echo(f"not written: {corrected}: the verdict is unexplained, no calibrated model reaches the noise", err=True)
+            typer.echo(f"not written: {corrected}: the verdict ({v['effect']}) does not reach the noise: no calibrated model is adequate", err=True)
         else:
             atomic_write_text(corrected_config_text(rep, cfg, str(recording_file)), corrected)
             typer.echo(f"wrote {corrected}: the calibrated rig with the verdict's effects (rubsweep map {corrected})")

@@ -74,8 +74,8 @@ def render(report, source: str) -> str:
         if v.get("separation"):
             out.append("<h2>Which test separates them</h2>" + "".join(f"<p>{e(x['advice'])}.</p>" for x in v["separation"])
                        + (f"<img alt='separation' src='{images['separation']}'>" if "separation" in images else ""))
-    if v.get("unexplained"):
-        u = v["unexplained"]
+    if v.get("unexplained") or v.get("remaining"):
+        u = v.get("unexplained") or v["remaining"]
         out.append("<h2>Where the mismatch remains</h2><table><tr><th class='l'>feature</th><th>chi&sup2;</th><th>share</th></tr>")
         out += [f"<tr><td class='l'>{e(f['feature'])}</td><td>{f['chi2']:.4g}</td><td>{100 * f['share']:.0f}%</td></tr>" for f in u["features"]]
         out.append("</table><table><tr><th class='l'>speeds (rad/s)</th><th>chi&sup2;</th><th>share</th></tr>")

@@ -237,6 +237,43 @@ def test_selection_leaves_the_catalogue_and_the_noise_alone(effect, params):
     assert sel.terms == []
 
 
+def test_a_turning_stiffness_is_a_near_miss_of_the_regression():
+    """A stiffness turning with the shaft (6% of ks) on a plan with no static load acts as a 1X force
+    that the calibration imitates at each plateau: sample by sample it removes far less than 1% of
+    the residual power (the probe noise's acceleration swamps it), so the selection takes nothing.
+    Its evidence alone is still positive, and it is the first near miss, dk within 15% and the phase
+    within 10 degrees: the proposal the simulation then verifies."""
+    from rubsweep.diagnose.residual import LEAST_SHARE, NEAR_EVIDENCE
+
+    truth = {"dk_N_per_m": 0.06 * RIG.ks_N_per_m, "phase_deg": 60.0}
+    run = _rec("shaft_stiffness_2x", truth, seed=3)
+    sel = select_terms(run, _theta(run), RIG, 0.12)
+    assert sel.terms == []
+    t = sel.near[0]
+    assert t["term"] == "shaft_stiffness_2x", sel.near
+    assert t["evidence"] > NEAR_EVIDENCE and t["share_removed"] < LEAST_SHARE
+    assert t["parameters"]["dk_N_per_m"] == pytest.approx(truth["dk_N_per_m"], rel=0.15)
+    assert abs((t["parameters"]["phase_deg"] - 60.0 + 90) % 180 - 90) < 10
+
+
+def test_plateau_stability_is_the_bootstrap_share():
+    """The near miss's stability: evidence spread over every plateau survives every resample of the
+    plateaus; evidence held by one plateau of m is lost where a resample misses it, with the
+    probability (1 - 1/m)^m (0.35 for m = 10)."""
+    from types import SimpleNamespace
+
+    from rubsweep.diagnose.discovery import plateau_stability
+
+    m, n = 10, 400
+    base = SimpleNamespace(z=np.full((m, 4), 3.0), k=3, prior_chi2=0.0)
+    spread = SimpleNamespace(z=np.full((m, 4), 1.0), k=5, prior_chi2=0.0)
+    assert plateau_stability(base, spread, n) == 1.0
+    z = base.z.copy()
+    z[4] = 0.0  # one plateau holds all of the evidence (36 chi^2 against the 18 needed)
+    held = SimpleNamespace(z=z, k=5, prior_chi2=0.0)
+    assert plateau_stability(base, held, n) == pytest.approx(1 - (1 - 1 / m) ** m, abs=0.08)
+
+
 def test_what_cannot_be_reconstructed_says_why():
     run = _rec()
     every = 12  # 833 Hz: 8 samples per period of the fastest whirl

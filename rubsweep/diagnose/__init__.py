@@ -40,6 +40,11 @@ AMBIGUOUS = BIC_SIGNIFICANT  # an adequate candidate this close (BIC) to the ver
 PAIR_TOP = 3  # pairs are built from the best singles
 REFIT_BELOW = 2.0  # a pair this far (chi^2) below a single it contains: the single is refitted from the pair
 FIT_ERROR = 10.0  # a model this far (BIC) above the nominal model it contains is a fitter failure
+# a verified library term that does not reach the noise is still `discovered` (labelled not adequate)
+# where it leaves at most this share of the excess chi^2 (chi^2 - dof) of the best catalogue model,
+# with strong evidence (BIC) over it: "far better than any catalogue effect" (a recording so
+# sensitive to the term, a bow of a thousand sigmas, that no fit reaches its exact basin)
+FAR_BETTER = 0.01
 CANDIDATES = tuple(CATALOGUE)
 ORBIT_PLATEAUS = 3  # orbits drawn: the worst-fitting plateaus of the nominal model
 ORBIT_SAMPLES = 3000
@@ -197,18 +202,20 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
 
         discovery = discover(d, nominal, _fit_all, jobs, progress, seconds)
         v = discovery.verified
-        if v is not None and not v.error and v.adequate and _gain(nominal, v, n) > BIC_SIGNIFICANT:
-            chosen = v
+        if v is not None and not v.error and _gain(nominal, v, n) > BIC_SIGNIFICANT:
+            best = min([nominal] + [f for f in singles + pairs if not f.error], key=lambda f: f.bic(n))
+            if v.adequate or (_gain(best, v, n) > BIC_SIGNIFICANT and _excess(v) <= FAR_BETTER * _excess(best)):
+                chosen = v
         if v is not None:
             pairs = pairs + [v]
     cands = sorted((_candidate_row(f, nominal, n) for f in singles + pairs), key=lambda c: -c["bic_gain"])
     named, words = calibration_changes(chosen)
     adequate = chosen.adequate
-    found = adequate and discovery is not None and chosen is discovery.verified
-    if not adequate:
-        effect = "unexplained"
-    elif found:
+    found = discovery is not None and chosen is discovery.verified
+    if found:
         effect = "discovered"
+    elif not adequate:
+        effect = "unexplained"
     else:
         effect = chosen.effects[0] if chosen.effects else "none"
     verdict = {
@@ -232,7 +239,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     if found:
         from .discovery import term_rows
 
-        verdict["terms"] = term_rows(chosen, discovery.selection)
+        verdict["terms"] = term_rows(chosen, discovery)
     if adequate and chosen.effects:
         # other models that also reach the noise, without strong evidence against them (a model that
         # contains the verdict's, its extra effect near null, is not another explanation)
@@ -246,7 +253,11 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
             fits = {f.name: f for f in singles + pairs}
             ctx = d.context(nominal)
             verdict["separation"] = [separation(d, chosen, fits[c["effect"]], ctx) for c in close if c["effect"] in fits]
-    if not adequate:
+    if found and not adequate:
+        catalogue = min([nominal] + [f for f in singles + pairs if not f.error and f is not chosen], key=lambda f: f.bic(n))
+        verdict["remaining"] = _remaining(d, chosen, nominal)
+        verdict["sentence"] = _sentence_discovered_short(chosen, catalogue, verdict["terms"], verdict["remaining"], words)
+    elif not adequate:
         best = min([nominal] + [f for f in singles + pairs if not f.error], key=lambda f: f.bic(n))
         verdict["unexplained"] = _remaining(d, best, nominal)
         verdict["sentence"] = _sentence_unexplained(best, nominal, verdict["unexplained"])
@@ -299,6 +310,23 @@ def _sentence_discovered(fit: Fit, terms: list[dict], words: list[str]) -> str:
     what = "; ".join(t["formula"] for t in terms)
     return (f"No catalogue effect explains the recording, but a term outside the catalogue does: {what}. Fitted "
             f"through the full simulation, the model reaches the noise (reduced chi^2 {fit.reduced_chi2:.2f}){cal}.")
+
+
+def _excess(fit: Fit) -> float:
+    """chi^2 beyond what noise alone gives (0 at the noise)."""
+    return max(fit.chi2 - fit.dof, 0.0)
+
+
+def _sentence_discovered_short(fit: Fit, catalogue: Fit, terms: list[dict], rem: dict, words: list[str]) -> str:
+    cal = ("; calibrated: " + "; ".join(words)) if words else ""
+    what = "; ".join(t["formula"] for t in terms)
+    feats = ", ".join(f["feature"] for f in rem["features"][:3])
+    share = _excess(fit) / _excess(catalogue) if _excess(catalogue) > 0 else 0.0
+    return (f"No catalogue effect explains the recording; a term outside the catalogue explains most of it: {what}. "
+            f"Fitted through the full simulation, the model does NOT reach the noise (reduced chi^2 {fit.reduced_chi2:.3g}), "
+            f"but it leaves {100 * share:.2g}% of the excess chi^2 of the best catalogue model ({catalogue.name}, reduced "
+            f"chi^2 {catalogue.reduced_chi2:.3g}); the remaining mismatch sits in {feats}{cal}. The term is the finding; "
+            f"its parameters are those of a model short of the noise.")
 
 
 def _sentence_leads(disc) -> str:

@@ -26,6 +26,8 @@ class Discovery:
     selection: object = None
     verified: object = None  # a Fit of the calibrated model with the stable kernel terms
     leads: list = field(default_factory=list)  # selected terms that are not verified (why in each)
+    near_miss: str | None = None  # the verified term, where it was a near miss of the regression
+    stability: dict = field(default_factory=dict)  # a near miss's plateau-resample stability
 
     def to_dict(self) -> dict:
         out = {"reconstructed": self.reason is None}
@@ -35,6 +37,9 @@ class Discovery:
             out["residual_force"] = self.selection.to_dict()
         if self.verified is not None:
             out["verified_model"] = self.verified.name
+        if self.near_miss:
+            out["near_miss"] = self.near_miss
+            out["plateau_stability"] = self.stability
         out["leads"] = self.leads
         return out
 
@@ -63,22 +68,21 @@ def discover(d, nominal, fit_all, jobs: int, progress, seconds: dict) -> Discove
         elif not t["kernel"]:
             out.leads.append(dict(t, why="no kernel slot yet: the regression's estimate cannot be verified by simulation"))
     names = tuple(t["term"] for t in stable if t["kernel"])
-    if not names:
-        return out
-    d.term_estimates = {t["term"]: t["parameters"] for t in stable if t["kernel"]}
     d.calibration_start = _calibration_start(d, nominal, sel)
-    fit = fit_all(d, jobs, [(names, [])], nominal, progress, seconds)[0]
-    if not fit.error and not fit.adequate:
-        # once more from its own end point: a large shaft-locked force leaves a narrow valley in the
-        # phase, eccentricity and force that one capped least squares does not reach the floor of
-        cap, d.max_nfev = d.max_nfev, POLISH_NFEV
-        try:
-            again = fit_all(d, jobs, [(names, [fit])], nominal, progress, seconds, grid=False)[0]
-        finally:
-            d.max_nfev = cap
-        if not again.error and again.cost < fit.cost:
-            fit = again
+    if not names:
+        _near_miss(d, out, sel, nominal, fit_all, jobs, progress, seconds)
+        return out
+    # the regression's estimates: of the verified terms together where they are all it selected, of
+    # each alone otherwise (an unstable partner regressed beside a term can bend its estimate by
+    # hundreds of N: a bow's 2.86 N came out as 167 N beside a turning stiffness)
+    together = len(names) > 1 and set(names) == {t["term"] for t in sel.terms}
+    d.term_estimates = {t["term"]: t["parameters"] if together else t.get("parameters_alone", t["parameters"])
+                        for t in stable if t["kernel"]}
+    fit = _fit_polished(d, [(names, [])], nominal, fit_all, jobs, progress, seconds)[0]
     fit, dropped = _prune(d, fit, nominal, fit_all, jobs, progress, seconds)
+    if len(names) > 1 and not fit.adequate:
+        alone = {t["term"]: t.get("parameters_alone", t["parameters"]) for t in stable if t["kernel"]}
+        fit, dropped = _alone(d, fit, names, dropped, alone, nominal, fit_all, jobs, progress, seconds)
     for t in stable:
         if t["term"] in dropped:
             out.leads.append(dict(t, why=dropped[t["term"]]))
@@ -89,6 +93,103 @@ def discover(d, nominal, fit_all, jobs: int, progress, seconds: dict) -> Discove
                 out.leads.append(dict(t, why=f"the simulation with it does not reach the noise (reduced chi^2 "
                                              f"{out.verified.reduced_chi2:.3g})"))
     return out
+
+
+def _near_miss(d, out: Discovery, sel, nominal, fit_all, jobs: int, progress, seconds: dict) -> None:
+    """Where the selection took no stable term with a kernel slot: the near miss with the strongest
+    evidence alone (a term the probe noise swamps sample by sample) is fitted through the
+    simulation. It becomes ``out.verified`` only with strong evidence over the nominal model that is
+    stable under resampling of the plateaus (:func:`plateau_stability`; the regression's own
+    bootstrap cannot vouch for a term it barely sees); the diagnosis then names it only where it
+    reaches the noise (or is far better than any catalogue model)."""
+    if not sel.near:
+        return
+    t = sel.near[0]
+    joint, d.term_estimates = d.term_estimates, {t["term"]: t["parameters"]}
+    try:
+        fit = _fit_polished(d, [((t["term"],), [])], nominal, fit_all, jobs, progress, seconds)[0]
+    finally:
+        d.term_estimates = joint
+    lead = dict(t, stability=None)
+    if fit.error:
+        out.leads.append(dict(lead, why=f"a near miss of the regression (evidence {t['evidence']:.0f}); its fit failed: {fit.error}"))
+        return
+    n = d.n
+    stab = plateau_stability(nominal, fit, n)
+    lead["stability"] = stab
+    if stab >= STABLE and nominal.bic(n) - fit.bic(n) > PRUNE_BIC:
+        out.verified, out.near_miss = fit, t["term"]
+        out.stability[t["term"]] = stab
+        return
+    why = (f"a near miss of the regression (evidence {t['evidence']:.0f}, {100 * t['share_removed']:.2g}% of the residual "
+           f"power); through the simulation: reduced chi^2 {fit.reduced_chi2:.3g}, evidence stable in {100 * stab:.0f}% of the "
+           f"plateau resamples")
+    out.leads.append(dict(lead, why=why))
+
+
+PLATEAU_RESAMPLES = 200
+
+
+def plateau_stability(base, fit, n: int, seed: int = 0) -> float:
+    """The share of bootstrap resamples of the plateaus (with replacement) in which ``fit`` keeps
+    strong evidence (PRUNE_BIC, with its extra coordinates' ln n) over ``base``: the chi^2 each
+    plateau gains, reweighted."""
+    import math
+
+    import numpy as np
+
+    gain = np.sum(base.z**2 - fit.z**2, axis=1)  # per plateau
+    need = PRUNE_BIC + (fit.k - base.k) * math.log(n) - (base.prior_chi2 - fit.prior_chi2)
+    rng = np.random.default_rng(seed)
+    m = len(gain)
+    w = np.stack([np.bincount(rng.integers(0, m, m), minlength=m) for _ in range(PLATEAU_RESAMPLES)])
+    return float(np.mean(w @ gain > need))
+
+
+def _fit_polished(d, tasks: list, nominal, fit_all, jobs: int, progress, seconds: dict) -> list:
+    """The verification fits of ``tasks`` ((terms, parts) each), and each that does not reach the
+    noise once more from its own end point: a large shaft-locked force leaves a narrow valley in
+    the phase, eccentricity and force that one capped least squares does not reach the floor of."""
+    fits = fit_all(d, jobs, tasks, nominal, progress, seconds)
+    direct = [(names, [part]) for names, parts in tasks if not parts for part in _estimate_parts(d, names, nominal)]
+    if direct:
+        for f in fit_all(d, jobs, direct, nominal, progress, seconds, grid=False):
+            i = next(i for i, g in enumerate(fits) if g.effects == f.effects)
+            if not f.error and (fits[i].error or f.cost < fits[i].cost):
+                fits[i] = f
+    redo = [(f.effects, [f]) for f in fits if not f.error and not f.adequate]
+    if redo:
+        cap, d.max_nfev = d.max_nfev, POLISH_NFEV
+        try:
+            again = {f.effects: f for f in fit_all(d, jobs, redo, nominal, progress, seconds, grid=False)}
+        finally:
+            d.max_nfev = cap
+        fits = [again[f.effects] if f.effects in again and not again[f.effects].error and again[f.effects].cost < f.cost
+                else f for f in fits]
+    return fits
+
+
+def _estimate_parts(d, names: tuple, nominal) -> list:
+    """Starts for a fit on every plateau at once: the regression's estimate of the terms with the
+    config's calibration (at the rig's mu and the nominal fit's), and with the calibration the
+    regression fitted beside it. A staged fit ranks its starts on the first plateaus, where the
+    nominal fit's bent calibration can look better than the estimate's: a turning stiffness of 8%
+    of ks was lost so, and found from the config's calibration."""
+    from ..effects import lookup
+    from .candidates import CAL, Fit
+
+    ctx = d.context(nominal)
+    if not all(n in ctx.estimates for n in names):
+        return []
+    fill = {}
+    for n in names:
+        e = lookup(n)
+        fill.update({f"{n}.{c.name}": x for c, x in zip(e.coordinates(ctx), e.starts(ctx)[0])})
+    zero = {k: 0.0 for k in nominal.values if k.startswith(CAL)}
+    bases = [dict(zero, mu=ctx.mu0, dphase=0.0), dict(zero, mu=nominal.mu, dphase=nominal.dphase)]
+    if d.calibration_start:
+        bases.append(dict(zero, **d.calibration_start))
+    return [Fit(tuple(names), values=dict(b, **fill)) for b in bases]
 
 
 def _prune(d, fit, nominal, fit_all, jobs: int, progress, seconds: dict):
@@ -114,6 +215,31 @@ def _prune(d, fit, nominal, fit_all, jobs: int, progress, seconds: dict):
     return fit, dropped
 
 
+def _alone(d, fit, names: tuple, dropped: dict, estimates: dict, nominal, fit_all, jobs: int, progress, seconds: dict):
+    """Each selected term (``names``) of a model that does not reach the noise, fitted alone from its own
+    starts: the regression's estimate of the term alone (``estimates``; two collinear terms
+    regressed together can take opposite coefficients of hundreds of N) and its grid, not the
+    larger model's point, whose basin a spurious partner can have bent. A selection of a real
+    term and a spurious one is not lost with the pair. An adequate single replaces the pair; the
+    others are kept only on lower BIC."""
+    n = d.n
+    joint, d.term_estimates = d.term_estimates, dict(estimates)
+    try:
+        singles = [f for f in _fit_polished(d, [((t,), []) for t in names], nominal, fit_all, jobs, progress, seconds)
+                   if not f.error]
+    finally:
+        d.term_estimates = joint
+    ok = [f for f in singles if f.adequate]
+    best = min(ok or singles, key=lambda f: f.bic(n), default=None)
+    if best is None or not (best.adequate or best.bic(n) < fit.bic(n)):
+        return fit, dropped
+    for t in names:
+        if t not in best.effects:
+            dropped[t] = (f"fitted alone, {best.effects[0]} reaches reduced chi^2 {best.reduced_chi2:.3g}, against "
+                          f"{fit.reduced_chi2:.3g} with {t} beside it")
+    return best, dropped
+
+
 def _calibration_start(d, nominal, sel) -> dict:
     """The calibration the regression fitted beside the terms (its residue coefficients), as fit
     coordinates: a start for the verification fit near the basin the regression saw (the nominal
@@ -135,15 +261,23 @@ def _calibration_start(d, nominal, sel) -> dict:
     return out
 
 
-def term_rows(fit, sel) -> list[dict]:
-    """verdict.terms: each verified term's family, parameters, 1-sigma and formula (at the fitted values)."""
-    rows = []
+def term_rows(fit, disc: Discovery) -> list[dict]:
+    """verdict.terms: each verified term's family, parameters, 1-sigma and formula (at the fitted
+    values), and its stability: in the regression's block bootstrap, or for a near miss of the
+    regression, of its simulated evidence under resampling of the plateaus."""
+    rows, sel = [], disc.selection
+    st = getattr(sel, "state", None)
+    boot = {t["term"]: t["stability"] for t in getattr(sel, "terms", [])}
     for name in fit.effects:
         term = LIBRARY[name]
         p = fit.parameters[name]
-        st = getattr(sel, "state", None)
-        rows.append({"term": name, "family": term.family, "parameters": p, "parameter_sigma": fit.sigma[name],
-                     "formula": term.formula(p, st)})
+        row = {"term": name, "family": term.family, "parameters": p, "parameter_sigma": fit.sigma[name],
+               "formula": term.formula(p, st)}
+        if name in disc.stability:
+            row["stability"], row["stability_test"] = disc.stability[name], "plateau resamples of the simulated evidence"
+        elif name in boot:
+            row["stability"], row["stability_test"] = boot[name], "block bootstrap of the residual-force regression"
+        rows.append(row)
     return rows
 
 

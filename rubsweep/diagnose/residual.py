@@ -33,6 +33,7 @@ LEAST_SHARE = 0.01  # ... and it removes at least this share of the residual for
 BOOTSTRAP = 20
 BLOCKS = 20
 STABLE = 0.8  # selected in at least this share of the bootstrap resamples
+NEAR_EVIDENCE = 0.0  # a near miss has positive evidence alone (the simulation, not this, decides)
 STICK_SPEED = 0.05  # m/s: slower sliding is rolling or sticking, whose friction force the law does not give
 
 
@@ -87,10 +88,11 @@ class Selection:
     residue: dict = field(default_factory=dict)  # calibration / catalogue coefficient estimates
     curves: dict = field(default_factory=dict, repr=False)
     state: object = field(default=None, repr=False)  # the ForceState (for formulas at the recording's sizes)
+    near: list = field(default_factory=list)  # kernel terms with positive evidence alone, where none was selected (best first)
 
     def to_dict(self) -> dict:
         return {"rms_N": self.rms_N, "rms_in_contact_N": self.rms_contact_N, "rms_out_of_contact_N": self.rms_free_N,
-                "effective_samples": self.n_eff, "terms": self.terms}
+                "effective_samples": self.n_eff, "terms": self.terms, "near_misses": self.near}
 
 
 def _lowpass(x: np.ndarray, fc: float, fs: float) -> np.ndarray:
@@ -325,6 +327,25 @@ def _select(G, b, yy, labels, n_eff: float, rows: float, noise: float) -> list[s
     return chosen
 
 
+def _evidence_alone(G, b, yy, labels, n_eff: float, rows: float, noise: float, skip=()) -> dict:
+    """Each library term regressed alone (beside the eliminated residue): its evidence (BIC on
+    n_eff effective samples, as :func:`_select` counts it), the share of the residual power it
+    removes and its coefficients; ``skip``: names left out."""
+    rss0 = _rss(G, b, yy, [])[0] + noise
+    out = {}
+    for name in dict.fromkeys(lab[0] for lab in labels):
+        if name in skip:
+            continue
+        idx = [i for i, lab in enumerate(labels) if lab[0] == name]
+        rss1, c = _rss(G, b, yy, idx)
+        rss1 += noise
+        if rss1 <= 0:
+            continue
+        ev = n_eff * math.log(rss0 / rss1) - len(idx) * math.log(n_eff)
+        out[name] = (ev, (rss0 - rss1) / rss0, c)
+    return out
+
+
 def _priors(st: ForceState, rig, names: list[str], rows: int, n_eff: float) -> np.ndarray:
     """The prior of each residue column, as the square root of what it adds to the Gram diagonal:
     a calibration change has the rig's prior (relative 1-sigma of [rig.uncertainty] or the default);
@@ -387,6 +408,7 @@ def select_terms(run, theta, rig, mu: float, seed: int = 0, noise_m: float | Non
             gain = yyr - rss_alone  # of the residual power beyond the noise
             p = term.from_coefficients(cj, st)
             terms.append({"term": name, "family": term.family, "kernel": term.kernel, "parameters": p,
+                          "parameters_alone": term.from_coefficients(c_alone, st),
                           "parameter_sigma": term.sigma_from_coefficients(cj, covj, st),
                           "formula": term.formula(p, st), "stability": counts[name] / BOOTSTRAP,
                           "share_removed": gain / (yyr + noise) if yyr + noise > 0 else 0.0})
@@ -394,11 +416,23 @@ def select_terms(run, theta, rig, mu: float, seed: int = 0, noise_m: float | Non
             # that two collinear terms' opposite coefficients do not draw as forces of thousands of N
             curves[name] = _curve(term, st, f, c_alone)
             pos += k
+    # near misses, where the selection took nothing: terms with evidence alone (a share of the
+    # residual power below LEAST_SHARE: a force the probe noise's acceleration swamps sample by
+    # sample, a turning stiffness's, can still be hundreds of sigmas in the plateau features)
+    near = []
+    for name, (ev, share, c) in (_evidence_alone(G, b, yyr, labels, n_eff, rows, noise) if not chosen else {}).items():
+        term = LIBRARY[name]
+        if ev > NEAR_EVIDENCE and term.kernel:
+            near.append({"term": name, "family": term.family, "kernel": term.kernel, "evidence": float(ev),
+                         "share_removed": float(share), "parameters": term.from_coefficients(c, st),
+                         "formula": term.formula(term.from_coefficients(c, st), st)})
+    near.sort(key=lambda t: -t["evidence"])
     contact = st.contact > 0
     rms = float(np.sqrt(np.mean(np.abs(f) ** 2)))
     return Selection(rms_N=rms, rms_contact_N=float(np.sqrt(np.mean(np.abs(f[contact]) ** 2))) if contact.any() else 0.0,
                      rms_free_N=float(np.sqrt(np.mean(np.abs(f[~contact]) ** 2))) if (~contact).any() else 0.0,
-                     n_eff=n_eff, terms=terms, residue=dict(zip(res_names, map(float, res_coef))), curves=curves, state=st)
+                     n_eff=n_eff, terms=terms, residue=dict(zip(res_names, map(float, res_coef))), curves=curves, state=st,
+                     near=near)
 
 
 CURVE_BINS = 24
