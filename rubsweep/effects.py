@@ -82,6 +82,7 @@ class Effect:
     example_rtol: ClassVar[float | None] = 0.15
     owns_mu: ClassVar[bool] = False  # its coordinates replace mu (a friction law)
     max_nfev: ClassVar[int | None] = None  # a cap on the least-squares evaluations (a slow model)
+    n_polish: ClassVar[int | None] = None  # least-squares runs from the best starts (default: the fitter's)
     profile: ClassVar[str | None] = None  # a coordinate profiled for its sigma (not one quadratic valley)
     needs_clean_recording: ClassVar[bool] = False  # draw() is finished from an effect-free recording
     acts_free: ClassVar[bool] = True  # it shows where the rotor runs free, out of contact (else only in contact)
@@ -330,6 +331,10 @@ class StribeckFriction(Effect):
     example_rtol = 0.5  # the plan slides at 10-18 m/s only: the law beyond is extrapolation
     owns_mu = True
     profile = "v_stribeck_m_per_s"
+    # the friction level trades against the damping's calibration: the start that ranks best on cost
+    # can sit in the wrong one of two basins (blind seed 6, case 19: 4.53 from the two best starts,
+    # 0.87 from the four best, with zeta 15% up)
+    n_polish = 4
     # a Coulomb model takes a friction that falls with speed for a stiffer stator or a smaller
     # contact radius (a slower sliding): both change where the whirl regimes part
     imitated = ("kb_N_per_m", "contact_radius_m")

@@ -161,7 +161,8 @@ def report(results: list[dict], seed: int, wall: float) -> None:
         for r in rs:
             err = ", ".join(f"{k} {v:.3f}" for k, v in r["errors"].items())
             seen = "" if r.get("visibility") is None else f" [{r['visibility']:.1f} sigma]"
-            print(f"      case {r['case']:2d}{seen}: {r['verdict']:12s} model {r['model']:20s} rchi2 {r['reduced_chi2']:.3g}; "
+            print(f"      case {r['case']:2d}{seen}: {r['verdict']:12s} model {r['model']:20s} rchi2 {r['reduced_chi2']:.3g}"
+                  f"{'' if r['adequate'] else ' (not adequate)'}; "
                   f"selected {r['selected']}; leads {r['leads']}" + (f"; errors {err}" if err else "")
                   + (f"; not reconstructed: {r['why_not']}" if r["why_not"] else ""))
     kern = [r for r in results if r["class"] in KERNEL + ("bore_harmonic",)]

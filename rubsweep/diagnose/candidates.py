@@ -27,7 +27,7 @@ from ..config import Config, Model
 from ..effects import Coord, Effect, lookup
 from ..errors import InputError
 from .features import QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, noise_sigma, sigmas, unlocked_share
-from .fit import Problem, Solution, fit, profile_sigmas
+from .fit import N_POLISH, Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
 
 MU_SCAN = (0.02, 0.05, 0.08, 0.11, 0.14, 0.18, 0.24, 0.32, 0.45)  # nominal mu starts
@@ -389,7 +389,9 @@ class Diagnosis:
 
         nfev = min([e.max_nfev for e in effects if e.max_nfev] or [self.max_nfev])
         profile = next((f"{e.name}.{e.profile}" for e in effects if e.profile), None)
-        return Problem(self.coordinates(effects, ctx), residual, report, starts, max_nfev=nfev, profile=profile)
+        n_polish = max([e.n_polish for e in effects if e.n_polish] or [N_POLISH])
+        return Problem(self.coordinates(effects, ctx), residual, report, starts, max_nfev=nfev, profile=profile,
+                       n_polish=n_polish)
 
     def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None, staged: bool = True) -> Fit:
         """Fit the model with effects ``names`` from ``starts`` (``nested``: the index of the start

@@ -92,19 +92,23 @@ def discover(d, nominal, fit_all, jobs: int, progress, seconds: dict) -> Discove
             if t["term"] in names:
                 out.leads.append(dict(t, why=f"the simulation with it does not reach the noise (reduced chi^2 "
                                              f"{out.verified.reduced_chi2:.3g})"))
+        _near_miss(d, out, sel, nominal, fit_all, jobs, progress, seconds, skip=names)
     return out
 
 
-def _near_miss(d, out: Discovery, sel, nominal, fit_all, jobs: int, progress, seconds: dict) -> None:
-    """Where the selection took no stable term with a kernel slot: the near miss with the strongest
-    evidence alone (a term the probe noise swamps sample by sample) is fitted through the
-    simulation. It becomes ``out.verified`` only with strong evidence over the nominal model that is
-    stable under resampling of the plateaus (:func:`plateau_stability`; the regression's own
-    bootstrap cannot vouch for a term it barely sees); the diagnosis then names it only where it
-    reaches the noise (or is far better than any catalogue model)."""
-    if not sel.near:
+def _near_miss(d, out: Discovery, sel, nominal, fit_all, jobs: int, progress, seconds: dict, skip=()) -> None:
+    """Where the selection took no stable term with a kernel slot, or what it took does not reach
+    the noise through the simulation: the near miss with the strongest evidence alone (a term the
+    probe noise swamps sample by sample, or one collinear with the term taken) is fitted through
+    the simulation. It becomes ``out.verified`` only with strong evidence over the nominal model that
+    is stable under resampling of the plateaus (:func:`plateau_stability`; the regression's own
+    bootstrap cannot vouch for a term it barely sees), and over what was verified before (it
+    reaches the noise where that did not, or sits 6 BIC below it); the diagnosis then names it only
+    where it reaches the noise (or is far better than any catalogue model)."""
+    near = [t for t in sel.near if t["term"] not in skip]
+    if not near:
         return
-    t = sel.near[0]
+    t = near[0]
     joint, d.term_estimates = d.term_estimates, {t["term"]: t["parameters"]}
     try:
         fit = _fit_polished(d, [((t["term"],), [])], nominal, fit_all, jobs, progress, seconds)[0]
@@ -117,7 +121,13 @@ def _near_miss(d, out: Discovery, sel, nominal, fit_all, jobs: int, progress, se
     n = d.n
     stab = plateau_stability(nominal, fit, n)
     lead["stability"] = stab
-    if stab >= STABLE and nominal.bic(n) - fit.bic(n) > PRUNE_BIC:
+    prev = out.verified
+    over = prev is None or prev.error or (fit.adequate and not prev.adequate) or fit.bic(n) < prev.bic(n) - PRUNE_BIC
+    if stab >= STABLE and nominal.bic(n) - fit.bic(n) > PRUNE_BIC and over:
+        if prev is not None and not prev.error:
+            for lead in out.leads:
+                if lead["term"] in prev.effects:
+                    lead["why"] += f"; the near miss {t['term']} fits better (reduced chi^2 {fit.reduced_chi2:.3g})"
         out.verified, out.near_miss = fit, t["term"]
         out.stability[t["term"]] = stab
         return

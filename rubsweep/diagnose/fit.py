@@ -42,6 +42,7 @@ class Problem:
     profile: str | None = None
     carried: bool = False  # the first start is carried over from an earlier stage: always polish it
     hold: frozenset = frozenset()  # coordinates held at each start's own values (the data of this fit cannot see them)
+    n_polish: int = N_POLISH  # least-squares runs, from the best starts
 
     @property
     def names(self) -> list[str]:
@@ -130,7 +131,7 @@ def parameter_covariance(jac: np.ndarray, chi2: float, n: int, k: int | None = N
 
 
 def fit(problem: Problem) -> Solution:
-    """The cost at every start, then least squares from the N_POLISH best; the reported values'
+    """The cost at every start, then least squares from the n_polish best; the reported values'
     1-sigma from the fit's covariance (nuisance coordinates marginalised) through the Jacobian of
     the report map (:func:`profile_sigmas` widens them where a coordinate needs a profile).
 
@@ -158,7 +159,7 @@ def fit(problem: Problem) -> Solution:
     start_costs = [c for c, _ in tried]
     polish = [tried[0]] if problem.carried and tried else []
     rest = sorted(tried[1:] if problem.carried else tried, key=lambda cu: cu[0])
-    polish += rest[:N_POLISH - len(polish)]
+    polish += rest[:problem.n_polish - len(polish)]
     best = None
     move = np.array([c.name not in problem.hold for c in coords])
     for _, u0 in polish:

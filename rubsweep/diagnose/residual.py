@@ -88,7 +88,7 @@ class Selection:
     residue: dict = field(default_factory=dict)  # calibration / catalogue coefficient estimates
     curves: dict = field(default_factory=dict, repr=False)
     state: object = field(default=None, repr=False)  # the ForceState (for formulas at the recording's sizes)
-    near: list = field(default_factory=list)  # kernel terms with positive evidence alone, where none was selected (best first)
+    near: list = field(default_factory=list)  # kernel terms not selected stably, with positive evidence alone (best first)
 
     def to_dict(self) -> dict:
         return {"rms_N": self.rms_N, "rms_in_contact_N": self.rms_contact_N, "rms_out_of_contact_N": self.rms_free_N,
@@ -416,11 +416,13 @@ def select_terms(run, theta, rig, mu: float, seed: int = 0, noise_m: float | Non
             # that two collinear terms' opposite coefficients do not draw as forces of thousands of N
             curves[name] = _curve(term, st, f, c_alone)
             pos += k
-    # near misses, where the selection took nothing: terms with evidence alone (a share of the
-    # residual power below LEAST_SHARE: a force the probe noise's acceleration swamps sample by
-    # sample, a turning stiffness's, can still be hundreds of sigmas in the plateau features)
+    # near misses: the terms not selected stably, with positive evidence alone (a share of the residual power
+    # below LEAST_SHARE: a force the probe noise's acceleration swamps sample by sample, a turning
+    # stiffness's, can still be hundreds of sigmas in the plateau features; or a term collinear
+    # with the one selected: a friction rising with the load, beside one rising with the speed)
     near = []
-    for name, (ev, share, c) in (_evidence_alone(G, b, yyr, labels, n_eff, rows, noise) if not chosen else {}).items():
+    taken = [name for name in chosen if counts[name] >= STABLE * BOOTSTRAP]
+    for name, (ev, share, c) in _evidence_alone(G, b, yyr, labels, n_eff, rows, noise, skip=taken).items():
         term = LIBRARY[name]
         if ev > NEAR_EVIDENCE and term.kernel:
             near.append({"term": name, "family": term.family, "kernel": term.kernel, "evidence": float(ev),
