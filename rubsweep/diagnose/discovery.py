@@ -14,6 +14,7 @@ from .residual import STABLE, NotReconstructable, select_terms
 
 POLISH_NFEV = 150  # evaluations of the verification fit's second least squares, from its own end point
 PRUNE_BIC = 6.0  # a term stays in the verified model only on this much evidence (BIC) over the model without it
+NEAR_TRIES = 2  # near misses of the regression fitted through the simulation (side by side)
 
 
 @dataclass
@@ -98,43 +99,49 @@ def discover(d, nominal, fit_all, jobs: int, progress, seconds: dict) -> Discove
 
 def _near_miss(d, out: Discovery, sel, nominal, fit_all, jobs: int, progress, seconds: dict, skip=()) -> None:
     """Where the selection took no stable term with a kernel slot, or what it took does not reach
-    the noise through the simulation: the near miss with the strongest evidence alone (a term the
-    probe noise swamps sample by sample, or one collinear with the term taken) is fitted through
-    the simulation. It becomes ``out.verified`` only with strong evidence over the nominal model that
-    is stable under resampling of the plateaus (:func:`plateau_stability`; the regression's own
+    the noise through the simulation: the NEAR_TRIES near misses with the strongest evidence alone
+    (a term the probe noise swamps sample by sample, or one collinear with the term taken: two
+    friction laws come within 1% of each other's evidence) are fitted through the simulation, side
+    by side. One becomes ``out.verified`` only with strong evidence over the nominal model that is
+    stable under resampling of the plateaus (:func:`plateau_stability`; the regression's own
     bootstrap cannot vouch for a term it barely sees), and over what was verified before (it
     reaches the noise where that did not, or sits 6 BIC below it); the diagnosis then names it only
     where it reaches the noise (or is far better than any catalogue model)."""
-    near = [t for t in sel.near if t["term"] not in skip]
+    near = [t for t in sel.near if t["term"] not in skip][:NEAR_TRIES]
     if not near:
         return
-    t = near[0]
-    joint, d.term_estimates = d.term_estimates, {t["term"]: t["parameters"]}
+    joint, d.term_estimates = d.term_estimates, {t["term"]: t["parameters"] for t in near}
     try:
-        fit = _fit_polished(d, [((t["term"],), [])], nominal, fit_all, jobs, progress, seconds)[0]
+        fits = _fit_polished(d, [((t["term"],), []) for t in near], nominal, fit_all, jobs, progress, seconds)
     finally:
         d.term_estimates = joint
-    lead = dict(t, stability=None)
-    if fit.error:
-        out.leads.append(dict(lead, why=f"a near miss of the regression (evidence {t['evidence']:.0f}); its fit failed: {fit.error}"))
-        return
     n = d.n
-    stab = plateau_stability(nominal, fit, n)
-    lead["stability"] = stab
-    prev = out.verified
-    over = prev is None or prev.error or (fit.adequate and not prev.adequate) or fit.bic(n) < prev.bic(n) - PRUNE_BIC
-    if stab >= STABLE and nominal.bic(n) - fit.bic(n) > PRUNE_BIC and over:
-        if prev is not None and not prev.error:
-            for lead in out.leads:
-                if lead["term"] in prev.effects:
-                    lead["why"] += f"; the near miss {t['term']} fits better (reduced chi^2 {fit.reduced_chi2:.3g})"
-        out.verified, out.near_miss = fit, t["term"]
-        out.stability[t["term"]] = stab
-        return
-    why = (f"a near miss of the regression (evidence {t['evidence']:.0f}, {100 * t['share_removed']:.2g}% of the residual "
-           f"power); through the simulation: reduced chi^2 {fit.reduced_chi2:.3g}, evidence stable in {100 * stab:.0f}% of the "
-           f"plateau resamples")
-    out.leads.append(dict(lead, why=why))
+    for t, fit in zip(near, fits):
+        lead = dict(t, stability=None)
+        if fit.error:
+            out.leads.append(dict(lead, why=f"a near miss of the regression (evidence {t['evidence']:.0f}); its fit failed: {fit.error}"))
+            continue
+        stab = plateau_stability(nominal, fit, n)
+        lead["stability"] = stab
+        prev = out.verified
+        over = prev is None or prev.error or (fit.adequate and not prev.adequate) or fit.bic(n) < prev.bic(n) - PRUNE_BIC
+        if stab >= STABLE and nominal.bic(n) - fit.bic(n) > PRUNE_BIC and over:
+            if prev is not None and not prev.error:
+                for other in out.leads:
+                    if other["term"] in prev.effects:
+                        other["why"] += f"; the near miss {t['term']} fits better (reduced chi^2 {fit.reduced_chi2:.3g})"
+                if out.near_miss in prev.effects:
+                    first = next(x for x in near if x["term"] == out.near_miss)
+                    out.leads.append(dict(first, stability=out.stability.get(out.near_miss), why=(
+                        f"a near miss of the regression; through the simulation: reduced chi^2 {prev.reduced_chi2:.3g}, "
+                        f"where the near miss {t['term']} reaches {fit.reduced_chi2:.3g}")))
+            out.verified, out.near_miss = fit, t["term"]
+            out.stability = {t["term"]: stab}
+            continue
+        why = (f"a near miss of the regression (evidence {t['evidence']:.0f}, {100 * t['share_removed']:.2g}% of the residual "
+               f"power); through the simulation: reduced chi^2 {fit.reduced_chi2:.3g}, evidence stable in {100 * stab:.0f}% of the "
+               f"plateau resamples")
+        out.leads.append(dict(lead, why=why))
 
 
 PLATEAU_RESAMPLES = 200
