@@ -48,6 +48,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 import rigsim  # noqa: E402
 from rubsweep import config  # noqa: E402
 from rubsweep.diagnose import diagnose  # noqa: E402
+from rubsweep.errors import InputError  # noqa: E402
 from rubsweep.io import RunData  # noqa: E402
 from rubsweep.synth import recording, stepped_plan  # noqa: E402
 from rubsweep.terms import LIBRARY  # noqa: E402
@@ -105,7 +106,10 @@ def run_case(case: dict) -> dict:
     run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta={"units": "SI"}, path="<blind>", speed=cols["speed"],
                   keyphasor=cols["keyphasor"])
     t0 = time.perf_counter()
-    rep = diagnose(run, cfg, jobs=1).to_dict()
+    try:
+        rep = diagnose(run, cfg, jobs=1).to_dict()
+    except InputError as exc:  # a draw whose recording is not one (a softening support the orbit escapes)
+        return {"case": case["k"], "class": case["class"], "params": case["params"], "rejected": str(exc)}
     seconds = time.perf_counter() - t0
     vis = None
     if case["class"] in KERNEL:
@@ -149,6 +153,10 @@ def run_case(case: dict) -> dict:
 
 def report(results: list[dict], seed: int, wall: float) -> None:
     print(f"discovery study: {len(results)} recordings (seed {seed}), {wall:.0f} s")
+    for r in results:
+        if "rejected" in r:
+            print(f"  not counted, the diagnosis rejected the recording: case {r['case']} ({r['class']}, {r['params']}): {r['rejected']}")
+    results = [r for r in results if "rejected" not in r]
     by = defaultdict(list)
     for r in results:
         by[r["class"]].append(r)

@@ -70,6 +70,22 @@ def test_too_short_or_too_slow_recordings_say_which(tmp_path):
         assert expected in r.output.strip().splitlines()[-1]
 
 
+def test_a_recording_that_escapes_is_refused_in_one_line():
+    """A recording handed over in memory with non-finite samples (an orbit that escaped: a softening
+    support drawn too soft) is refused with the count, not fitted into a traceback."""
+    import numpy as np
+
+    from rubsweep.errors import InputError
+
+    cols = rigsim.record(rigsim.from_config_rig(RIG), [0.0, 0.6], [300.0, 300.0], seed=1)
+    x = np.array(cols["x"], float)
+    x[-40:] = np.inf
+    run = RunData(t=cols["t"], x=x, y=cols["y"], meta={"units": "SI"}, path="<escaped>", speed=cols["speed"],
+                  keyphasor=cols["keyphasor"])
+    with pytest.raises(InputError, match="x has 40 NaN or infinite samples"):
+        diagnose(run, CFG)
+
+
 def _diagnose(run):
     return diagnose(run, CFG, jobs=2).to_dict()
 

@@ -175,9 +175,13 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         # reverse nesting: a pair contains each of its singles, so where a pair ended well below one
         # of them (its other effect near null, typically), that single is refitted from the pair's
         # point: the single's own fit had missed the basin
+        # (every single, not only the top ones: a runout whose own fit failed ranked below a
+        # Stribeck law, and the pair of the two, near the runout alone, was named; a single outside
+        # the top is refitted where its pair also beats the best single)
         redo = []
-        for a in top:
-            below = [p for p in pairs if not p.error and a.effects[0] in p.effects and p.cost < a.cost - REFIT_BELOW]
+        for a in ranked:
+            bar = a.cost if a in top else min(a.cost, best1.cost)
+            below = [p for p in pairs if not p.error and a.effects[0] in p.effects and p.cost < bar - REFIT_BELOW]
             if below:
                 redo.append((a.effects, [min(below, key=lambda p: p.cost)]))
         if redo:

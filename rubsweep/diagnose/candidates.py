@@ -168,6 +168,11 @@ class Diagnosis:
     """A recording's features, noise and uncertainties, and the fits of models to it."""
 
     def __init__(self, run, cfg: Config, *, max_nfev: int = 40):
+        for name in ("x", "y"):  # a file's reader checks this; a recording handed over in memory may not be
+            bad = int(np.sum(~np.isfinite(getattr(run, name))))
+            if bad:
+                raise InputError(f"{name} has {bad} NaN or infinite samples (an orbit that escaped, or a dropped channel)",
+                                 run.path)
         self.sim = Simulator(run, cfg)
         self.run = run
         self.cfg = cfg
