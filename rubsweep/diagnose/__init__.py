@@ -207,7 +207,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         discovery = discover(d, nominal, _fit_all, jobs, progress, seconds)
         v = discovery.verified
         if v is not None and not v.error and _gain(nominal, v, n) > BIC_SIGNIFICANT:
-            best = min([nominal] + [f for f in singles + pairs if not f.error], key=lambda f: f.bic(n))
+            best = _best(nominal, singles + pairs, n)
             if v.adequate or (_gain(best, v, n) > BIC_SIGNIFICANT and _excess(v) <= FAR_BETTER * _excess(best)):
                 chosen = v
         if v is not None:
@@ -258,11 +258,11 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
             ctx = d.context(nominal)
             verdict["separation"] = [separation(d, chosen, fits[c["effect"]], ctx) for c in close if c["effect"] in fits]
     if found and not adequate:
-        catalogue = min([nominal] + [f for f in singles + pairs if not f.error and f is not chosen], key=lambda f: f.bic(n))
+        catalogue = _best(nominal, [f for f in singles + pairs if f is not chosen], n)
         verdict["remaining"] = _remaining(d, chosen, nominal)
         verdict["sentence"] = _sentence_discovered_short(chosen, catalogue, verdict["terms"], verdict["remaining"], words)
     elif not adequate:
-        best = min([nominal] + [f for f in singles + pairs if not f.error], key=lambda f: f.bic(n))
+        best = _best(nominal, singles + pairs, n)
         verdict["unexplained"] = _remaining(d, best, nominal)
         verdict["sentence"] = _sentence_unexplained(best, nominal, verdict["unexplained"])
         if discovery is not None:
@@ -314,6 +314,11 @@ def _sentence_discovered(fit: Fit, terms: list[dict], words: list[str]) -> str:
     what = "; ".join(t["formula"] for t in terms)
     return (f"No catalogue effect explains the recording, but a term outside the catalogue does: {what}. Fitted "
             f"through the full simulation, the model reaches the noise (reduced chi^2 {fit.reduced_chi2:.2f}){cal}.")
+
+
+def _best(nominal: Fit, fits: list[Fit], n: int) -> Fit:
+    """The model of lowest BIC among the nominal one and the fits that did not fail."""
+    return min([nominal] + [f for f in fits if not f.error], key=lambda f: f.bic(n))
 
 
 def _excess(fit: Fit) -> float:

@@ -6,7 +6,11 @@ proposes, the simulation decides."""
 
 from __future__ import annotations
 
+import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from ..terms import LIBRARY
 from .features import J
@@ -110,11 +114,8 @@ def _near_miss(d, out: Discovery, sel, nominal, fit_all, jobs: int, progress, se
     near = [t for t in sel.near if t["term"] not in skip][:NEAR_TRIES]
     if not near:
         return
-    joint, d.term_estimates = d.term_estimates, {t["term"]: t["parameters"] for t in near}
-    try:
+    with _swapped(d, term_estimates={t["term"]: t["parameters"] for t in near}):
         fits = _fit_polished(d, [((t["term"],), []) for t in near], nominal, fit_all, jobs, progress, seconds)
-    finally:
-        d.term_estimates = joint
     n = d.n
     for t, fit in zip(near, fits):
         lead = dict(t, stability=None)
@@ -151,16 +152,26 @@ def plateau_stability(base, fit, n: int, seed: int = 0) -> float:
     """The share of bootstrap resamples of the plateaus (with replacement) in which ``fit`` keeps
     strong evidence (PRUNE_BIC, with its extra coordinates' ln n) over ``base``: the chi^2 each
     plateau gains, reweighted."""
-    import math
-
-    import numpy as np
-
     gain = np.sum(base.z**2 - fit.z**2, axis=1)  # per plateau
     need = PRUNE_BIC + (fit.k - base.k) * math.log(n) - (base.prior_chi2 - fit.prior_chi2)
     rng = np.random.default_rng(seed)
     m = len(gain)
     w = np.stack([np.bincount(rng.integers(0, m, m), minlength=m) for _ in range(PLATEAU_RESAMPLES)])
     return float(np.mean(w @ gain > need))
+
+
+@contextmanager
+def _swapped(d, **values):
+    """The diagnosis's attributes set to ``values`` for the fits inside, then restored (the fits
+    are pickled with the diagnosis to the worker processes, so they read what it holds)."""
+    old = {k: getattr(d, k) for k in values}
+    for k, v in values.items():
+        setattr(d, k, v)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            setattr(d, k, v)
 
 
 def _fit_polished(d, tasks: list, nominal, fit_all, jobs: int, progress, seconds: dict) -> list:
@@ -176,11 +187,8 @@ def _fit_polished(d, tasks: list, nominal, fit_all, jobs: int, progress, seconds
                 fits[i] = f
     redo = [(f.effects, [f]) for f in fits if not f.error and not f.adequate]
     if redo:
-        cap, d.max_nfev = d.max_nfev, POLISH_NFEV
-        try:
+        with _swapped(d, max_nfev=POLISH_NFEV):
             again = {f.effects: f for f in fit_all(d, jobs, redo, nominal, progress, seconds, grid=False)}
-        finally:
-            d.max_nfev = cap
         fits = [again[f.effects] if f.effects in again and not again[f.effects].error and again[f.effects].cost < f.cost
                 else f for f in fits]
     return fits
@@ -240,12 +248,9 @@ def _alone(d, fit, names: tuple, dropped: dict, estimates: dict, nominal, fit_al
     term and a spurious one is not lost with the pair. An adequate single replaces the pair; the
     others are kept only on lower BIC."""
     n = d.n
-    joint, d.term_estimates = d.term_estimates, dict(estimates)
-    try:
+    with _swapped(d, term_estimates=dict(estimates)):
         singles = [f for f in _fit_polished(d, [((t,), []) for t in names], nominal, fit_all, jobs, progress, seconds)
                    if not f.error]
-    finally:
-        d.term_estimates = joint
     ok = [f for f in singles if f.adequate]
     best = min(ok or singles, key=lambda f: f.bic(n), default=None)
     if best is None or not (best.adequate or best.bic(n) < fit.bic(n)):
@@ -261,8 +266,6 @@ def _calibration_start(d, nominal, sel) -> dict:
     """The calibration the regression fitted beside the terms (its residue coefficients), as fit
     coordinates: a start for the verification fit near the basin the regression saw (the nominal
     fit may have bent the calibration to imitate the term)."""
-    import math
-
     res, rig, out = sel.residue, d.rig, {}
     coords = {c.name for c in d.cal_coords()}
     c = 2.0 * rig.zeta * math.sqrt(rig.kb_N_per_m * rig.mass_kg)

@@ -309,7 +309,6 @@ def _select(G, b, yy, labels, n_eff: float, rows: float, noise: float) -> list[s
     chosen: list[str] = []
     rss = _rss(G, b, yy, [])[0] + noise
     total = rss
-    scale = n_eff / rows  # the rows are correlated: n_eff independent ones
     for j in order:
         name = labels[j][0]
         if name in chosen:
@@ -318,8 +317,7 @@ def _select(G, b, yy, labels, n_eff: float, rows: float, noise: float) -> list[s
         idx = [i for i, lab in enumerate(labels) if lab[0] in trial]
         rss_new = _rss(G, b, yy, idx)[0] + noise
         k_new = sum(1 for i in idx if labels[i][0] == name)
-        if rss_new <= 0 or rows * scale * math.log(rss / rss_new) < k_new * math.log(n_eff) + SIGNIFICANT \
-                or (rss - rss_new) < LEAST_SHARE * total:
+        if rss_new <= 0 or _evidence(rss, rss_new, k_new, n_eff) < SIGNIFICANT or (rss - rss_new) < LEAST_SHARE * total:
             break
         chosen, rss = trial, rss_new
         if len(chosen) >= MAX_TERMS:
@@ -327,7 +325,7 @@ def _select(G, b, yy, labels, n_eff: float, rows: float, noise: float) -> list[s
     return chosen
 
 
-def _evidence_alone(G, b, yy, labels, n_eff: float, rows: float, noise: float, skip=()) -> dict:
+def _evidence_alone(G, b, yy, labels, n_eff: float, noise: float, skip=()) -> dict:
     """Each library term regressed alone (beside the eliminated residue): its evidence (BIC on
     n_eff effective samples, as :func:`_select` counts it), the share of the residual power it
     removes and its coefficients; ``skip``: names left out."""
@@ -341,9 +339,14 @@ def _evidence_alone(G, b, yy, labels, n_eff: float, rows: float, noise: float, s
         rss1 += noise
         if rss1 <= 0:
             continue
-        ev = n_eff * math.log(rss0 / rss1) - len(idx) * math.log(n_eff)
-        out[name] = (ev, (rss0 - rss1) / rss0, c)
+        out[name] = (_evidence(rss0, rss1, len(idx), n_eff), (rss0 - rss1) / rss0, c)
     return out
+
+
+def _evidence(rss: float, rss_new: float, k: int, n_eff: float) -> float:
+    """BIC evidence for k more coefficients that take the residual power from rss to rss_new, on
+    n_eff independent samples (the rows are correlated by the low-pass)."""
+    return n_eff * math.log(rss / rss_new) - k * math.log(n_eff)
 
 
 def _priors(st: ForceState, rig, names: list[str], rows: int, n_eff: float) -> np.ndarray:
@@ -422,7 +425,7 @@ def select_terms(run, theta, rig, mu: float, seed: int = 0, noise_m: float | Non
     # with the one selected: a friction rising with the load, beside one rising with the speed)
     near = []
     taken = [name for name in chosen if counts[name] >= STABLE * BOOTSTRAP]
-    for name, (ev, share, c) in _evidence_alone(G, b, yyr, labels, n_eff, rows, noise, skip=taken).items():
+    for name, (ev, share, c) in _evidence_alone(G, b, yyr, labels, n_eff, noise, skip=taken).items():
         term = LIBRARY[name]
         if ev > NEAR_EVIDENCE and term.kernel:
             near.append({"term": name, "family": term.family, "kernel": term.kernel, "evidence": float(ev),
