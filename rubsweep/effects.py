@@ -125,6 +125,11 @@ class Effect:
         """Starts of the coarse global search, in the order of :meth:`coordinates`."""
         raise NotImplementedError
 
+    def estimate(self, ctx) -> tuple[float, ...] | None:
+        """The coordinates read off the recording (or the nominal fit's calibration) directly
+        (None: no such estimate): a start the fit always polishes, at the config's calibration."""
+        return None
+
     def nested(self, ctx) -> tuple[float, ...] | None:
         """Coordinates at which the effect vanishes (the model is then the nominal one it contains),
         in the order of :meth:`coordinates`; None where it vanishes only as a limit."""
@@ -175,13 +180,16 @@ class SideLoad(Effect):
     def coordinates(self, ctx):
         return [Coord("force_N", 0.0, 100.0, 1.0), Coord("angle_deg", -360.0, 360.0, 10.0)]
 
-    def starts(self, ctx):
+    def estimate(self, ctx):
         # the orbit centre as the static deflection F / ks: on the free plateaus (no contact, the
         # rotor alone) where there are any, else over all plateaus (the stator confines it there)
         free = ctx.free_plateaus
         dc = complex(np.mean([p["dc"] for p in free])) if free else ctx.orbit_centre
-        f0, ang = abs(dc) * ctx.rig.ks_N_per_m, math.degrees(math.atan2(dc.imag, dc.real))
-        return [(max(f0, 0.05), ang)] + list(product((max(f0, 0.05), 1.0, 3.0), range(-180, 180, 45)))
+        return max(abs(dc) * ctx.rig.ks_N_per_m, 0.05), math.degrees(math.atan2(dc.imag, dc.real))
+
+    def starts(self, ctx):
+        f0, ang = self.estimate(ctx)
+        return [(f0, ang)] + list(product((f0, 1.0, 3.0), range(-180, 180, 45)))
 
     def nested(self, ctx):
         return (0.0, 0.0)
@@ -248,8 +256,12 @@ class AnisotropicSupport(Effect):
 
     def starts(self, ctx):
         grid = [(a,) for a in np.linspace(-0.2, 0.2, 9)]
+        a = self.estimate(ctx)
+        return ([a] if a is not None else []) + grid
+
+    def estimate(self, ctx) -> tuple[float] | None:
         a = self.linear_estimate(ctx)
-        return ([(a,)] if a is not None else []) + grid
+        return None if a is None else (a,)
 
     @staticmethod
     def linear_estimate(ctx) -> float | None:
@@ -297,12 +309,25 @@ class StatorMount(Effect):
     def starts(self, ctx):
         kb, cc = ctx.rig.kb_N_per_m, _critical_damping(ctx.rig)
         grid = list(product((0.005, 0.02), (0.3 * kb, kb, 3 * kb), (0.005 * cc, 0.03 * cc)))
-        # the nominal fit's softer stator as the contact in series with the mount: 1/kb_fit = 1/kb + 1/k
-        soft = math.exp(ctx.nominal_calibration.get("kb_N_per_m", 0.0))
-        if soft < 0.98:
-            k = kb * soft / (1.0 - soft)
+        k = self._series_stiffness(ctx)
+        if k is not None:
             grid = list(product((0.005, 0.015, 0.04), (k,), (0.005 * cc, 0.03 * cc))) + grid
         return grid
+
+    def estimate(self, ctx):
+        # the series stiffness at a middle mass and damping: from the config's calibration every
+        # such start reached the noise (blind seed 7 case 5), at start costs of 1e8 that the
+        # nominal fit's bent calibration beats by far
+        k = self._series_stiffness(ctx)
+        return None if k is None else (0.015, k, 0.03 * _critical_damping(ctx.rig))
+
+    @staticmethod
+    def _series_stiffness(ctx) -> float | None:
+        """The mount's stiffness (N/m) that the nominal fit's softer stator gives as the contact in
+        series with it, 1/kb_fit = 1/kb + 1/k (below its mode a mount is that spring); None where
+        the nominal fit did not soften the stator."""
+        soft = math.exp(ctx.nominal_calibration.get("kb_N_per_m", 0.0))
+        return ctx.rig.kb_N_per_m * soft / (1.0 - soft) if soft < 0.98 else None
 
     def draw(self, rng, rig):
         return {"mass_kg": rng.uniform(0.005, 0.05), "stiffness_N_per_m": rig.kb_N_per_m * rng.uniform(0.3, 3.0),

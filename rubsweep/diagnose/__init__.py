@@ -12,7 +12,7 @@ the fit gets with it (``rubsweep diagnose``).
    fitter :mod:`.fit`), starting from the calibrated nominal fit among its starts, so that it never
    ends above the model it contains. A second effect is added (forward selection) where one is
    not enough, only when the best single effect does not reach the noise: pairs of the best few,
-   and, where none of them reaches the noise, the best one with each other effect. Models are ranked by BIC gain; an effect is named on strong evidence
+   and the best one with each other effect. Models are ranked by BIC gain; an effect is named on strong evidence
    (BIC_SIGNIFICANT), a second one only on strong evidence over the first.
 4. Adequacy: the verdict's model must reach the noise (chi^2 within ADEQUATE_SIGMAS of its degrees
    of freedom). The verdict is ``none`` when the calibrated nominal model does, the effect(s) when
@@ -165,13 +165,13 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT and not best1.adequate:
         top = ranked[:PAIR_TOP]
         tasks = [((a.effects[0], b.effects[0]), [a, b]) for i, a in enumerate(top) for b in top[i + 1:]]
+        # forward selection: the best single with every other effect as well (a second effect
+        # whose single fit ranks low, because alone it explains little of what the first one
+        # leaves, can still be the one that is missing), even where a pair of the top ones reaches
+        # the noise: a runout with a 19-sigma contact damping was named runout + Stribeck (1.13)
+        # when the pair with the contact damping was never fitted (blind seed 7, case 24)
+        tasks += [((best1.effects[0], b.effects[0]), [best1, b]) for b in ranked[PAIR_TOP:]]
         pairs = _fit_all(d, jobs, tasks, nominal, progress, seconds)
-        if not any(p.adequate and not p.error for p in pairs):
-            # forward selection: the best single with every other effect as well (a second effect
-            # whose single fit ranks low, because alone it explains little of what the first one
-            # leaves, can still be the one that is missing)
-            more = [((best1.effects[0], b.effects[0]), [best1, b]) for b in ranked[PAIR_TOP:]]
-            pairs += _fit_all(d, jobs, more, nominal, progress, seconds)
         # reverse nesting: a pair contains each of its singles, so where a pair ended well below one
         # of them (its other effect near null, typically), that single is refitted from the pair's
         # point: the single's own fit had missed the basin

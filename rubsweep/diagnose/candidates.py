@@ -398,10 +398,12 @@ class Diagnosis:
         return Problem(self.coordinates(effects, ctx), residual, report, starts, max_nfev=nfev, profile=profile,
                        n_polish=n_polish)
 
-    def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None, staged: bool = True) -> Fit:
+    def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None, staged: bool = True,
+             pinned: tuple[int, ...] = ()) -> Fit:
         """Fit the model with effects ``names`` from ``starts`` (``nested``: the index of the start
-        that is the nominal fit it contains). Staged: the plateaus of :meth:`stages` first, each
-        stage's best point a start of the next, then all plateaus."""
+        that is the nominal fit it contains; ``pinned``: those polished and carried through every
+        stage whatever their cost, an effect's estimate read off the recording). Staged: the
+        plateaus of :meth:`stages` first, each stage's best point a start of the next, then all plateaus."""
         effects = tuple(lookup(n) for n in names)
         carried = False
         # the nested start as given: the stages move every start, so the last fit evaluates it
@@ -415,7 +417,7 @@ class Diagnosis:
                 self._restrict(rows)
                 try:
                     prob = self.problem(effects, ctx, starts)
-                    prob.carried = carried
+                    prob.carried, prob.pinned = carried, tuple(pinned)
                     # what these plateaus cannot see is held at each start's values
                     prob.hold = frozenset(c.name for c in prob.coords if self._unseen(c.name, effects, rows))
                     sol = fit(prob)
@@ -427,6 +429,7 @@ class Diagnosis:
                     order = list(np.argsort(sol.start_costs))
                     starts = [starts[i] for i in order]
                     nested = None if nested is None else order.index(nested)
+                    pinned = [order.index(i) for i in pinned]
                     continue
                 # the next stage from this one's point, from it with each calibrated quantity moved
                 # across its prior (a regime change the next plateaus bring makes the cost jump),
@@ -434,15 +437,17 @@ class Diagnosis:
                 scan = [dict(sol.values, **{c.name: float(np.clip(sol.values[c.name] + f * c.prior, c.lo, c.hi))})
                         for c in self.cal_coords() for f in STAGE_SCAN]
                 order = list(np.argsort(sol.start_costs))
-                keep = order[:STAGE_KEEP] + ([nested] if nested is not None and nested not in order[:STAGE_KEEP] else [])
+                keep = order[:STAGE_KEEP]
+                keep += [i for i in ([nested] if nested is not None else []) + list(pinned) if i not in keep]
                 if nested is not None:
                     nested = 1 + len(scan) + keep.index(nested)
+                pinned = [1 + len(scan) + keep.index(i) for i in pinned]
                 starts = [sol.values] + scan + [starts[i] for i in keep]
                 carried = True
         if contained is not None and (nested is None or starts[nested] != contained):
             starts, nested = starts + [contained], len(starts)
         prob = self.problem(effects, ctx, starts)
-        prob.carried = carried
+        prob.carried, prob.pinned = carried, tuple(pinned)
         sol = fit(prob)
         return self._result(names, effects, ctx, prob, sol, nested)
 
@@ -623,6 +628,17 @@ class Diagnosis:
             # and the config's rig as it is, with the rig's mu and no phase correction: the nominal fit
             # may sit in a basin the missing term pushed it into (a phase correction at its bound)
             starts.append(start(dict(config_cal, mu=ctx.mu0, dphase=0.0), fill))
+        pinned = []
+        if len(effects) == 1 and effects[0].estimate(ctx) is not None:
+            # the effect's estimate read off the recording at the config's calibration (and at the
+            # free plateaus' linear response): polished whatever its start cost, since a nominal fit
+            # that bent its calibration to imitate the effect ranks every start near itself first
+            # (a 3.5 N side load: 38,400 from the ranked starts, 17.7 from its estimate)
+            e = effects[0]
+            lin = self.linear_start
+            for b in [dict(config_cal, mu=ctx.mu0, dphase=0.0)] + ([dict(config_cal, mu=ctx.mu0, **lin)] if lin else []):
+                pinned.append(len(starts))
+                starts.append(start(b, {e.name: e.estimate(ctx)}))
         if not grid:
             pass
         elif len(effects) == 1:
@@ -664,7 +680,7 @@ class Diagnosis:
                 for b in (p.values, base, config_cal):
                     for g in other.starts(ctx):
                         starts.append(start(b, {mine.name: fill[mine.name], other.name: g}))
-        return self._fit(names, ctx, starts, nested, staged=grid)
+        return self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned))
 
     def renominal(self, nominal: Fit, fits: list[Fit]) -> Fit | None:
         """The nominal model refitted from the calibration, mu and phase that the fits of models

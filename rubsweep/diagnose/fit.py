@@ -41,6 +41,7 @@ class Problem:
     max_nfev: int = 40
     profile: str | None = None
     carried: bool = False  # the first start is carried over from an earlier stage: always polish it
+    pinned: tuple[int, ...] = ()  # starts polished besides the best ones (an estimate read off the recording)
     hold: frozenset = frozenset()  # coordinates held at each start's own values (the data of this fit cannot see them)
     n_polish: int = N_POLISH  # least-squares runs, from the best starts
 
@@ -131,7 +132,7 @@ def parameter_covariance(jac: np.ndarray, chi2: float, n: int, k: int | None = N
 
 
 def fit(problem: Problem) -> Solution:
-    """The cost at every start, then least squares from the n_polish best; the reported values'
+    """The cost at every start, then least squares from the n_polish best (and the pinned ones); the reported values'
     1-sigma from the fit's covariance (nuisance coordinates marginalised) through the Jacobian of
     the report map (:func:`profile_sigmas` widens them where a coordinate needs a profile).
 
@@ -157,9 +158,12 @@ def fit(problem: Problem) -> Solution:
         u0 = np.clip(x0, lo, hi) / scale
         tried.append((float(np.sum(fun(u0) ** 2)), u0))
     start_costs = [c for c, _ in tried]
-    polish = [tried[0]] if problem.carried and tried else []
-    rest = sorted(tried[1:] if problem.carried else tried, key=lambda cu: cu[0])
-    polish += rest[:problem.n_polish - len(polish)]
+    first = [0] if problem.carried and tried else []
+    # the pinned starts are polished whatever their start cost: a start at the config's calibration
+    # costs more than one at a calibration bent to imitate the effect, and is the one in its basin
+    always = first + [i for i in problem.pinned if i not in first and i < len(tried)]
+    rest = sorted((tried[i] for i in range(len(tried)) if i not in always), key=lambda cu: cu[0])
+    polish = [tried[i] for i in always] + rest[:max(problem.n_polish - len(first), 0)]
     best = None
     move = np.array([c.name not in problem.hold for c in coords])
     for _, u0 in polish:
