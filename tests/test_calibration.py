@@ -172,3 +172,23 @@ def test_the_corrected_config_maps_the_rig_as_calibrated(run_up, tmp_path):
     small.write_text(fixed.read_text().split("[sweep]")[0] + "[sweep]\nomega = [0.3, 0.7]\nmu = [0.12]\ninitial_conditions = 1\n")
     r = runner.invoke(app, ["map", str(small), "-o", str(tmp_path / "map.parquet"), "--jobs", "1", "-q"])
     assert r.exit_code == 0, r.output
+
+
+@pytest.mark.slow
+def test_a_large_side_load_is_fitted_from_its_orbit_centre_however_the_nominal_fit_bent():
+    """A 3.5 N side load holds the orbit 40 um off centre in a 92 um clearance (blind seed 7, case
+    15). The nominal model imitates it by bending e, ks and zeta by 40-80% (chi^2 in the hundred
+    thousands), and every start near that calibration misses the side load's basin. Its estimate
+    from the orbit centre, at the config's calibration, reaches the noise: force within 5%, angle
+    within 3 degrees."""
+    from rubsweep.diagnose import Diagnosis
+
+    effects = {"side_load": {"force_N": 3.46, "angle_deg": -25.8}}
+    rig = replace(RIG, eccentricity_m=7.304e-5, zeta=0.03411, clearance_m=9.2458e-5, mu=0.1149)
+    d = Diagnosis(rig_recording(rig, effects, seed=84851593)[0], CFG)
+    nominal = d.nominal()
+    assert not nominal.adequate and nominal.reduced_chi2 > 100, nominal.reduced_chi2
+    f = d.candidate(("side_load",), nominal)
+    assert f.adequate, f.reduced_chi2
+    assert f.parameters["side_load"]["force_N"] == pytest.approx(3.46, rel=0.05)
+    assert abs(f.parameters["side_load"]["angle_deg"] + 25.8) < 3.0

@@ -27,7 +27,7 @@ from ..config import Config, Model
 from ..effects import Coord, Effect, lookup
 from ..errors import InputError
 from .features import QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, noise_sigma, sigmas, unlocked_share
-from .fit import N_POLISH, Problem, Solution, fit, profile_sigmas
+from .fit import N_POLISH, Problem, Solution, fit, group_best, profile_sigmas
 from .forward import Simulator
 
 MU_SCAN = (0.02, 0.05, 0.08, 0.11, 0.14, 0.18, 0.24, 0.32, 0.45)  # nominal mu starts
@@ -399,11 +399,12 @@ class Diagnosis:
                        n_polish=n_polish)
 
     def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None, staged: bool = True,
-             pinned: tuple[int, ...] = ()) -> Fit:
+             groups: tuple[tuple[int, ...], ...] = ()) -> Fit:
         """Fit the model with effects ``names`` from ``starts`` (``nested``: the index of the start
-        that is the nominal fit it contains; ``pinned``: those polished and carried through every
-        stage whatever their cost, an effect's estimate read off the recording). Staged: the
-        plateaus of :meth:`stages` first, each stage's best point a start of the next, then all plateaus."""
+        that is the nominal fit it contains; ``groups``: starts whose cheapest one is polished and
+        carried through every stage whatever its cost against the others, such as those at the
+        config's calibration). Staged: the plateaus of :meth:`stages` first, each stage's best point
+        a start of the next, then all plateaus."""
         effects = tuple(lookup(n) for n in names)
         carried = False
         # the nested start as given: the stages move every start, so the last fit evaluates it
@@ -417,7 +418,7 @@ class Diagnosis:
                 self._restrict(rows)
                 try:
                     prob = self.problem(effects, ctx, starts)
-                    prob.carried, prob.pinned = carried, tuple(pinned)
+                    prob.carried, prob.groups = carried, tuple(groups)
                     # what these plateaus cannot see is held at each start's values
                     prob.hold = frozenset(c.name for c in prob.coords if self._unseen(c.name, effects, rows))
                     sol = fit(prob)
@@ -429,7 +430,7 @@ class Diagnosis:
                     order = list(np.argsort(sol.start_costs))
                     starts = [starts[i] for i in order]
                     nested = None if nested is None else order.index(nested)
-                    pinned = [order.index(i) for i in pinned]
+                    groups = [tuple(order.index(i) for i in g) for g in groups]
                     continue
                 # the next stage from this one's point, from it with each calibrated quantity moved
                 # across its prior (a regime change the next plateaus bring makes the cost jump),
@@ -438,16 +439,17 @@ class Diagnosis:
                         for c in self.cal_coords() for f in STAGE_SCAN]
                 order = list(np.argsort(sol.start_costs))
                 keep = order[:STAGE_KEEP]
-                keep += [i for i in ([nested] if nested is not None else []) + list(pinned) if i not in keep]
+                chosen = group_best(groups, sol.start_costs)  # each group goes on as its cheapest start
+                keep += [i for i in ([nested] if nested is not None else []) + chosen if i not in keep]
                 if nested is not None:
                     nested = 1 + len(scan) + keep.index(nested)
-                pinned = [1 + len(scan) + keep.index(i) for i in pinned]
+                groups = [(1 + len(scan) + keep.index(i),) for i in chosen]
                 starts = [sol.values] + scan + [starts[i] for i in keep]
                 carried = True
         if contained is not None and (nested is None or starts[nested] != contained):
             starts, nested = starts + [contained], len(starts)
         prob = self.problem(effects, ctx, starts)
-        prob.carried, prob.pinned = carried, tuple(pinned)
+        prob.carried, prob.groups = carried, tuple(groups)
         sol = fit(prob)
         return self._result(names, effects, ctx, prob, sol, nested)
 
@@ -628,16 +630,16 @@ class Diagnosis:
             # and the config's rig as it is, with the rig's mu and no phase correction: the nominal fit
             # may sit in a basin the missing term pushed it into (a phase correction at its bound)
             starts.append(start(dict(config_cal, mu=ctx.mu0, dphase=0.0), fill))
-        pinned = []
+        groups = []
         if len(effects) == 1 and effects[0].estimate(ctx) is not None:
             # the effect's estimate read off the recording at the config's calibration (and at the
-            # free plateaus' linear response): polished whatever its start cost, since a nominal fit
+            # free plateaus' linear response), each polished whatever its start cost: a nominal fit
             # that bent its calibration to imitate the effect ranks every start near itself first
             # (a 3.5 N side load: 38,400 from the ranked starts, 17.7 from its estimate)
             e = effects[0]
             lin = self.linear_start
             for b in [dict(config_cal, mu=ctx.mu0, dphase=0.0)] + ([dict(config_cal, mu=ctx.mu0, **lin)] if lin else []):
-                pinned.append(len(starts))
+                groups.append((len(starts),))
                 starts.append(start(b, {e.name: e.estimate(ctx)}))
         if not grid:
             pass
@@ -680,7 +682,7 @@ class Diagnosis:
                 for b in (p.values, base, config_cal):
                     for g in other.starts(ctx):
                         starts.append(start(b, {mine.name: fill[mine.name], other.name: g}))
-        return self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned))
+        return self._fit(names, ctx, starts, nested, staged=grid, groups=tuple(groups))
 
     def renominal(self, nominal: Fit, fits: list[Fit]) -> Fit | None:
         """The nominal model refitted from the calibration, mu and phase that the fits of models
