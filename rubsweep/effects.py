@@ -399,6 +399,14 @@ class StribeckFriction(Effect):
             out += [(mf + fall, ctx.vsurf, mf), (mf + fall / 2, ctx.vsurf, mf - fall / 2)]
         return out
 
+    def estimate(self, ctx):
+        # the nominal fit's Coulomb level (the mean over the test) falling by 30% of it over the test's
+        # sliding speeds: from the config's calibration such starts reached the noise on a Stribeck
+        # run-up where the cheapest starts, at the nominal fit's calibration, ended at 7.2 (blind seed
+        # 7, case 38; the measured curve's slowest bin, at the onset of contact, read 0.03)
+        mf = ctx.mu_fit
+        return (1.15 * mf, ctx.vsurf, 0.85 * mf)
+
     def nested(self, ctx):
         return (ctx.mu_fit, ctx.vsurf, ctx.mu_fit)  # the same friction at every sliding speed: Coulomb
 

@@ -11,8 +11,10 @@ the fit gets with it (``rubsweep diagnose``).
 3. Each effect of the catalogue is added and fitted (:mod:`.candidates`, through the generic
    fitter :mod:`.fit`), starting from the calibrated nominal fit among its starts, so that it never
    ends above the model it contains. A second effect is added (forward selection) where one is
-   not enough, only when the best single effect does not reach the noise: pairs of the best few,
-   and the best one with each other effect. Models are ranked by BIC gain; an effect is named on strong evidence
+   not enough, only when the best single effect does not reach the noise or reaches it only in the
+   tail of the test (beyond STRAINED_SIGMAS): pairs of the best few, and the best one with each
+   other effect (where a pair of the best few reaches the noise, with each that has evidence
+   alone). Models are ranked by BIC gain; an effect is named on strong evidence
    (BIC_SIGNIFICANT), a second one only on strong evidence over the first.
 4. Adequacy: the verdict's model must reach the noise (chi^2 within ADEQUATE_SIGMAS of its degrees
    of freedom). The verdict is ``none`` when the calibrated nominal model does, the effect(s) when
@@ -38,6 +40,7 @@ from .report import Figures, Orbit, Report, cost_by_feature, mismatch
 BIC_SIGNIFICANT = 6.0  # "strong" evidence (Kass & Raftery): a 1-parameter effect needs chi^2 down by 6 + ln n
 AMBIGUOUS = BIC_SIGNIFICANT  # an adequate candidate this close (BIC) to the verdict is not excluded by strong evidence
 PAIR_TOP = 3  # pairs are built from the best singles
+STRAINED_SIGMAS = 2.0  # a best single beyond this many sigma of the noise chi^2 is tried with a second effect
 REFIT_BELOW = 2.0  # a pair this far (chi^2) below a single it contains: the single is refitted from the pair
 FIT_ERROR = 10.0  # a model this far (BIC) above the nominal model it contains is a fitter failure
 # a verified library term that does not reach the noise is still `discovered` (labelled not adequate)
@@ -160,18 +163,25 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
     best1 = ranked[0] if ranked else None
     pairs = []
-    # a second effect only where one is not enough: a single effect that reaches the noise leaves
-    # nothing a second one could be evidence of
-    if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT and not best1.adequate:
+    # a second effect only where one is not enough: a single effect that reaches the noise well
+    # leaves nothing a second one could be evidence of; one that passes the adequacy test only in its
+    # upper tail (beyond STRAINED_SIGMAS) can still leave a weak second effect (a contact damping of
+    # 9 sigma beside a mount, the mount alone at 1.53), which then needs strong evidence over it
+    if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT and best1.strained(STRAINED_SIGMAS):
         top = ranked[:PAIR_TOP]
         tasks = [((a.effects[0], b.effects[0]), [a, b]) for i, a in enumerate(top) for b in top[i + 1:]]
+        pairs = _fit_all(d, jobs, tasks, nominal, progress, seconds)
         # forward selection: the best single with every other effect as well (a second effect
         # whose single fit ranks low, because alone it explains little of what the first one
-        # leaves, can still be the one that is missing), even where a pair of the top ones reaches
-        # the noise: a runout with a 19-sigma contact damping was named runout + Stribeck (1.13)
-        # when the pair with the contact damping was never fitted (blind seed 7, case 24)
-        tasks += [((best1.effects[0], b.effects[0]), [best1, b]) for b in ranked[PAIR_TOP:]]
-        pairs = _fit_all(d, jobs, tasks, nominal, progress, seconds)
+        # leaves, can still be the one that is missing); where a pair of the top ones reaches the
+        # noise, with those that have evidence alone (a runout with a 19-sigma contact damping was
+        # named runout + Stribeck at 1.13 when the pair with the contact damping was not fitted,
+        # blind seed 7 case 24)
+        more = ranked[PAIR_TOP:]
+        if any(p.adequate and not p.error for p in pairs):
+            more = [b for b in more if _gain(nominal, b, n) > 0]
+        pairs += _fit_all(d, jobs, [((best1.effects[0], b.effects[0]), [best1, b]) for b in more], nominal, progress,
+                          seconds)
         # reverse nesting: a pair contains each of its singles, so where a pair ended well below one
         # of them (its other effect near null, typically), that single is refitted from the pair's
         # point: the single's own fit had missed the basin

@@ -115,7 +115,11 @@ class Fit:
     @property
     def adequate(self) -> bool:
         """chi^2 within ADEQUATE_SIGMAS of what noise alone gives."""
-        return math.isfinite(self.chi2) and self.chi2 <= self.dof + ADEQUATE_SIGMAS * math.sqrt(2.0 * self.dof)
+        return not self.strained(ADEQUATE_SIGMAS)
+
+    def strained(self, sigmas: float) -> bool:
+        """chi^2 beyond ``sigmas`` standard deviations of what noise alone gives (or not finite)."""
+        return not (math.isfinite(self.chi2) and self.chi2 <= self.dof + sigmas * math.sqrt(2.0 * self.dof))
 
     @property
     def flat_parameters(self) -> dict:
