@@ -139,6 +139,12 @@ class Effect:
         """Further report entries of a fit (what the test determines where the parameters are not)."""
         return {}
 
+    def indistinct(self, extra: dict, sigmas: float) -> str | None:
+        """Why a fit of this effect is its null within ``sigmas`` of its own uncertainty, so that its
+        gain is not the effect's (None: it is not, or the effect has no such test); ``extra`` the
+        fit's report entries."""
+        return None
+
     # -- blind study --------------------------------------------------------------------
 
     def draw(self, rng: np.random.Generator, rig) -> dict[str, float]:
@@ -413,6 +419,20 @@ class StribeckFriction(Effect):
     def extra(self, v, sd, ctx):
         return {"friction_at_tested_speeds": {"v_m_per_s": list(ctx.sliding_speeds), "mu": [v["mu_a"], v["mu_b"]],
                                               "mu_sigma": [sd["mu_a"], sd["mu_b"]]}}
+
+    def indistinct(self, extra, sigmas):
+        # a law whose friction at the slowest and fastest tested sliding speed is the same within its
+        # sigma is Coulomb's: its gain comes from elsewhere (an e 28% up, nothing else: 18.6 BIC from a
+        # law of 0.1357 -> 0.1361, blind seed 8 case 27, all of it one plateau's maximum radius)
+        f = extra.get("friction_at_tested_speeds")
+        if not f:
+            return None
+        (a, b), (sa, sb) = f["mu"], f["mu_sigma"]
+        sd = math.hypot(sa, sb)
+        if abs(a - b) <= sigmas * sd:
+            return (f"the friction does not change over the tested sliding speeds ({a:.4g} -> {b:.4g}, "
+                    f"+-{sd:.2g}): a Coulomb law, so its gain is not a Stribeck law's")
+        return None
 
     def draw(self, rng, rig):
         return {"mu_static": rig.mu * rng.uniform(1.3, 2.0), "mu_kinetic": rig.mu * rng.uniform(0.7, 0.95),

@@ -95,6 +95,8 @@ def _candidate_row(fit: Fit, nominal: Fit, n: int) -> dict:
            "reduced_chi2": fit.reduced_chi2, "adequate": fit.adequate, **fit.extra}
     if len(fit.effects) > 1:
         row["effects"] = [{"effect": e, "parameters": fit.parameters[e], "parameter_sigma": fit.sigma[e]} for e in fit.effects]
+    if fit.indistinct:
+        row["indistinct"] = fit.indistinct
     if fit.error:
         row["error"] = fit.error
     elif row["bic_gain"] < -(FIT_ERROR + (fit.k - nominal.k) * math.log(n)):
@@ -200,10 +202,13 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
             ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
             best1 = ranked[0]
     chosen = nominal
-    if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT:
-        chosen = best1
-        best2 = max((p for p in pairs if not p.error), key=lambda p: -p.bic(n), default=None)
-        if best2 is not None and _gain(best1, best2, n) > BIC_SIGNIFICANT:
+    # an effect is named only where its fit is not its null within its own sigma (a friction law
+    # that does not fall): the gain of such a fit is not the effect's
+    named = next((f for f in ranked if not f.indistinct), None)
+    if named is not None and _gain(nominal, named, n) > BIC_SIGNIFICANT:
+        chosen = named
+        best2 = max((p for p in pairs if not p.error and not p.indistinct), key=lambda p: -p.bic(n), default=None)
+        if best2 is not None and _gain(named, best2, n) > BIC_SIGNIFICANT:
             chosen = best2
     if chosen is not nominal:  # the sigmas a profile widens, for the verdict's model
         widened = d.widen(chosen, nominal)
@@ -257,7 +262,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     if adequate and chosen.effects:
         # other models that also reach the noise, without strong evidence against them (a model that
         # contains the verdict's, its extra effect near null, is not another explanation)
-        close = [c for c in cands if c["effect"] != chosen.name and "error" not in c and c["adequate"]
+        close = [c for c in cands if c["effect"] != chosen.name and "error" not in c and "indistinct" not in c and c["adequate"]
                  and not set(chosen.effects) <= set(c["effect"].split("+"))
                  and _gain(nominal, chosen, n) - c["bic_gain"] < AMBIGUOUS]
         if close:

@@ -122,6 +122,15 @@ class Fit:
         return not (math.isfinite(self.chi2) and self.chi2 <= self.dof + sigmas * math.sqrt(2.0 * self.dof))
 
     @property
+    def indistinct(self) -> str | None:
+        """Why one of its effects is at its null within SIGNIFICANT of its own sigma (None: none is)."""
+        for e in self.effects:
+            why = lookup(e).indistinct(self.extra, SIGNIFICANT)
+            if why:
+                return f"{e}: {why}"
+        return None
+
+    @property
     def flat_parameters(self) -> dict:
         """The parameters of one effect as they are; of two, as ``<effect>.<parameter>``."""
         if len(self.effects) == 1:
