@@ -138,3 +138,15 @@ def test_probe_clipping_saturates_at_its_limit():
     x = np.linspace(-3e-4, 3e-4, 101)
     xc, yc = CATALOGUE["probe_clipping"].measure(x, -x, x, {"limit_m": 1e-4})
     assert xc.max() == 1e-4 and yc.min() == -1e-4 and np.array_equal(xc[40:61], x[40:61])
+
+
+@pytest.mark.parametrize("mu,sigma,flat", [((0.1357, 0.1361), (0.001, 0.001), True),
+                                           ((0.150, 0.120), (0.002, 0.002), False)])
+def test_a_stribeck_law_that_does_not_fall_is_coulomb(mu, sigma, flat):
+    """A fitted law whose friction at the slowest and fastest tested sliding speed agrees within 3
+    sigma is Coulomb friction: the diagnosis does not name it (blind seed 8, case 27); one that
+    falls by 10 sigma is a Stribeck law."""
+    extra = {"friction_at_tested_speeds": {"v_m_per_s": [9.2, 18.7], "mu": list(mu), "mu_sigma": list(sigma)}}
+    why = CATALOGUE["stribeck_friction"].indistinct(extra, 3.0)
+    assert (why is not None and "Coulomb" in why) if flat else why is None
+    assert CATALOGUE["side_load"].indistinct({}, 3.0) is None
