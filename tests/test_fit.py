@@ -27,12 +27,12 @@ def test_more_polished_starts_reach_a_basin_the_best_start_cost_hides(n_polish, 
     assert (sol.chi2 < 1e-6 and abs(sol.values["x"] - 5.0) < 1e-3) if deep else (sol.chi2 == pytest.approx(1.0, abs=1e-4))
 
 
-@pytest.mark.parametrize("groups,deep", [((), False), (((2,),), True)])
-def test_a_grouped_start_is_polished_whatever_its_start_cost(groups, deep):
+@pytest.mark.parametrize("pinned,deep", [((), False), ((2,), True)])
+def test_a_pinned_start_is_polished_whatever_its_start_cost(pinned, deep):
     """The same three starts with the fitter's two runs: the two cheapest end in the shallow basin;
-    a start in a group of its own (an effect's estimate read off the recording) is polished as
+    a pinned start (an effect's estimate read off the recording) is polished as
     well, and reaches the deep one."""
     prob = Problem([Coord("x", -10.0, 10.0, 1.0)], lambda v: (_two_basins(v["x"]), None), lambda v: {"x": v["x"]},
-                   [{"x": 0.2}, {"x": -0.3}, {"x": 5.4}], max_nfev=50, n_polish=2, groups=groups)
+                   [{"x": 0.2}, {"x": -0.3}, {"x": 5.4}], max_nfev=50, n_polish=2, pinned=pinned)
     sol = fit(prob)
     assert (sol.chi2 < 1e-6 and abs(sol.values["x"] - 5.0) < 1e-3) if deep else (sol.chi2 == pytest.approx(1.0, abs=1e-4))

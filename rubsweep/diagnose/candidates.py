@@ -27,7 +27,7 @@ from ..config import Config, Model
 from ..effects import Coord, Effect, lookup
 from ..errors import InputError
 from .features import QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, noise_sigma, sigmas, unlocked_share
-from .fit import N_POLISH, Problem, Solution, fit, group_best, profile_sigmas
+from .fit import N_POLISH, Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
 
 MU_SCAN = (0.02, 0.05, 0.08, 0.11, 0.14, 0.18, 0.24, 0.32, 0.45)  # nominal mu starts
@@ -412,11 +412,10 @@ class Diagnosis:
                        n_polish=n_polish)
 
     def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None, staged: bool = True,
-             groups: tuple[tuple[int, ...], ...] = ()) -> Fit:
+             pinned: tuple[int, ...] = ()) -> Fit:
         """Fit the model with effects ``names`` from ``starts`` (``nested``: the index of the start
-        that is the nominal fit it contains; ``groups``: starts whose cheapest one is polished and
-        carried through every stage whatever its cost against the others, such as those at the
-        config's calibration). Staged: the plateaus of :meth:`stages` first, each stage's best point
+        that is the nominal fit it contains; ``pinned``: starts polished and carried through every
+        stage whatever their cost, an effect's estimate at the config's calibration). Staged: the plateaus of :meth:`stages` first, each stage's best point
         a start of the next, then all plateaus."""
         effects = tuple(lookup(n) for n in names)
         carried = False
@@ -431,7 +430,7 @@ class Diagnosis:
                 self._restrict(rows)
                 try:
                     prob = self.problem(effects, ctx, starts)
-                    prob.carried, prob.groups = carried, tuple(groups)
+                    prob.carried, prob.pinned = carried, tuple(pinned)
                     # what these plateaus cannot see is held at each start's values
                     prob.hold = frozenset(c.name for c in prob.coords if self._unseen(c.name, effects, rows))
                     sol = fit(prob)
@@ -443,7 +442,7 @@ class Diagnosis:
                     order = list(np.argsort(sol.start_costs))
                     starts = [starts[i] for i in order]
                     nested = None if nested is None else order.index(nested)
-                    groups = [tuple(order.index(i) for i in g) for g in groups]
+                    pinned = [order.index(i) for i in pinned]
                     continue
                 # the next stage from this one's point, from it with each calibrated quantity moved
                 # across its prior (a regime change the next plateaus bring makes the cost jump),
@@ -452,17 +451,16 @@ class Diagnosis:
                         for c in self.cal_coords() for f in STAGE_SCAN]
                 order = list(np.argsort(sol.start_costs))
                 keep = order[:STAGE_KEEP]
-                chosen = group_best(groups, sol.start_costs)  # each group goes on as its cheapest start
-                keep += [i for i in ([nested] if nested is not None else []) + chosen if i not in keep]
+                keep += [i for i in ([nested] if nested is not None else []) + list(pinned) if i not in keep]
                 if nested is not None:
                     nested = 1 + len(scan) + keep.index(nested)
-                groups = [(1 + len(scan) + keep.index(i),) for i in chosen]
+                pinned = [1 + len(scan) + keep.index(i) for i in pinned]
                 starts = [sol.values] + scan + [starts[i] for i in keep]
                 carried = True
         if contained is not None and (nested is None or starts[nested] != contained):
             starts, nested = starts + [contained], len(starts)
         prob = self.problem(effects, ctx, starts)
-        prob.carried, prob.groups = carried, tuple(groups)
+        prob.carried, prob.pinned = carried, tuple(pinned)
         sol = fit(prob)
         return self._result(names, effects, ctx, prob, sol, nested)
 
@@ -643,8 +641,9 @@ class Diagnosis:
             # and the config's rig as it is, with the rig's mu and no phase correction: the nominal fit
             # may sit in a basin the missing term pushed it into (a phase correction at its bound)
             starts.append(start(dict(config_cal, mu=ctx.mu0, dphase=0.0), fill))
-        groups = []
-        if len(effects) == 1 and effects[0].estimate(ctx) is not None:
+        pinned = []
+        estimate = effects[0].estimate(ctx) if len(effects) == 1 else None
+        if estimate is not None:
             # the effect's estimate read off the recording at the config's calibration (and at the
             # free plateaus' linear response), each polished whatever its start cost: a nominal fit
             # that bent its calibration to imitate the effect ranks every start near itself first
@@ -652,8 +651,8 @@ class Diagnosis:
             e = effects[0]
             lin = self.linear_start
             for b in [dict(config_cal, mu=ctx.mu0, dphase=0.0)] + ([dict(config_cal, mu=ctx.mu0, **lin)] if lin else []):
-                groups.append((len(starts),))
-                starts.append(start(b, {e.name: e.estimate(ctx)}))
+                pinned.append(len(starts))
+                starts.append(start(b, {e.name: estimate}))
         if not grid:
             pass
         elif len(effects) == 1:
@@ -695,7 +694,7 @@ class Diagnosis:
                 for b in (p.values, base, config_cal):
                     for g in other.starts(ctx):
                         starts.append(start(b, {mine.name: fill[mine.name], other.name: g}))
-        return self._fit(names, ctx, starts, nested, staged=grid, groups=tuple(groups))
+        return self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned))
 
     def renominal(self, nominal: Fit, fits: list[Fit]) -> Fit | None:
         """The nominal model refitted from the calibration, mu and phase that the fits of models

@@ -41,9 +41,9 @@ class Problem:
     max_nfev: int = 40
     profile: str | None = None
     carried: bool = False  # the first start is carried over from an earlier stage: always polish it
-    # groups of starts (indices) whose cheapest one is polished besides the best ones, e.g. an
-    # effect's estimate read off the recording at the config's calibration (a group of one)
-    groups: tuple[tuple[int, ...], ...] = ()
+    # starts (indices) polished besides the best ones: an effect's estimate read off the recording
+    # at the config's calibration
+    pinned: tuple[int, ...] = ()
     hold: frozenset = frozenset()  # coordinates held at each start's own values (the data of this fit cannot see them)
     n_polish: int = N_POLISH  # least-squares runs, from the best starts
 
@@ -133,16 +133,10 @@ def parameter_covariance(jac: np.ndarray, chi2: float, n: int, k: int | None = N
     return (V / w) @ V.T * max(1.0, chi2 / max(n - k, 1))
 
 
-def group_best(groups, costs) -> list[int]:
-    """The cheapest start of each group (start indices, costs by index)."""
-    return [min(g, key=lambda i: costs[i]) for g in groups if g]
-
-
 def fit(problem: Problem) -> Solution:
-    """The cost at every start, then least squares from the n_polish best (and the cheapest of each
-    of the problem's groups); the reported values' 1-sigma from the fit's covariance (nuisance
-    coordinates marginalised) through the Jacobian of
-    the report map (:func:`profile_sigmas` widens them where a coordinate needs a profile).
+    """The cost at every start, then least squares from the n_polish best and the pinned ones; the
+    reported values' 1-sigma from the fit's covariance (nuisance coordinates marginalised) through
+    the Jacobian of the report map (:func:`profile_sigmas` widens them where a coordinate needs a profile).
 
     The optimiser works on v / scale (each coordinate in its natural size: metres of a clearance,
     newtons, N/m of the shaft), so that its finite-difference steps mean the same everywhere.
@@ -167,13 +161,10 @@ def fit(problem: Problem) -> Solution:
         tried.append((float(np.sum(fun(u0) ** 2)), u0))
     start_costs = [c for c, _ in tried]
     first = [0] if problem.carried and tried else []
-    # the cheapest start of each group is polished whatever its cost against the others: a start at
-    # the config's calibration costs more than one at a calibration bent to imitate the effect, and
-    # can be the one in the effect's basin
-    always = list(first)
-    for i in group_best(problem.groups, start_costs):
-        if i not in always:
-            always.append(i)
+    # a pinned start is polished whatever its cost against the others: a start at the config's
+    # calibration costs more than one at a calibration bent to imitate the effect, and can be the
+    # one in the effect's basin
+    always = first + [i for i in problem.pinned if i not in first and i < len(tried)]
     rest = sorted((tried[i] for i in range(len(tried)) if i not in always), key=lambda cu: cu[0])
     polish = [tried[i] for i in always] + rest[:max(problem.n_polish - len(first), 0)]
     best = None
