@@ -330,13 +330,13 @@ def test_discovery_says_why_it_could_not_reconstruct():
 
     clipped = rec.copy()
     clipped[1, FEATURES.index("saturated")] = 0.2
-    d = SimpleNamespace(run=run, sim=SimpleNamespace(theta=_theta(run)), rig=RIG, rec=clipped)
+    d = SimpleNamespace(original=run, sim=SimpleNamespace(theta_original=_theta(run)), rig=RIG, rec=clipped)
     out = discover(d, SimpleNamespace(mu=0.12), never, 1, None, {})
     assert out.verified is None and "saturated" in out.reason
     every = 12
     slow = replace(run, t=run.t[::every], x=run.x[::every], y=run.y[::every], speed=run.speed[::every],
                    keyphasor=run.keyphasor[::every])
-    d = SimpleNamespace(run=slow, sim=SimpleNamespace(theta=_theta(run)[::every]), rig=RIG, rec=rec)
+    d = SimpleNamespace(original=slow, sim=SimpleNamespace(theta_original=_theta(run)[::every]), rig=RIG, rec=rec)
     out = discover(d, SimpleNamespace(mu=0.12), never, 1, None, {})
     assert out.verified is None and "samples per period" in out.reason
     assert "not reconstructed" in summary(out.to_dict())

@@ -140,11 +140,13 @@ def _remaining(d: Diagnosis, fit: Fit, nominal: Fit) -> dict:
     }
 
 
-def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: int = 1) -> Report:
+def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: int = 1, whole: bool = False) -> Report:
     """The diagnosis report of docs/interfaces.md (plus timings, the noise and ambiguities).
-    ``jobs`` processes fit the candidates side by side (joblib)."""
+    ``jobs`` processes fit the candidates side by side (joblib). The part of the recording
+    compared is decimated and its long dwells trimmed (:mod:`.compared`); ``whole`` compares
+    every sample (slower in proportion to the samples; the baseline of scripts/bench_diagnose.py)."""
     t0 = time.perf_counter()
-    d = Diagnosis(run, cfg)
+    d = Diagnosis(run, cfg, whole=whole)
     nominal = d.nominal()
     if progress:
         progress("none")
@@ -313,6 +315,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         figures=_figures(d, nominal, chosen, verdict["model"], discovery, verdict.get("separation", [])),
         corrected=_corrected(d, chosen) if adequate else None,
         discovery=discovery.to_dict() if discovery is not None else None,
+        compared=d.sim.compared.to_dict(),
     )
 
 

@@ -180,20 +180,21 @@ def measured_friction(run, cfg):
 class Diagnosis:
     """A recording's features, noise and uncertainties, and the fits of models to it."""
 
-    def __init__(self, run, cfg: Config, *, max_nfev: int = 40):
+    def __init__(self, run, cfg: Config, *, max_nfev: int = 40, whole: bool = False):
         for name in ("x", "y"):  # a file's reader checks this; a recording handed over in memory may not be
             bad = int(np.sum(~np.isfinite(getattr(run, name))))
             if bad:
                 raise InputError(f"{name} has {bad} NaN or infinite samples (an orbit that escaped, or a dropped channel)",
                                  run.path)
-        self.sim = Simulator(run, cfg)
-        self.run = run
+        self.sim = Simulator(run, cfg, whole)
+        self.original = run  # the recording as given (the probe noise, the friction and discovery read it whole)
         self.cfg = cfg
         self.rig = cfg.rig
         self.max_nfev = max_nfev
         self._check_units(run)  # before anything is computed from the samples
         r0 = self.rig.clearance_m
-        self.noise = noise_sigma(run.x, run.y)
+        self.noise = self.sim.noise  # at the full rate: the compared samples keep each their noise
+        run = self.run = self.sim.run  # what is compared: decimated, long dwells trimmed (diagnose.compared)
         self.features = FeatureTable(run.t, self.sim.theta, r0, self.rig.contact_radius_m, self.sim.pls, self.noise)
         self.rec = self.features(run.x, run.y)
         # what is compared: every feature of every plateau, but a speed window's transient (it has none)
@@ -215,7 +216,7 @@ class Diagnosis:
         self.unlocked = unlocked_share(run.x, run.y, self.sim.theta, self.sim.pls, self.noise)
         self.sig = sigmas(self.sim.pls, self.noise, r0, self.sim.ts, self.rec, self.unlocked,
                           run.extra.get("phase_sigma"))
-        self.friction = measured_friction(run, cfg)
+        self.friction = measured_friction(self.original, cfg)
         # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
         # and fastest plateau in contact (or of all plateaus, if none is)
         touch = [p.speed for p, f in zip(self.sim.pls, self.rec[:, J["contact_fraction"]]) if f > 0.5] or [p.speed for p in self.sim.pls]

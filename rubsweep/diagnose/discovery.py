@@ -61,7 +61,7 @@ def discover(d, nominal, fit_all, jobs: int, progress, seconds: dict) -> Discove
     if sat > CLIPPED_MAX:
         return Discovery(reason=f"{100 * sat:.1f}% of a plateau's samples are saturated: a clipped probe hides the force")
     try:
-        sel = select_terms(d.run, d.sim.theta, d.rig, nominal.mu, noise_m=getattr(d, "noise", None))
+        sel = select_terms(d.original, d.sim.theta_original, d.rig, nominal.mu, noise_m=getattr(d, "noise", None))
     except NotReconstructable as exc:
         return Discovery(reason=str(exc))
     out = Discovery(selection=sel)

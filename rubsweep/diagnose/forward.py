@@ -14,7 +14,8 @@ from ..config import Config, Model
 from ..errors import InputError
 from ..layout import divergence_radius, pack, settings
 from ..speedrun import profile_step
-from .features import MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, segments
+from .compared import compare
+from .features import MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, noise_sigma, segments
 
 START_SAMPLES = 300  # samples of the start window (30 ms at 10 kHz: 1.5 periods of the free rotor)
 START_MIN = 24  # fewer samples before the first contact: the start from a local polynomial instead
@@ -24,9 +25,10 @@ START_DELTA = 1e-3  # the perturbation of the start state (of the clearance, dim
 
 
 class Simulator:
-    """Models through a recording's speed history, at its sample times, measured like it."""
+    """Models through a recording's speed history, at its sample times, measured like it: the
+    part of it a diagnosis compares (:mod:`.compared`), or all of it (``whole``)."""
 
-    def __init__(self, run, cfg: Config):
+    def __init__(self, run, cfg: Config, whole: bool = False):
         from ..identify import unbalance_angle
 
         if cfg.rig is None:
@@ -36,21 +38,30 @@ class Simulator:
         if run.speed is None:
             raise InputError("has no 'speed' column: diagnose simulates through the recording's speed history",
                              run.path)
-        self.run, self.cfg, self.rig = run, cfg, cfg.rig
+        self.cfg, self.rig = cfg, cfg.rig
+        self.original = run  # the recording as given; self.run is the part compared
         t = run.t
-        self.n = len(t)
-        self.ts = float(t[1] - t[0])
         w_fast = self.rig.omega0 * math.sqrt(1.0 + self.rig.ks_N_per_m / self.rig.kb_N_per_m)
-        self.pls, self.kind = segments(t, run.speed, w_fast)
-        if not self.pls:
+        pls, kind = segments(t, run.speed, w_fast)
+        if not pls:
             span, top = float(t[-1] - t[0]), float(np.max(run.speed))
             raise InputError(
                 f"is too short or too slow to compare on: {span:.3g} s up to {top:.4g} rad/s holds no constant-speed "
                 f"plateau of {MIN_PLATEAU_S} s and {MIN_PLATEAU_REVS} revolutions, nor {MIN_WINDOWS} speed windows of "
                 f"{WINDOW_REVOLUTIONS} revolutions", run.path)
-        self.theta, self.phase_source = unbalance_angle(run, self.rig.unbalance_phase_deg)
+        theta, self.phase_source = unbalance_angle(run, self.rig.unbalance_phase_deg)
         if self.phase_source not in ("keyphasor", "theta column"):
             raise InputError("has no keyphasor: the unbalance phase is unknown (a dropped keyphasor?)", run.path)
+        self.theta_original = theta
+        # decimated to the rate the features need, long dwells trimmed: the cost of every
+        # evaluation is set by the plateaus and the physics, not by the samples
+        self.noise = noise_sigma(run.x, run.y)  # at the full rate: the compared samples keep each their noise
+        self.compared = compare(run, theta, pls, kind, self.rig, w_fast, self.noise, whole=whole)
+        run = self.run = self.compared.run
+        self.theta, self.pls, self.kind = self.compared.theta, self.compared.segments, kind
+        t = run.t
+        self.n = len(t)
+        self.ts = float(t[1] - t[0])
         # one sample past the end, so the run covers every recorded sample
         self.t_rel = np.append(t - t[0], t[-1] - t[0] + 2 * self.ts)
         self.speed = np.append(np.maximum(run.speed, 0.0), max(run.speed[-1], 0.0))

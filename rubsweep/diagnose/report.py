@@ -56,6 +56,7 @@ class Report:
     figures: Figures | None = field(default=None, repr=False)
     corrected: dict | None = field(default=None, repr=False)  # the calibrated rig and the verdict's effects
     discovery: dict | None = None  # the search outside the catalogue (when no catalogue model reaches the noise)
+    compared: dict | None = None  # what of the recording is compared: decimation, seconds kept, dwells trimmed
 
     def to_dict(self) -> dict:
         """The report as JSON-able data; infinities (a candidate that could not be fitted) become
@@ -64,6 +65,8 @@ class Report:
              "calibration": self.calibration, "nominal": self.nominal, "features": len(FEATURES),
              "segments": self.segments, "plateaus": self.plateaus, "residuals": self.residuals,
              "noise_m": self.noise_m, "seconds": self.seconds, "seconds_by_fit": self.seconds_by_fit}
+        if self.compared is not None:
+            d["compared"] = self.compared
         if self.discovery is not None:
             d["discovery"] = self.discovery
         return _clean(d)

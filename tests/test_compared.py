@@ -1,0 +1,106 @@
+"""The compared record: decimated to the rate the features need, long dwells cut by whole
+revolutions, and only where the recording has settled."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rubsweep import config
+from rubsweep.diagnose import Diagnosis
+from rubsweep.diagnose.compared import COMPARE_PER_PERIOD, decimation, kept_half, settled
+from rubsweep.diagnose.features import Plateau
+from rubsweep.io import RunData
+from rubsweep.synth import recording, stepped_plan
+
+from .conftest import ROOT
+
+CFG = config.load(ROOT / "configs" / "paper_rig.toml")
+RIG = CFG.rig
+W_FAST = RIG.omega0 * math.sqrt(1.0 + RIG.ks_N_per_m / RIG.kb_N_per_m)
+
+
+def _run(cols, meta):
+    return RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta=meta, path="<rec>", speed=cols["speed"],
+                   keyphasor=cols["keyphasor"])
+
+
+@pytest.fixture(scope="module")
+def long_dwells():
+    """Three dwells of 2.5 s at 12.8 kHz, one in full annular rub, from the kernel (the truth is the config's rig)."""
+    tau, om = stepped_plan(RIG, speeds=(0.3, 0.5, 0.75), holds_s=2.5)
+    cols, meta = recording(RIG.model(0.12), RIG, tau, om, seed=4, fs_hz=12_800.0)
+    return _run(cols, meta)
+
+
+def test_decimation_keeps_enough_samples_per_period():
+    """At least COMPARE_PER_PERIOD samples per period of the coupled mode and of the top speed's
+    2X line, whatever the DAQ's rate; a rate that has fewer is kept as it is."""
+    for fs in (5_000.0, 10_000.0, 25_600.0, 51_200.0):
+        k = decimation(fs, W_FAST, 0.9 * RIG.omega0)
+        f = max(W_FAST, 1.8 * RIG.omega0) / (2 * math.pi)  # the 2X line of 0.9 omega0 is the faster here
+        assert fs / k >= COMPARE_PER_PERIOD * f or k == 1
+        assert fs / (k + 1) < COMPARE_PER_PERIOD * f  # and no more than that
+    assert decimation(10_000.0, W_FAST, 0.9 * RIG.omega0) == 1
+    assert decimation(51_200.0, W_FAST, 0.9 * RIG.omega0) >= 6
+
+
+def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells):
+    """Each dwell keeps its first and last ``half``; the angle left out is a whole number of
+    revolutions to within one sample's turn, so the kept samples see the unbalance where the
+    recording saw it (cos and sin of the angle unchanged), and the reduced angle runs on smoothly."""
+    d = Diagnosis(long_dwells, CFG)
+    c = d.sim.compared
+    dt = float(long_dwells.t[1] - long_dwells.t[0])
+    assert c.step == decimation(1 / dt, W_FAST, 0.75 * RIG.omega0) == 2 and len(c.cuts) == 3
+    assert c.compared_s < 0.75 * c.recorded_s
+    full = d.sim.theta_original
+    ts = c.run.t[1] - c.run.t[0]
+    assert ts == pytest.approx(c.step * dt)
+    steps = np.diff(c.theta)
+    speed = c.run.speed[:-1]
+    assert np.all(np.abs(steps - speed * ts) <= speed * ts * 0.5 + 1e-9)  # no jump of the angle at a cut
+    # the kept samples are samples of the recording, and their angle is the recording's, mod 2 pi
+    idx = np.flatnonzero(np.isin(long_dwells.x, c.run.x))
+    assert len(idx) == len(c.run.x)
+    assert np.allclose(np.cos(c.theta), np.cos(full[idx]), atol=1e-9)
+    assert np.allclose(np.sin(c.theta), np.sin(full[idx]), atol=1e-9)
+    for p, cut in zip(d.sim.pls, c.cuts):
+        half = kept_half(RIG, p.speed)
+        assert (p.i0 - p.start) * ts == pytest.approx(half, abs=2 * ts + 2 * math.pi / p.speed)
+        assert (p.i1 - p.i0) * ts == pytest.approx(half, abs=2 * math.pi / p.speed + 2 * ts)
+
+
+def test_the_truth_explains_the_compared_record_to_the_noise(long_dwells):
+    """The rig that made the recording, simulated through the compared record, leaves residuals
+    of the noise: a cut that turned the unbalance by a tenth of a radian would leave forward 1X
+    residuals of hundreds of sigmas."""
+    d = Diagnosis(long_dwells, CFG)
+    z, _ = d.residual(RIG, RIG.model(0.12))
+    assert np.sum(z**2) / len(z) < 2.0
+    whole = Diagnosis(long_dwells, CFG, whole=True)
+    zw, _ = whole.residual(RIG, RIG.model(0.12))
+    assert np.sum(zw**2) / len(zw) < 2.0
+
+
+def test_a_dwell_that_changes_is_not_cut():
+    """A synchronous orbit that grows for 1.5 s and then jumps into backward whirl is stationary
+    only after the jump (so the dwell is kept whole); a dwell that holds still settles at its start."""
+    fs, w = 10_000.0, 300.0
+    t = np.arange(int(4.0 * fs)) / fs
+    theta = w * t
+    rng = np.random.default_rng(3)
+    r = np.where(t < 1.5, 1e-4 * (1 + 0.3 * t / 1.5), 1.3e-4)
+    z = np.where(t < 1.5, r * np.exp(1j * theta), 1.3e-4 * np.exp(-1j * 1.1 * theta))
+    x = z.real + rng.normal(0, 1e-6, len(t))
+    y = z.imag + rng.normal(0, 1e-6, len(t))
+    p = Plateau(len(t) // 2, len(t), w, 0)
+    nh = int(0.3 * fs)
+    a = settled(x, y, theta, p, nh, 1 / fs, 1e-6, 1e-4)
+    assert 1.5 - 0.15 <= a / fs <= 1.5 + 0.3  # to within the half window it is read in steps of
+    still = 1e-4 * np.exp(1j * theta)
+    a = settled(still.real + rng.normal(0, 1e-6, len(t)), still.imag + rng.normal(0, 1e-6, len(t)), theta, p, nh,
+                1 / fs, 1e-6, 1e-4)
+    assert a / fs < 0.3
