@@ -85,6 +85,10 @@ def main() -> None:
     from rubsweep.integrate import warm
 
     warm("profile")  # compiled (or loaded from numba's cache) before anything is timed
+    from joblib import Parallel, delayed
+
+    # and the worker processes started, with the kernel loaded: the first diagnosis would pay it
+    Parallel(n_jobs=args.jobs)(delayed(warm)("profile") for _ in range(args.jobs))
     rows = []
     for plan_name in PLANS:
         for name in CASES:

@@ -66,11 +66,22 @@ class Compared:
                 "recorded_s": self.recorded_s, "compared_s": self.compared_s, "trimmed": self.cuts}
 
 
-def decimation(fs: float, w_fast: float, top_speed: float) -> int:
+def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None = None) -> int:
     """The subsampling step that leaves at least COMPARE_PER_PERIOD samples per period of the
-    faster of the coupled mode ``w_fast`` and the 2X line of ``top_speed`` (rad/s) at rate ``fs`` (Hz)."""
+    faster of the coupled mode ``w_fast`` and the 2X line of ``top_speed`` (rad/s) at rate ``fs``
+    (Hz). With the kernel's own step ``step_s`` (s: what the physics needs), the step among those
+    that gives the kernel the fewest steps per second (it takes a whole number of steps per
+    sample: 25.6 kHz kept every 3rd sample, 8.5 kHz, would take two steps of 59 us per sample,
+    17k a second; every 2nd, 12.8 kHz, one step of 78 us, 12.8k), and of those the fewest samples."""
     f = max(w_fast, 2.0 * top_speed) / (2.0 * math.pi)
-    return max(1, int(fs // (COMPARE_PER_PERIOD * f)))
+    most = max(1, int(fs // (COMPARE_PER_PERIOD * f)))
+    if step_s is None:
+        return most
+
+    def steps_per_s(k: int) -> float:
+        return fs / k * math.ceil(k / (fs * step_s) - 1e-9)
+
+    return min(range(1, most + 1), key=lambda k: (steps_per_s(k), -k))
 
 
 def kept_half(rig, speed: float) -> float:
@@ -129,9 +140,10 @@ def settled(x, y, theta, p: Plateau, nh: int, dt: float, noise: float, r0: float
 
 
 def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast: float, noise: float,
-            whole: bool = False) -> Compared:
+            whole: bool = False, step_s: float | None = None) -> Compared:
     """The compared record of ``run`` (its unbalance angle ``theta``, its segments ``segs`` of
-    ``kind`` "plateaus" or "windows") for ``rig``, with probe noise ``noise`` (m). A run-up (windows) is only decimated: its state
+    ``kind`` "plateaus" or "windows") for ``rig``, with probe noise ``noise`` (m) and the kernel's
+    step ``step_s`` (s). A run-up (windows) is only decimated: its state
     moves all the time, and no stretch of it can be left out. ``whole``: every sample (the
     baseline the reduction is measured against)."""
     t = run.t
@@ -139,7 +151,7 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     dt = float(t[1] - t[0])
     if whole:
         return Compared(run, theta, segs, 1, float(t[-1] - t[0]))
-    step = decimation(1.0 / dt, w_fast, float(np.max(np.abs(run.speed))))
+    step = decimation(1.0 / dt, w_fast, float(np.max(np.abs(run.speed))), step_s)
     cuts_at = []  # (k, a, target): dwell k is cut from sample a to about target
     if kind == "plateaus":
         halves = [int(math.ceil(kept_half(rig, p.speed) / dt)) for p in segs]

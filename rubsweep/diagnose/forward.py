@@ -56,7 +56,11 @@ class Simulator:
         # decimated to the rate the features need, long dwells trimmed: the cost of every
         # evaluation is set by the plateaus and the physics, not by the samples
         self.noise = noise_sigma(run.x, run.y)  # at the full rate: the compared samples keep each their noise
-        self.compared = compare(run, theta, pls, kind, self.rig, w_fast, self.noise, whole=whole)
+        # the kernel's step through this recording (s), as the physics asks for it
+        m0 = self.rig.model(self.rig.mu if self.rig.mu is not None else cfg.model.mu)
+        h, _ = profile_step(m0, float(np.max(run.speed)) / self.rig.omega0, cfg.solver)
+        self.compared = compare(run, theta, pls, kind, self.rig, w_fast, self.noise, whole=whole,
+                                step_s=h / self.rig.omega0)
         run = self.run = self.compared.run
         self.theta, self.pls, self.kind = self.compared.theta, self.compared.segments, kind
         t = run.t
