@@ -7,6 +7,7 @@ configs/paper_rig.toml."""
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import replace
 
 import pyarrow as pa
@@ -101,13 +102,15 @@ def test_a_miscalibrated_rig_is_calibration_not_an_effect():
     assert v["effect"] == "none" and v["adequate"] and v["reduced_chi2"] < 1.6, v
     assert list(v["calibration"])[0] == "eccentricity_m"
     assert v["calibration"]["eccentricity_m"] == pytest.approx(rig.eccentricity_m, rel=0.03)
-    assert "25% above" in v["sentence"]
+    said = re.search(r"eccentricity [0-9.e+-]+ m, (\d+)% above", v["sentence"])  # the sentence says it in words
+    assert said and int(said.group(1)) == round(100 * (v["calibration"]["eccentricity_m"] / RIG.eccentricity_m - 1))
     for c in rep["candidates"]:
         if c["effect"] != "stator_mount":  # the rigid stator is only a limit of the mounted one
             assert c["cost_after"] <= c["cost_before"] + 1e-6, c
 
 
 @pytest.mark.slow
+@pytest.mark.study
 def test_backward_whirl_from_low_damping_is_calibration():
     """Damping 30% below the config makes the rotor enter dry friction backward whirl on the last
     plateau; that is the damping, calibrated (within 10%), not an effect."""
@@ -120,6 +123,7 @@ def test_backward_whirl_from_low_damping_is_calibration():
 
 
 @pytest.mark.slow
+@pytest.mark.study
 def test_two_effects_at_once_are_both_named():
     """A side load and a stator offset together, on a rig whose clearance is 5% off: both named,
     on strong evidence over either alone, with their parameters within 15%."""
@@ -175,6 +179,7 @@ def test_the_corrected_config_maps_the_rig_as_calibrated(run_up, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.study
 def test_a_large_side_load_is_fitted_from_its_orbit_centre_however_the_nominal_fit_bent():
     """A 3.5 N side load holds the orbit 40 um off centre in a 92 um clearance (blind seed 7, case
     15). The nominal model imitates it by bending e, ks and zeta by 40-80% (chi^2 in the hundred

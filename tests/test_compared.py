@@ -11,7 +11,7 @@ import pytest
 from rubsweep import config
 from rubsweep.diagnose import Diagnosis
 from rubsweep.diagnose.compared import COMPARE_PER_PERIOD, decimation, kept_half, settled
-from rubsweep.diagnose.features import Plateau
+from rubsweep.diagnose.features import FLOOR, Plateau
 from rubsweep.io import RunData
 from rubsweep.synth import recording, stepped_plan
 
@@ -48,13 +48,15 @@ def test_decimation_keeps_enough_samples_per_period():
 
 
 def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells):
-    """Each dwell keeps its first and last ``half``; the angle left out is a whole number of
+    """Each dwell keeps its first and last ``half`` (at least as many samples as keep the noise
+    under the model floor); the angle left out is a whole number of
     revolutions to within one sample's turn, so the kept samples see the unbalance where the
     recording saw it (cos and sin of the angle unchanged), and the reduced angle runs on smoothly."""
     d = Diagnosis(long_dwells, CFG)
     c = d.sim.compared
     dt = float(long_dwells.t[1] - long_dwells.t[0])
-    assert c.step == decimation(1 / dt, W_FAST, 0.75 * RIG.omega0) == 2 and len(c.cuts) == 3
+    # 12.8 kHz is kept whole: every 2nd sample would take the kernel two steps per sample, as many as now
+    assert decimation(1 / dt, W_FAST, 0.75 * RIG.omega0) == 2 and c.step == 1 and len(c.cuts) == 3
     assert c.compared_s < 0.75 * c.recorded_s
     full = d.sim.theta_original
     ts = c.run.t[1] - c.run.t[0]
@@ -68,7 +70,8 @@ def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells
     assert np.allclose(np.cos(c.theta), np.cos(full[idx]), atol=1e-9)
     assert np.allclose(np.sin(c.theta), np.sin(full[idx]), atol=1e-9)
     for p, cut in zip(d.sim.pls, c.cuts):
-        half = kept_half(RIG, p.speed)
+        floor_n = (2 * d.noise / (FLOOR * RIG.clearance_m)) ** 2  # compared samples that keep the noise under the floor
+        half = max(kept_half(RIG, p.speed), floor_n * ts)
         assert (p.i0 - p.start) * ts == pytest.approx(half, abs=2 * ts + 2 * math.pi / p.speed)
         assert (p.i1 - p.i0) * ts == pytest.approx(half, abs=2 * math.pi / p.speed + 2 * ts)
 

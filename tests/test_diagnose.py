@@ -45,8 +45,14 @@ def test_no_effect_is_none():
     assert rep["seconds"] < 120  # the budget per diagnosis
 
 
+# one effect in every run of the suite; the others with -m study (each is a class of the blind
+# study, which measures them on held-out recordings: scripts/blind_study.py)
+STUDY = pytest.mark.study
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("effect,params,tol", CASES, ids=[c[0] for c in CASES])
+@pytest.mark.parametrize("effect,params,tol", [pytest.param(*c, marks=() if c[0] == "stator_offset" else STUDY)
+                                               for c in CASES], ids=[c[0] for c in CASES])
 def test_concealed_effect_is_named(effect, params, tol):
     rep = public(diagnose(rec(effect, params)[0], CFG, jobs=2))
     v = rep["verdict"]

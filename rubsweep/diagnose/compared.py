@@ -11,8 +11,10 @@ fitted:
   noise level measured on the full-rate recording still holds.
 * **trimming**: a dwell longer than TRIM_OVER times what it needs keeps its first ``half`` (the
   transient after the ramp, compared as it was) and its last ``half`` (the steady state), where
-  ``half`` is the longest of TRIM_MIN_S, SETTLE_DECAYS decay times 1/(zeta omega0) of the free rotor
-  and STEADY_REVS revolutions. The cut is a whole number of revolutions of the keyphasor's angle
+  ``half`` is the longest of TRIM_MIN_S, SETTLE_DECAYS decay times 1/(zeta omega0) of the free
+  rotor, STEADY_REVS revolutions, and as many compared samples as keep the probe noise under half
+  the model floor of the averaged features, (2 noise / (FLOOR clearance))^2: 10,000 for 1 um of
+  noise in a 100 um clearance, so that no evidence worth the name is given away. The cut is a whole number of revolutions of the keyphasor's angle
   (to within half a sample of it), so the unbalance keeps its phase; the model runs on through
   the cut as if the dwell had been shorter. That holds only where the motion has settled, so
   a dwell is cut only where the recording itself is stationary from the end of its first half on
@@ -72,7 +74,8 @@ def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None 
     (Hz). With the kernel's own step ``step_s`` (s: what the physics needs), the step among those
     that gives the kernel the fewest steps per second (it takes a whole number of steps per
     sample: 25.6 kHz kept every 3rd sample, 8.5 kHz, would take two steps of 59 us per sample,
-    17k a second; every 2nd, 12.8 kHz, one step of 78 us, 12.8k), and of those the fewest samples."""
+    17k a second; every 2nd, 12.8 kHz, one step of 78 us, 12.8k), and of those the smallest (the
+    most samples: a trimmed dwell keeps a number of samples, not of seconds)."""
     f = max(w_fast, 2.0 * top_speed) / (2.0 * math.pi)
     most = max(1, int(fs // (COMPARE_PER_PERIOD * f)))
     if step_s is None:
@@ -81,7 +84,7 @@ def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None 
     def steps_per_s(k: int) -> float:
         return fs / k * math.ceil(k / (fs * step_s) - 1e-9)
 
-    return min(range(1, most + 1), key=lambda k: (steps_per_s(k), -k))
+    return min(range(1, most + 1), key=lambda k: (steps_per_s(k), k))
 
 
 def kept_half(rig, speed: float) -> float:
@@ -154,7 +157,13 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     step = decimation(1.0 / dt, w_fast, float(np.max(np.abs(run.speed))), step_s)
     cuts_at = []  # (k, a, target): dwell k is cut from sample a to about target
     if kind == "plateaus":
-        halves = [int(math.ceil(kept_half(rig, p.speed) / dt)) for p in segs]
+        # each kept part holds at least enough samples that the probe noise stays under half the
+        # model floor of each averaged feature: its uncertainty then within 12% of what the whole
+        # dwell gives (a transient window of 0.2 s instead of 1 s cost a contact damping a fifth of
+        # its evidence)
+        floor_n = int(math.ceil((2.0 * noise / (FLOOR * rig.clearance_m)) ** 2)) * step
+        halves = [max(int(math.ceil(kept_half(rig, p.speed) / dt)), floor_n) for p in segs]
+        steady = halves
         # a dwell is stationary when the recording holds still from the end of its first half on.
         # One that still moves later (a whirl growing for seconds past a Hopf point, a jump into
         # backward whirl) is kept whole, and so is every dwell before it: the growth starts from
@@ -163,14 +172,14 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         # there (the paper's rig held 4 s at 0.82 and 0.9 omega0: a cut two dwells before moved the
         # growth at 0.82 omega0 by 27 sigma)
         # (a dwell too short to cut is compared whole, and counts as still: its two halves are its own)
-        long = [(p.i1 - p.start) > TRIM_OVER * 2.0 * nh for p, nh in zip(segs, halves)]
+        long = [(p.i1 - p.start) > TRIM_OVER * (nh + ns) for p, nh, ns in zip(segs, halves, steady)]
         still = [not lg or settled(run.x, run.y, theta, p, nh, dt, noise, rig.clearance_m) <= p.start + nh
                  for p, nh, lg in zip(segs, halves, long)]
         moving = [k for k, s_ in enumerate(still) if not s_]
         after = moving[-1] + 1 if moving else 0  # the first dwell after the last one that moves
-        for k, (p, nh) in enumerate(zip(segs, halves)):
+        for k, (p, nh, ns) in enumerate(zip(segs, halves, steady)):
             if long[k] and k >= after:
-                cuts_at.append((k, p.start + nh, p.i1 - nh))
+                cuts_at.append((k, p.start + nh, p.i1 - ns))
     idx_parts, th_parts, cuts = [], [], []
     cur, shift, junction = 0, 0.0, {}
     for k, a, target in cuts_at:
