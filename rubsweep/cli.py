@@ -826,6 +826,11 @@ def diagnose(
     typer.echo(f"  adequate: {v['adequate']} (chi^2 {v['chi2']:.4g} against {v['dof']:.4g} that noise alone leaves; reduced "
                f"{v['reduced_chi2']:.3g}); cost nominal {v['cost_before']:.4g} -> {v['cost_after']:.4g}; probe noise "
                f"{pub['noise_m'] * 1e6:.2f} um; {pub['seconds']:.1f} s")
+    cmp_ = pub.get("compared")
+    if cmp_:
+        typer.echo(f"  compared: {cmp_['compared_s']:.3g} s of the recording's {cmp_['recorded_s']:.3g} s at "
+                   f"{cmp_['sample_rate_hz'] / 1e3:.3g} kHz (every {cmp_['decimation']} sample(s); "
+                   f"{len(cmp_['trimmed'])} settled dwell(s) cut by whole revolutions)")
     if v.get("equally_good"):
         typer.echo(f"  also adequate, without strong evidence against them: {', '.join(v['equally_good'])}")
     for t in v.get("terms", []):

@@ -140,6 +140,10 @@ def test_cli_synth_diagnose_json_plots_and_html(tmp_path):
     assert v["cost_after"] < 0.1 * v["cost_before"] or v["cost_before"] - v["cost_after"] > 25
     for key in ("mismatch", "candidates", "verdict"):
         assert key in report
+    # a 10 kHz recording of short dwells is compared whole, and the report and the terminal say so
+    assert report["compared"]["decimation"] == 1 and not report["compared"]["trimmed"]
+    assert report["compared"]["compared_s"] == pytest.approx(report["compared"]["recorded_s"])
+    assert "compared:" in r.output
     c = report["candidates"][0]
     assert {"effect", "parameters", "cost_before", "cost_after", "bic_gain"} <= set(c)
     assert c["effect"] == "side_load" and c["bic_gain"] > 10
