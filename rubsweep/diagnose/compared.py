@@ -14,9 +14,9 @@ fitted:
   ``half`` is the longest of TRIM_MIN_S, SETTLE_DECAYS decay times 1/(zeta omega0) of the free
   rotor, STEADY_REVS revolutions, and as many compared samples as keep the probe noise under half
   the model floor of the averaged features, (2 noise / (FLOOR clearance))^2: 10,000 for 1 um of
-  noise in a 100 um clearance, so that no evidence worth the name is given away. The cut is a whole number of revolutions of the keyphasor's angle
-  (to within half a sample of it), so the unbalance keeps its phase; the model runs on through
-  the cut as if the dwell had been shorter. That holds only where the motion has settled, so
+  noise in a 100 um clearance, so that no evidence worth the name is given away. The cut is a
+  whole number of revolutions of the keyphasor's angle (to within half a sample of it), so the
+  unbalance keeps its phase; the model runs on through the cut as if the dwell had been shorter. That holds only where the motion has settled, so
   a dwell is cut only where the recording itself is stationary from the end of its first half on
   (:func:`settled`), and only after the last dwell that is not: an orbit that grows for seconds
   past a Hopf point and then jumps into backward whirl is kept whole, so is one that grows by a
@@ -146,8 +146,8 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
             whole: bool = False, step_s: float | None = None) -> Compared:
     """The compared record of ``run`` (its unbalance angle ``theta``, its segments ``segs`` of
     ``kind`` "plateaus" or "windows") for ``rig``, with probe noise ``noise`` (m) and the kernel's
-    step ``step_s`` (s). A run-up (windows) is only decimated: its state
-    moves all the time, and no stretch of it can be left out. ``whole``: every sample (the
+    step ``step_s`` (s). A run-up (windows) is only decimated: its state moves all the time, and
+    no stretch of it can be left out. ``whole``: every sample (the
     baseline the reduction is measured against)."""
     t = run.t
     n = len(t)
@@ -163,7 +163,6 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         # its evidence)
         floor_n = int(math.ceil((2.0 * noise / (FLOOR * rig.clearance_m)) ** 2)) * step
         halves = [max(int(math.ceil(kept_half(rig, p.speed) / dt)), floor_n) for p in segs]
-        steady = halves
         # a dwell is stationary when the recording holds still from the end of its first half on.
         # One that still moves later (a whirl growing for seconds past a Hopf point, a jump into
         # backward whirl) is kept whole, and so is every dwell before it: the growth starts from
@@ -172,14 +171,14 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         # there (the paper's rig held 4 s at 0.82 and 0.9 omega0: a cut two dwells before moved the
         # growth at 0.82 omega0 by 27 sigma)
         # (a dwell too short to cut is compared whole, and counts as still: its two halves are its own)
-        long = [(p.i1 - p.start) > TRIM_OVER * (nh + ns) for p, nh, ns in zip(segs, halves, steady)]
+        long = [(p.i1 - p.start) > TRIM_OVER * 2 * nh for p, nh in zip(segs, halves)]
         still = [not lg or settled(run.x, run.y, theta, p, nh, dt, noise, rig.clearance_m) <= p.start + nh
                  for p, nh, lg in zip(segs, halves, long)]
         moving = [k for k, s_ in enumerate(still) if not s_]
         after = moving[-1] + 1 if moving else 0  # the first dwell after the last one that moves
-        for k, (p, nh, ns) in enumerate(zip(segs, halves, steady)):
+        for k, (p, nh) in enumerate(zip(segs, halves)):
             if long[k] and k >= after:
-                cuts_at.append((k, p.start + nh, p.i1 - ns))
+                cuts_at.append((k, p.start + nh, p.i1 - nh))
     idx_parts, th_parts, cuts = [], [], []
     cur, shift, junction = 0, 0.0, {}
     for k, a, target in cuts_at:
