@@ -113,7 +113,7 @@ def main() -> None:
         print(f"plan {plan_name}: long / short (compared) {lo['seconds'] / sh['seconds']:.2f}x the time, "
               f"{lo['samples'] / sh['samples']:.0f}x the samples; verdicts {sh['verdict']} / {lo['verdict']}")
     for k in base:
-        print(f"{k}: compared record {base[k]['seconds'] / red[k]['seconds']:.2f}x faster than the whole record "
+        print(f"{k}: the whole record takes {base[k]['seconds'] / red[k]['seconds']:.2f}x the compared record's time "
               f"(verdicts {red[k]['verdict']} / {base[k]['verdict']})")
 
 
