@@ -26,7 +26,7 @@ from ..calibration import MAX_LOG, calibrated, prior
 from ..config import Config, Model
 from ..effects import Coord, Effect, lookup
 from ..errors import InputError
-from .features import QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, noise_sigma, sigmas, unlocked_share
+from .features import QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, sigmas, unlocked_share
 from .fit import N_POLISH, Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
 
@@ -187,7 +187,7 @@ class Diagnosis:
                 raise InputError(f"{name} has {bad} NaN or infinite samples (an orbit that escaped, or a dropped channel)",
                                  run.path)
         self.sim = Simulator(run, cfg, whole)
-        self.original = run  # the recording as given (the probe noise, the friction and discovery read it whole)
+        self.original = self.sim.original  # the recording as given (the friction and discovery read it whole)
         self.cfg = cfg
         self.rig = cfg.rig
         self.max_nfev = max_nfev

@@ -98,8 +98,8 @@ def _window(x, y, theta, a, b, dt, speed):
     frequency (multiples of the speed) of samples a .. b, and whether the orbit is synchronous."""
     z = x[a:b] + 1j * y[a:b]
     r = np.abs(z)
-    e = np.exp(-1j * theta[a:b]) * np.hanning(b - a)  # Hann-weighted: a window of no whole number of
-    e /= np.sum(np.hanning(b - a))  # revolutions leaks under 1e-4 of the orbit into backward 1X, not 1e-2
+    hann = np.hanning(b - a)  # Hann-weighted: a window of no whole number of revolutions leaks
+    e = np.exp(-1j * theta[a:b]) * (hann / np.sum(hann))  # under 1e-4 of the orbit into backward 1X, not 1e-2
     f1, b1 = complex(np.sum(z * e)), complex(np.sum(np.conj(z) * e))
     k = min(SMOOTH, len(r))
     rmax = float(np.max(np.convolve(r, np.ones(k) / k, mode="valid")))
@@ -179,6 +179,8 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         for k, (p, nh) in enumerate(zip(segs, halves)):
             if long[k] and k >= after:
                 cuts_at.append((k, p.start + nh, p.i1 - nh))
+    if step == 1 and not cuts_at:  # nothing to leave out: the recording as it is
+        return Compared(run, theta, segs, 1, float(t[-1] - t[0]))
     idx_parts, th_parts, cuts = [], [], []
     cur, shift, junction = 0, 0.0, {}
     for k, a, target in cuts_at:
@@ -206,8 +208,6 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     th_parts.append(theta[idx] - shift)
     keep = np.concatenate(idx_parts)
     theta_c = np.concatenate(th_parts)
-    if step == 1 and not cuts:
-        return Compared(run, theta, segs, 1, float(t[-1] - t[0]))
     extra = {key: np.asarray(v)[keep] for key, v in run.extra.items() if np.ndim(v) == 1 and len(v) == n}
     extra.pop("theta", None)
     reduced = replace(run, t=t[0] + np.arange(len(keep)) * step * dt, x=run.x[keep], y=run.y[keep],
