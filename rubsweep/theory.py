@@ -18,7 +18,7 @@ def coupled_frequency(m: Model) -> float:
     return math.sqrt(1.0 + m.beta)
 
 
-STATOR_STEPS = 24  # RK4 steps per period of a mounted stator's own mode (stable, and it is nearly quasi-static)
+STATOR_STEPS = 12  # RK4 steps per period of a mounted stator's own mode: stable (RK4 needs 2.2), and the mode is nearly quasi-static; its features move under 0.03 sigma from 48 steps (tests/test_convergence.py)
 
 
 def max_step(m: Model, omega: float, steps_per_whirl: int) -> float:

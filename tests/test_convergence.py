@@ -48,3 +48,39 @@ def test_ensemble_size(paper, om, mu):
     few = {simulate(m, om, ic=i).result.regime for i in range(8)}
     many = {simulate(m, om, ic=i).result.regime for i in range(32)}
     assert few == many
+
+
+@pytest.mark.parametrize("mount", [
+    {"mass_kg": 0.005, "stiffness_N_per_m": 0.3, "damping_Ns_per_m": 5.0},  # stiffness in units of kb
+    {"mass_kg": 0.01, "stiffness_N_per_m": 1.0, "damping_Ns_per_m": 20.0},
+    {"mass_kg": 0.05, "stiffness_N_per_m": 3.0, "damping_Ns_per_m": 50.0},
+])
+def test_a_mounted_stator_is_converged_in_its_step(monkeypatch, mount):
+    """A mounted stator's mode is resolved by theory.STATOR_STEPS steps per period: through the
+    default test plan, every diagnosis feature is within 0.1 of its sigma of the same run at four
+    times as many steps (light and heavy stators, soft and stiff mounts)."""
+    import numpy as np
+
+    from rubsweep import config, theory
+    from rubsweep.diagnose.candidates import Diagnosis
+    from rubsweep.effects import lookup
+    from rubsweep.io import RunData
+    from rubsweep.synth import recording, stepped_plan
+
+    from .conftest import ROOT
+
+    cfg = config.load(ROOT / "configs" / "paper_rig.toml")
+    rig = cfg.rig
+    p = dict(mount, stiffness_N_per_m=mount["stiffness_N_per_m"] * rig.kb_N_per_m)
+    cols, meta = recording(rig.model(0.12), rig, *stepped_plan(rig), effect="stator_mount", params=p, seed=1)
+    run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta=meta, path="<rec>", speed=cols["speed"],
+                  keyphasor=cols["keyphasor"])
+    d = Diagnosis(run, cfg)
+    m = lookup("stator_mount").apply(rig.model(0.12), rig, p)
+    feats = {}
+    for steps in (theory.STATOR_STEPS, 4 * theory.STATOR_STEPS):
+        monkeypatch.setattr(theory, "STATOR_STEPS", steps)
+        _, (x, y) = d.residual(rig, m)
+        feats[steps] = d.features(x, y)
+    a, b = feats.values()
+    assert np.max(np.abs((a - b) / d.sig)[d.active]) < 0.1

@@ -35,6 +35,7 @@ from ..effects import CATALOGUE, lookup
 from ..errors import InputError
 from .candidates import ADEQUATE_SIGMAS, CHANGE_MIN, SIGNIFICANT, Diagnosis, Fit
 from .features import FEATURES, FeatureTable, Plateau, noise_sigma, plateaus  # noqa: F401
+from .costs import Costs, Meter
 from .report import Figures, Orbit, Report, cost_by_feature, mismatch
 
 BIC_SIGNIFICANT = 6.0  # "strong" evidence (Kass & Raftery): a 1-parameter effect needs chi^2 down by 6 + ln n
@@ -57,18 +58,22 @@ ADEQUACY_TEST = (f"chi^2 <= dof + {ADEQUATE_SIGMAS:g} sqrt(2 dof), dof = noise_c
 
 
 def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], grid: bool = True) -> tuple[Fit, float]:
-    """One candidate's fit (a candidate that cannot be fitted is reported, not fatal) and its seconds."""
+    """One candidate's fit (a candidate that cannot be fitted is reported, not fatal), its seconds,
+    evaluations and kernel steps."""
     t0 = time.perf_counter()
+    meter = Meter(d.sim)
     try:
         fit = d.candidate(names, nominal, parts, grid)
     except InputError:
         raise
     except Exception as exc:
         fit = Fit(names, mu=nominal.mu, dphase=nominal.dphase, error=f"{type(exc).__name__}: {exc}")
-    return fit, time.perf_counter() - t0
+    return (fit, time.perf_counter() - t0, *meter.read())
 
 
-def _fit_all(d, jobs, tasks, nominal, progress, seconds, grid: bool = True) -> list[Fit]:
+def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True) -> list[Fit]:
+    """The fits of ``tasks`` ((effects, parts) pairs) side by side on ``jobs`` processes, their costs
+    added to ``costs`` under its current stage."""
     from joblib import Parallel, delayed
 
     # the slowest candidates (a capped evaluation count: the mounted stator's small step) first
@@ -76,11 +81,13 @@ def _fit_all(d, jobs, tasks, nominal, progress, seconds, grid: bool = True) -> l
     done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, nominal, parts, grid)
                                                                    for names, parts in tasks)
     fits = []
-    for fit, sec in done:
+    t0 = time.perf_counter()
+    for fit, sec, evals, steps in done:
         if progress:
             progress(fit.name)
         fits.append(fit)
-        seconds[fit.name] = sec
+        costs.add(fit.name, sec, evals, steps)
+    costs.wall(costs.stage, time.perf_counter() - t0)  # side by side: less than the fits' seconds
     order = [t[0] for t in tasks]
     return sorted(fits, key=lambda f: order.index(f.effects))  # the finishing order is not repeatable
 
@@ -147,15 +154,24 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     every sample (slower in proportion to the samples; the baseline of scripts/bench_diagnose.py)."""
     t0 = time.perf_counter()
     d = Diagnosis(run, cfg, whole=whole)
-    nominal = d.nominal()
+    seconds = Costs()  # by stage and by fit (diagnose.costs)
+    seconds.add("setup", time.perf_counter() - t0, d.sim.evaluations, d.sim.kernel_steps, stage="setup")
+    seconds.wall("setup", time.perf_counter() - t0)
+    t1, meter = time.perf_counter(), Meter(d.sim)
+    nominal = d.nominal(jobs)
     if progress:
         progress("none")
     n = d.n
-    seconds = {"none": time.perf_counter() - t0}
+    seconds.add("none", time.perf_counter() - t1, *meter.read())
+    seconds.wall("nominal", time.perf_counter() - t1)
+    seconds.stage = "singles"
     singles = _fit_all(d, jobs, [((e,), []) for e in candidates], nominal, progress, seconds)
     t1 = time.perf_counter()
+    seconds.stage = "refits"
+    meter = Meter(d.sim)
     better = d.renominal(nominal, singles)  # where a model containing the nominal one found a better basin
-    seconds["none (refit)"] = time.perf_counter() - t1
+    seconds.add("none (refit)", time.perf_counter() - t1, *meter.read())
+    seconds.wall("refits", time.perf_counter() - t1)
     if better is not None:
         nominal = better
         # the candidates that ended above the better nominal fit, again from it
@@ -174,6 +190,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT and best1.strained(STRAINED_SIGMAS):
         top = ranked[:PAIR_TOP]
         tasks = [((a.effects[0], b.effects[0]), [a, b]) for i, a in enumerate(top) for b in top[i + 1:]]
+        seconds.stage = "pairs"
         pairs = _fit_all(d, jobs, tasks, nominal, progress, seconds)
         # forward selection: the best single with every other effect as well (a second effect
         # whose single fit ranks low, because alone it explains little of what the first one
@@ -199,6 +216,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
             if below:
                 redo.append((a.effects, [min(below, key=lambda p: p.cost)]))
         if redo:
+            seconds.stage = "refits"
             again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, seconds, grid=False)}
             singles = [again[f.effects] if f.effects in again and again[f.effects].cost < f.cost else f for f in singles]
             ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
@@ -213,7 +231,10 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         if best2 is not None and _gain(named, best2, n) > BIC_SIGNIFICANT:
             chosen = best2
     if chosen is not nominal:  # the sigmas a profile widens, for the verdict's model
+        t1, meter = time.perf_counter(), Meter(d.sim)
         widened = d.widen(chosen, nominal)
+        seconds.add(f"{chosen.name} (profile)", time.perf_counter() - t1, *meter.read(), stage="profile")
+        seconds.wall("profile", time.perf_counter() - t1)
         singles = [widened if f is chosen else f for f in singles]
         pairs = [widened if f is chosen else f for f in pairs]
         chosen = widened
@@ -221,7 +242,17 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     if not chosen.adequate:  # outside the catalogue: the residual force, the library, a verification fit
         from .discovery import discover
 
+        seconds.stage = "discovery"
+        t1, meter = time.perf_counter(), Meter(d.sim)
         discovery = discover(d, nominal, _fit_all, jobs, progress, seconds)
+        # the search itself (the residual force's regression), less the fits it ran
+        fits = seconds.by_stage.get("discovery", {})
+        fits_wall = fits.get("wall_seconds", 0.0)
+        evals, steps = meter.read()
+        if jobs == 1:  # the fits ran in this process, on this simulator: counted already
+            evals, steps = evals - fits.get("evaluations", 0), steps - fits.get("kernel_steps", 0)
+        seconds.add("discovery (search)", 0.0, evals, steps)
+        seconds.wall("discovery", time.perf_counter() - t1 - fits_wall)
         v = discovery.verified
         if v is not None and not v.error and _gain(nominal, v, n) > BIC_SIGNIFICANT:
             best = _best(nominal, singles + pairs, n)
@@ -311,7 +342,9 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         residuals=n,
         noise_m=d.noise,
         seconds=time.perf_counter() - t0,
-        seconds_by_fit=seconds,
+        seconds_by_fit=seconds.seconds_by_fit,
+        cost_by_stage=seconds.by_stage,
+        cost_by_fit=seconds.by_fit,
         figures=_figures(d, nominal, chosen, verdict["model"], discovery, verdict.get("separation", [])),
         corrected=_corrected(d, chosen) if adequate else None,
         discovery=discovery.to_dict() if discovery is not None else None,

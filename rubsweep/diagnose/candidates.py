@@ -560,11 +560,18 @@ class Diagnosis:
             return None
         return {c.name: float(np.clip(math.log(kb / rig.kb_N_per_m), c.lo, c.hi))}
 
-    def nominal(self) -> Fit:
+    def _fit_counted(self, starts: list[dict], staged: bool) -> tuple["Fit", int, int]:
+        """The nominal model's fit from ``starts``, with the evaluations and kernel steps it took."""
+        e0, s0 = self.sim.evaluations, self.sim.kernel_steps
+        fit = self._fit((), None, starts, staged=staged)
+        return fit, self.sim.evaluations - e0, self.sim.kernel_steps - s0
+
+    def nominal(self, jobs: int = 1) -> Fit:
         """The calibrated Eq. (1) with mu and the unbalance phase: the calibration starts at the
         config's values and at the rotor's linear response on the free plateaus; mu from a scan of
         MU_SCAN (the recording may be in another regime than the rig's mu gives, e.g. backward
-        whirl) and the friction identified from the recording's contact forces."""
+        whirl) and the friction identified from the recording's contact forces. ``jobs`` > 1: its
+        staged and its flat fit side by side."""
         mus = sorted({self.mu0, *MU_SCAN} | ({self.friction.mu} if self.friction else set()))
         cal0 = {c.name: 0.0 for c in self.cal_coords()}
         cals = [dict(cal0, dphase=0.0)]
@@ -582,11 +589,20 @@ class Diagnosis:
             for f in CAL_SCAN:
                 for mu in sorted({self.mu0} | ({self.friction.mu} if self.friction else set())):
                     starts.append(dict(cal0, **{c.name: float(np.clip(f * c.prior, c.lo, c.hi))}, mu=mu, dphase=0.0))
-        fit = self._fit((), None, starts)
-        # and every start on every plateau at once: the staged fit ranks its starts on a subset of
-        # the plateaus first, and a narrow basin in mu (a regime that only the plateaus left out
-        # show) can be lost there; the nominal fit is one of some twenty, so this costs little
-        flat = self._fit((), None, starts, staged=False)
+        # staged, and every start on every plateau at once: the staged fit ranks its starts on a
+        # subset of the plateaus first, and a narrow basin in mu (a regime that only the plateaus
+        # left out show) can be lost there. The two side by side where there are two jobs: nothing
+        # else runs while the nominal fit does
+        if jobs > 1:
+            from joblib import Parallel, delayed
+
+            done = Parallel(n_jobs=2)(delayed(self._fit_counted)(starts, staged) for staged in (True, False))
+        else:
+            done = [self._fit_counted(starts, staged) for staged in (True, False)]
+        (fit, *_), (flat, *_) = done
+        if jobs > 1:  # what the workers simulated, on this simulator's count (diagnose.costs)
+            self.sim.evaluations += sum(c[1] for c in done)
+            self.sim.kernel_steps += sum(c[2] for c in done)
         if flat.cost < fit.cost:
             fit = flat
         self.noise_reference(fit)

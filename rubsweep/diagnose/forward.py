@@ -39,6 +39,8 @@ class Simulator:
             raise InputError("has no 'speed' column: diagnose simulates through the recording's speed history",
                              run.path)
         self.cfg, self.rig = cfg, cfg.rig
+        self.evaluations = 0  # simulations through the record (diagnose.costs)
+        self.kernel_steps = 0  # kernel steps of every run, the start windows' included
         self.original = run  # the recording as given; self.run is the part compared
         t = run.t
         w_fast = self.rig.omega0 * math.sqrt(1.0 + self.rig.ks_N_per_m / self.rig.kb_N_per_m)
@@ -99,6 +101,7 @@ class Simulator:
         om_max = float(np.max(prof_om))
         h, every = profile_step(m, om_max, self.cfg.solver, self.ts * w0)
         s = settings(h, every, divergence_radius(m, om_max))
+        self.kernel_steps += int(math.ceil((prof_tau[-1] - prof_tau[0]) / h))
         _, samples, _, _ = K.run_profile(pack(m, float(prof_om[0])), y0, s, prof_tau, prof_om, theta0,
                                          self.theta_prof[:end])
         return samples
@@ -139,6 +142,7 @@ class Simulator:
         (x and y arrays, m) added before the measuring ``chain`` ((effect, parameters) pairs of the
         catalogue's measurement effects); ``dphase`` (rad) turns the unbalance. ``n_end``: simulate
         the first n_end samples only (the rest are zeros, for a fit of the early plateaus)."""
+        self.evaluations += 1
         y0 = self.start_state(rig, m, chain, dphase)
         samples = self._run(rig, m, y0, float(self.theta[0] + dphase), n_end)
         e = rig.eccentricity_m

@@ -57,6 +57,8 @@ class Report:
     corrected: dict | None = field(default=None, repr=False)  # the calibrated rig and the verdict's effects
     discovery: dict | None = None  # the search outside the catalogue (when no catalogue model reaches the noise)
     compared: dict | None = None  # what of the recording is compared: decimation, seconds kept, dwells trimmed
+    cost_by_stage: dict = field(default_factory=dict)  # stage -> seconds, evaluations, kernel_steps (diagnose.costs)
+    cost_by_fit: dict = field(default_factory=dict)  # fit -> the same
 
     def to_dict(self) -> dict:
         """The report as JSON-able data; infinities (a candidate that could not be fitted) become
@@ -64,7 +66,8 @@ class Report:
         d = {"mismatch": self.mismatch, "candidates": self.candidates, "verdict": self.verdict,
              "calibration": self.calibration, "nominal": self.nominal, "features": len(FEATURES),
              "segments": self.segments, "plateaus": self.plateaus, "residuals": self.residuals,
-             "noise_m": self.noise_m, "seconds": self.seconds, "seconds_by_fit": self.seconds_by_fit}
+             "noise_m": self.noise_m, "seconds": self.seconds, "seconds_by_fit": self.seconds_by_fit,
+             "cost_by_stage": self.cost_by_stage, "cost_by_fit": self.cost_by_fit}
         if self.compared is not None:
             d["compared"] = self.compared
         if self.discovery is not None:
