@@ -265,30 +265,36 @@ def _rk4(q, z, a0, f, w, stick, sgn, h, inv_tc, rigid):
     hh = 0.5 * h
     s6 = h / 6.0
     om0, omm, ome, dom = w
-    d1 = _with_friction(q, z, a0[0], a0[1], a0[2], a0[3], a0[4], a0[5], om0, dom, stick, sgn, inv_tc)
-    z2 = _advance(z, hh, z, d1)
-    if rigid:
-        z2 = State(z2.x, z2.y, z2.vx, z2.vy, 0.0, 0.0, 0.0, 0.0)
-    d2 = _accel(q, z2, f[2], f[3], f[8], f[9], omm, dom, stick, sgn, inv_tc)
-    z3 = _advance(z, hh, z2, d2)
-    if rigid:
-        z3 = State(z3.x, z3.y, z3.vx, z3.vy, 0.0, 0.0, 0.0, 0.0)
-    d3 = _accel(q, z3, f[2], f[3], f[8], f[9], omm, dom, stick, sgn, inv_tc)
-    z4 = _advance(z, h, z3, d3)
-    if rigid:
-        z4 = State(z4.x, z4.y, z4.vx, z4.vy, 0.0, 0.0, 0.0, 0.0)
-    d4 = _accel(q, z4, f[4], f[5], f[10], f[11], ome, dom, stick, sgn, inv_tc)
-    x = z.x + s6 * (z.vx + 2.0 * z2.vx + 2.0 * z3.vx + z4.vx)
-    y = z.y + s6 * (z.vy + 2.0 * z2.vy + 2.0 * z3.vy + z4.vy)
-    vx = z.vx + s6 * (d1[0] + 2.0 * d2[0] + 2.0 * d3[0] + d4[0])
-    vy = z.vy + s6 * (d1[1] + 2.0 * d2[1] + 2.0 * d3[1] + d4[1])
+    d = _with_friction(q, z, a0[0], a0[1], a0[2], a0[3], a0[4], a0[5], om0, dom, stick, sgn, inv_tc)
+    # the sums of the RK4 combination, stage 1 first (weights 1, 2, 2, 1)
+    sx, sy, su, sv = z.vx, z.vy, z.vu, z.vv
+    sax, say, sau, sav = d[0], d[1], d[2], d[3]
+    zs = z
+    # stages 2-4 in one loop, so that the right-hand side is compiled once, not three times (its
+    # inlined copies were most of the kernels' compile time)
+    for st in range(3):
+        zn = _advance(z, hh if st < 2 else h, zs, d)
+        if rigid:
+            zn = State(zn.x, zn.y, zn.vx, zn.vy, 0.0, 0.0, 0.0, 0.0)
+        e = 0 if st < 2 else 2  # the middle of the step, then its end
+        d = _accel(q, zn, f[2 + e], f[3 + e], f[8 + e], f[9 + e], omm if st < 2 else ome, dom, stick, sgn, inv_tc)
+        g = 2.0 if st < 2 else 1.0
+        sx += g * zn.vx
+        sy += g * zn.vy
+        su += g * zn.vu
+        sv += g * zn.vv
+        sax += g * d[0]
+        say += g * d[1]
+        sau += g * d[2]
+        sav += g * d[3]
+        zs = zn
+    x = z.x + s6 * sx
+    y = z.y + s6 * sy
+    vx = z.vx + s6 * sax
+    vy = z.vy + s6 * say
     if rigid:
         return State(x, y, vx, vy, 0.0, 0.0, 0.0, 0.0)
-    return State(x, y, vx, vy,
-                 z.u + s6 * (z.vu + 2.0 * z2.vu + 2.0 * z3.vu + z4.vu),
-                 z.v + s6 * (z.vv + 2.0 * z2.vv + 2.0 * z3.vv + z4.vv),
-                 z.vu + s6 * (d1[2] + 2.0 * d2[2] + 2.0 * d3[2] + d4[2]),
-                 z.vv + s6 * (d1[3] + 2.0 * d2[3] + 2.0 * d3[3] + d4[3]))
+    return State(x, y, vx, vy, z.u + s6 * su, z.v + s6 * sv, z.vu + s6 * sau, z.vv + s6 * sav)
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
