@@ -791,6 +791,20 @@ def synth_recording(
     typer.echo(f"wrote {output} ({len(cols['t'])} samples at {fs:g} Hz) and the truth to {truth_path}")
 
 
+def _effect_names(text: str | None) -> tuple[str, ...]:
+    """The candidates of ``--effects`` (comma-separated catalogue names; None: the whole catalogue)."""
+    from .effects import CATALOGUE
+
+    if text is None:
+        return tuple(CATALOGUE)
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names if n not in CATALOGUE]
+    if bad or not names:
+        raise InputError(f"{', '.join(bad) or 'nothing'} is not an effect of the catalogue ({', '.join(CATALOGUE)})",
+                         key="--effects")
+    return names
+
+
 @app.command()
 @guarded
 def diagnose(
@@ -802,6 +816,8 @@ def diagnose(
     html_out: Optional[Path] = typer.Option(None, "--html", help="Write the diagnosis as one self-contained HTML page (figures embedded)."),
     jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Processes fitting candidates side by side."),
     channels: Optional[Path] = typer.Option(None, "--channels", help=CHANNELS_HELP),
+    effects: Optional[str] = typer.Option(None, "--effects", help="Only these catalogue effects are candidates, comma-separated "
+                                          "(default: all; e.g. side_load,stator_offset for a rigid, unclipped rig): fewer fits, sooner."),
 ):
     """Calibrate the rig, locate where the model and a recording differ, name the missing physics, fit it, show the fit improve.
 
@@ -817,8 +833,9 @@ def diagnose(
             _check_output(o)
     if plots is not None and plots.exists() and not plots.is_dir():
         raise InputError("exists and is not a folder", plots)
+    candidates = _effect_names(effects)
     run = _read_recording(recording_file, channels)
-    rep = run_diagnosis(run, cfg, jobs=jobs, progress=lambda e: typer.echo(f"  fitted {e}", err=True))
+    rep = run_diagnosis(run, cfg, jobs=jobs, candidates=candidates, progress=lambda e: typer.echo(f"  fitted {e}", err=True))
     pub = rep.to_dict()
     v = pub["verdict"]
     typer.echo(f"{recording_file}: verdict {v['effect']}" + (f" ({v['model']})" if len(v["effects"]) > 1 else ""))

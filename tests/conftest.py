@@ -16,9 +16,13 @@ ROOT = Path(__file__).resolve().parents[1]
 OMEGA0 = 571.1883  # rad/s, Table 2 of the paper
 
 
+@pytest.hookimpl(tryfirst=True)
 def pytest_sessionstart(session):
     """The two kernels compiled side by side before any test, one process each (a fresh clone
-    has no numba cache: one after the other they take a minute of the run)."""
+    has no numba cache: one after the other they take twice as long), before pytest-xdist starts
+    its workers; the workers then load them from numba's cache."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        return
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
     procs = [subprocess.Popen([sys.executable, "-c", f"from rubsweep.integrate import warm; warm({k!r})"], env=env)
              for k in ("steady", "profile")]

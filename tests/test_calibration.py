@@ -142,13 +142,15 @@ def test_two_effects_at_once_are_both_named():
 @pytest.fixture(scope="module")
 def run_up(tmp_path_factory):
     """A continuous run-up 100 -> 500 rad/s over 12 s with a side load, diagnosed through the CLI
-    with a corrected config written."""
+    with a corrected config written (among the two effects that move the orbit centre: what is
+    asserted is the reading in speed windows; the blind study's run-up class has the catalogue)."""
     tmp = tmp_path_factory.mktemp("runup")
     _, cols = rig_recording(effects={"side_load": {"force_N": 3.0, "angle_deg": 60.0}}, plan=(100.0, 500.0, 12.0))
     rec = tmp / "runup.parquet"
     write(pa.table(cols), {"units": "SI"}, rec)
     out, fixed = tmp / "report.json", tmp / "rig_fitted.toml"
-    r = runner.invoke(app, ["diagnose", str(rec), "--config", str(CFGP), "--json", str(out), "--corrected-config", str(fixed)])
+    r = runner.invoke(app, ["diagnose", str(rec), "--config", str(CFGP), "--json", str(out), "--corrected-config", str(fixed),
+                            "--effects", "side_load,stator_offset"])
     return r, json.loads(out.read_text()) if out.exists() else None, fixed
 
 

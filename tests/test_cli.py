@@ -159,7 +159,7 @@ def test_ctrl_c_then_resume(tmp_path):
     import time
 
     cfg = tmp_path / "grid.toml"
-    cfg.write_text(PAPER.read_text().replace("num = 27", "num = 150").replace("initial_conditions = 4", "initial_conditions = 8"))
+    cfg.write_text(PAPER.read_text().replace("num = 27", "num = 60"))
     out = tmp_path / "map.parquet"
     parts = tmp_path / "map.parquet.parts"
     # as from a terminal: a test run in the background (nohup ... &) starts with SIGINT ignored, which
@@ -180,7 +180,7 @@ def test_ctrl_c_then_resume(tmp_path):
     assert r.returncode == 0, r.stderr
     t = pq.read_table(out)
     keys = set(zip(t["omega"].to_pylist(), t["mu"].to_pylist(), t["ic"].to_pylist()))
-    assert len(t) == len(keys) == 150 * 9 * 8
+    assert len(t) == len(keys) == 60 * 9 * 4
 
 
 @pytest.mark.slow

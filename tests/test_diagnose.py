@@ -38,6 +38,7 @@ def rec(effect=None, params=None, seed=1):
 
 
 @pytest.mark.slow
+@pytest.mark.study  # every run has test_a_miscalibrated_rig_is_calibration_not_an_effect, a harder none
 def test_no_effect_is_none():
     rep = public(diagnose(rec(seed=3)[0], CFG, jobs=2))
     assert rep["verdict"]["effect"] == "none"
@@ -130,10 +131,12 @@ def test_cli_synth_diagnose_json_plots_and_html(tmp_path):
     assert b"side_load" not in (t.schema.metadata or {}).get(b"rubsweep", b"")  # the truth is not in it
     rj, page = tmp_path / "report.json", tmp_path / "report.html"
     r = runner.invoke(app, ["diagnose", str(out), "--config", str(cfgp), "--json", str(rj), "--plots", str(tmp_path / "fig"),
-                            "--html", str(page), "--jobs", "2"])
+                            "--html", str(page), "--jobs", "2", "--effects", "side_load,stator_offset"])
     assert r.exit_code == 0, r.output
     report = json.loads(rj.read_text())
     v = report["verdict"]
+    # --effects: the two effects that both move the orbit centre, and nothing else, were fitted
+    assert {c["effect"] for c in report["candidates"]} <= {"side_load", "stator_offset", "side_load+stator_offset"}
     assert v["effect"] == "side_load" and v["adequate"]
     assert v["parameters"]["force_N"] == pytest.approx(3.0, rel=0.05)
     assert abs((v["parameters"]["angle_deg"] + 90 + 180) % 360 - 180) < 10

@@ -16,6 +16,7 @@ from rubsweep import config
 from rubsweep.cli import app
 from rubsweep.diagnose import diagnose, public
 from rubsweep.diagnose.residual import NotReconstructable, reconstruct, select_terms
+from rubsweep.effects import CATALOGUE
 from rubsweep.identify import unbalance_angle
 from rubsweep.io import RunData
 from rubsweep.simulate import simulate
@@ -290,12 +291,18 @@ def test_what_cannot_be_reconstructed_says_why():
 # -- end to end -----------------------------------------------------------------------------------
 
 @pytest.mark.slow
-def test_a_hardening_support_is_discovered(tmp_path):
+@pytest.mark.parametrize("candidates", [
+    # the effects that change the support's stiffness or the orbit's centre: the nearest the
+    # catalogue comes to a hardening support (every run of the suite)
+    ("anisotropic_support", "side_load"),
+    pytest.param(tuple(CATALOGUE), marks=pytest.mark.study),  # the whole catalogue (-m study; and the discovery study)
+], ids=["near effects", "catalogue"])
+def test_a_hardening_support_is_discovered(tmp_path, candidates):
     """A cubic support no catalogue effect has: the verdict is `discovered`, the term verified
     through the full simulation (adequate), k3 within 15%, its formula in words; the corrected
     config carries it and `rubsweep map` reads it."""
     run = _rec("support_cubic", {"k3_N_per_m3": 1.3e12})
-    rep = diagnose(run, CFG, jobs=2)
+    rep = diagnose(run, CFG, jobs=2, candidates=candidates)
     d = public(rep)
     v = d["verdict"]
     assert v["effect"] == "discovered", v["sentence"]

@@ -9,7 +9,6 @@ import json
 import math
 
 import numpy as np
-import pyarrow as pa
 import pytest
 from typer.testing import CliRunner
 
@@ -17,7 +16,6 @@ from rubsweep import config
 from rubsweep.cli import app
 from rubsweep.diagnose.features import plateaus
 from rubsweep.ingest import ingest
-from rubsweep.io import write
 from rubsweep.synth import recording, stepped_plan
 
 from . import rigfiles as R
@@ -79,24 +77,23 @@ def test_rig_file_round_trip(tmp_path, original, kind):
 
 @pytest.mark.slow
 def test_diagnosis_of_the_ingested_rig_file_equals_the_original(tmp_path, original):
-    """The same verdict and side load from the rig file (volts, 45-degree probes, a keyphasor with
-    a missed and a doubled pulse, no speed channel) as from the SI recording it was written from."""
-    cols, meta = original
-    rec = tmp_path / "orig.parquet"
-    write(pa.table(cols), meta, rec)
+    """The rig file (volts, 45-degree probes, a keyphasor with a missed and a doubled pulse, no
+    speed channel) gives the verdict and side load that the SI recording it was written from
+    holds, to the tolerances of the catalogue test on SI recordings (force within 5%, angle within
+    3 degrees): the ingest loses nothing the diagnosis reads."""
+    cols, _ = original
     raw, ch = _rig_file(tmp_path, cols, "tdms")
     cfgp = str(ROOT / "configs" / "paper_rig.toml")
-    reports = []
-    for args in ([str(rec)], [str(raw), "--channels", str(ch)]):
-        out = tmp_path / f"rep{len(reports)}.json"
-        r = runner.invoke(app, ["diagnose", *args, "--config", cfgp, "--json", str(out), "--jobs", "2"])
-        assert r.exit_code == 0, r.output
-        reports.append(json.loads(out.read_text())["verdict"])
-    assert reports[0]["effect"] == reports[1]["effect"] == "side_load"
-    for v in reports:
-        assert v["adequate"], v
-        assert v["parameters"]["force_N"] == pytest.approx(3.0, rel=0.05)
-        assert abs(v["parameters"]["angle_deg"] + 90.0) < 3.0
+    out = tmp_path / "rep.json"
+    # among the effects that a wrong probe angle, frame or keyphasor could pass for (a shifted
+    # orbit, a shaft-locked error): what is asserted is the ingest, not the catalogue
+    r = runner.invoke(app, ["diagnose", str(raw), "--channels", str(ch), "--config", cfgp, "--json", str(out), "--jobs", "2",
+                            "--effects", "side_load,probe_runout"])
+    assert r.exit_code == 0, r.output
+    v = json.loads(out.read_text())["verdict"]
+    assert v["effect"] == "side_load" and v["adequate"], v
+    assert v["parameters"]["force_N"] == pytest.approx(3.0, rel=0.05)
+    assert abs(v["parameters"]["angle_deg"] + 90.0) < 3.0
 
 
 def test_clockwise_backward_whirl_stays_backward(tmp_path):
