@@ -70,7 +70,9 @@ def run(name: str, rec: RunData, whole: bool, jobs: int) -> dict:
     return {"case": rec.path, "path": "whole record" if whole else "compared", "samples": len(rec.t),
             "compared_s": rep["compared"]["compared_s"], "recorded_s": rep["compared"]["recorded_s"],
             "decimation": rep["compared"]["decimation"], "verdict": v["effect"], "rchi2": v["reduced_chi2"],
-            "seconds": sec, "nominal_s": by.get("none", 0.0)}
+            "seconds": sec, "nominal_s": by.get("none", 0.0),
+            "evaluations": sum(v["evaluations"] for v in rep["cost_by_stage"].values()),
+            "steps": sum(v["kernel_steps"] for v in rep["cost_by_stage"].values())}
 
 
 def main() -> None:
@@ -100,11 +102,12 @@ def main() -> None:
                 rows.append(run(name, rec, True, args.jobs))
             print(f"  {rows[-1]}", file=sys.stderr)
     head = ["recording", "samples", "compared", "compared s / recorded s", "decimation", "verdict", "reduced chi^2",
-            "seconds (--jobs %d)" % args.jobs, "nominal fit s"]
+            "seconds (--jobs %d)" % args.jobs, "nominal fit s", "evaluations", "kernel steps (M)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         lines.append(f"| {r['case']} | {r['samples']:,} | {r['path']} | {r['compared_s']:.1f} / {r['recorded_s']:.1f} | "
-                     f"{r['decimation']} | {r['verdict']} | {r['rchi2']:.2f} | {r['seconds']:.1f} | {r['nominal_s']:.1f} |")
+                     f"{r['decimation']} | {r['verdict']} | {r['rchi2']:.2f} | {r['seconds']:.1f} | {r['nominal_s']:.1f} | "
+                     f"{r['evaluations']:,} | {r['steps'] / 1e6:.0f} |")
     print("\n".join(lines) if args.markdown else "\n".join(line.replace("|", " ") for line in lines))
     red = {r["case"]: r for r in rows if r["path"] == "compared"}
     base = {r["case"]: r for r in rows if r["path"] != "compared"}

@@ -55,9 +55,12 @@ def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells
     d = Diagnosis(long_dwells, CFG)
     c = d.sim.compared
     dt = float(long_dwells.t[1] - long_dwells.t[0])
-    # 12.8 kHz is kept whole: every 2nd sample would take the kernel two steps per sample, as many as now
-    assert decimation(1 / dt, W_FAST, 0.75 * RIG.omega0) == 2 and c.step == 1 and len(c.cuts) == 3
-    assert c.compared_s < 0.75 * c.recorded_s
+    # 12.8 kHz is kept whole: every 2nd sample would take the kernel two steps per sample, as many as now;
+    # the free dwell is cut, the two in full annular rub (whose transients die in 0.2 s and not at all,
+    # 0.5 and 0.75 omega0) are not
+    assert decimation(1 / dt, W_FAST, 0.75 * RIG.omega0) == 2 and c.step == 1
+    assert [round(cut["speed_rad_s"] / RIG.omega0, 2) for cut in c.cuts] == [0.3]
+    assert c.compared_s == pytest.approx(c.recorded_s - c.cuts[0]["seconds_cut"], abs=2 * dt)
     full = d.sim.theta_original
     ts = c.run.t[1] - c.run.t[0]
     assert ts == pytest.approx(c.step * dt)
@@ -74,6 +77,33 @@ def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells
         half = max(kept_half(RIG, p.speed), floor_n * ts)
         assert (p.i0 - p.start) * ts == pytest.approx(half, abs=2 * ts + 2 * math.pi / p.speed)
         assert (p.i1 - p.i0) * ts == pytest.approx(half, abs=2 * math.pi / p.speed + 2 * ts)
+
+
+def test_in_contact_a_transient_dies_as_full_annular_rub_s_slowest_mode():
+    """The kernel's full annular rub on the paper's rig, pushed 1% off its radius, returns to it at
+    the rate of the slowest root of the linearised quartic (within 15%), far slower than the free
+    rotor's zeta omega0; past the Hopf point no rate is given, and a dwell there is never cut."""
+    from rubsweep import theory
+    from rubsweep.diagnose.compared import contact_decay_s
+    from rubsweep.integrate import C_X, C_Y, C_TAU
+    from rubsweep.speedrun import profile_run
+
+    m = RIG.model(0.12)
+    om = 0.59
+    R = theory.full_annular_radii(m, om)[0]
+    A = theory.full_annular_amplitude(m, om, R) * 1.01
+    y0 = np.array([A.real, A.imag, (1j * om * A).real, (1j * om * A).imag])
+    run = profile_run(m, np.array([0.0, 2000.0]), np.array([om, om]), y0=y0, settle=False)
+    tau, r = run.samples[:, C_TAU], np.hypot(run.samples[:, C_X], run.samples[:, C_Y])
+    period = 2 * math.pi / 0.2  # the envelope over windows longer than the slow mode's beat with the forcing
+    env = [np.max(np.abs(r[(tau >= t0) & (tau < t0 + period)] - R)) for t0 in (300.0, 1200.0)]
+    rate = math.log(env[0] / env[1]) / 900.0 * RIG.omega0  # 1/s
+    slowest = max(np.roots([1.0, *theory.full_annular_quartic(m, om, R)]).real)
+    assert rate == pytest.approx(-slowest * RIG.omega0, rel=0.15)
+    assert 1.0 / rate > 4.0 / (RIG.zeta * RIG.omega0)
+    assert contact_decay_s(RIG, 0.12, om * RIG.omega0) >= 1.0 / rate * 0.85
+    assert math.isinf(contact_decay_s(RIG, 0.12, 0.9 * RIG.omega0))  # past the Hopf point
+    assert contact_decay_s(RIG, 0.12, 0.3 * RIG.omega0) == 0.0  # no full annular rub there
 
 
 def test_the_truth_explains_the_compared_record_to_the_noise(long_dwells):

@@ -11,8 +11,9 @@ fitted:
   noise level measured on the full-rate recording still holds.
 * **trimming**: a dwell longer than TRIM_OVER times what it needs keeps its first ``half`` (the
   transient after the ramp, compared as it was) and its last ``half`` (the steady state), where
-  ``half`` is the longest of TRIM_MIN_S, SETTLE_DECAYS decay times 1/(zeta omega0) of the free
-  rotor, STEADY_REVS revolutions, and as many compared samples as keep the probe noise under half
+  ``half`` is the longest of TRIM_MIN_S, SETTLE_DECAYS decay times (1/(zeta omega0) of the free
+  rotor, or, in contact, that of full annular rub's least-damped mode, which is far slower and
+  infinite near the Hopf point: :func:`contact_decay_s`), STEADY_REVS revolutions, and as many compared samples as keep the probe noise under half
   the model floor of the averaged features, (2 noise / (FLOOR clearance))^2: 10,000 for 1 um of
   noise in a 100 um clearance, so that no evidence worth the name is given away. The cut is a
   whole number of revolutions of the keyphasor's angle (to within half a sample of it), so the
@@ -87,10 +88,36 @@ def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None 
     return min(range(1, most + 1), key=lambda k: (steps_per_s(k), k))
 
 
-def kept_half(rig, speed: float) -> float:
-    """Seconds of each kept half of a trimmed dwell at ``speed`` (rad/s)."""
-    decay = 1.0 / max(rig.zeta * rig.omega0, 1e-9)
+MU_SPREAD = (0.5, 1.0, 2.0)  # the rig's friction times these: the slowest decay of full annular rub over them
+
+
+def contact_decay_s(rig, mu: float, speed: float) -> float:
+    """The slowest decay time (s) of a disturbance of full annular rub at ``speed`` (rad/s): the
+    least-damped root of its characteristic quartic (theory.full_annular_quartic), over the friction
+    ``mu`` times MU_SPREAD (it is fitted, and the decay near the Hopf point turns on it); infinite
+    where the state is unstable or marginal there. 0 where no full annular state exists. In contact
+    a transient dies far slower than the free rotor's 1/(zeta omega0): on the paper's rig 131 ms at
+    0.43 omega0, 309 ms at 0.59 and 678 ms at 0.67 (free: 42 ms); at 0.74 omega0 it does not die."""
+    from .. import theory
+
+    worst = 0.0
+    for f in MU_SPREAD:
+        m = rig.model(mu * f)
+        om = speed / rig.omega0
+        for R in theory.full_annular_radii(m, om)[:1]:
+            re = float(np.max(np.roots([1.0, *theory.full_annular_quartic(m, om, R)]).real))
+            worst = max(worst, math.inf if re >= -1e-6 else -1.0 / (re * rig.omega0))
+    return worst
+
+
+def kept_half(rig, speed: float, contact_decay: float = 0.0) -> float:
+    """Seconds of each kept half of a trimmed dwell at ``speed`` (rad/s): SETTLE_DECAYS decay times
+    of the free rotor, or of full annular rub (``contact_decay``, s) for a dwell in contact."""
+    decay = max(1.0 / max(rig.zeta * rig.omega0, 1e-9), contact_decay)
     return max(TRIM_MIN_S, SETTLE_DECAYS * decay, STEADY_REVS * 2.0 * math.pi / max(speed, 1e-9))
+
+
+IN_CONTACT = 0.95  # a dwell whose recorded mean radius reaches this share of the clearance is in contact
 
 
 def _window(x, y, theta, a, b, dt, speed):
@@ -143,10 +170,10 @@ def settled(x, y, theta, p: Plateau, nh: int, dt: float, noise: float, r0: float
 
 
 def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast: float, noise: float,
-            whole: bool = False, step_s: float | None = None) -> Compared:
+            whole: bool = False, step_s: float | None = None, mu: float = 0.12) -> Compared:
     """The compared record of ``run`` (its unbalance angle ``theta``, its segments ``segs`` of
     ``kind`` "plateaus" or "windows") for ``rig``, with probe noise ``noise`` (m) and the kernel's
-    step ``step_s`` (s). A run-up (windows) is only decimated: its state moves all the time, and
+    step ``step_s`` (s) and friction ``mu``. A run-up (windows) is only decimated: its state moves all the time, and
     no stretch of it can be left out. ``whole``: every sample (the
     baseline the reduction is measured against)."""
     t = run.t
@@ -162,7 +189,14 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         # dwell gives (a transient window of 0.2 s instead of 1 s cost a contact damping a fifth of
         # its evidence)
         floor_n = int(math.ceil((2.0 * noise / (FLOOR * rig.clearance_m)) ** 2)) * step
-        halves = [max(int(math.ceil(kept_half(rig, p.speed) / dt)), floor_n) for p in segs]
+        # in contact, a transient dies as slowly as full annular rub's least-damped mode: what a cut
+        # leaves of it in the model (e^-5 of a ramp's transient, against the recording's that had
+        # the whole dwell to die) must be as small as off contact
+        def decay(p: Plateau) -> float:
+            r = np.hypot(run.x[p.i0:p.i1], run.y[p.i0:p.i1])
+            return contact_decay_s(rig, mu, p.speed) if float(np.mean(r)) >= IN_CONTACT * rig.clearance_m else 0.0
+
+        halves = [max(int(math.ceil(min(kept_half(rig, p.speed, decay(p)), 1e9) / dt)), floor_n) for p in segs]
         # a dwell is stationary when the recording holds still from the end of its first half on.
         # One that still moves later (a whirl growing for seconds past a Hopf point, a jump into
         # backward whirl) is kept whole, and so is every dwell before it: the growth starts from
