@@ -297,17 +297,30 @@ def main() -> None:
     schedule = [c for _ in range(args.per_class) for c in CLASSES]
     cases = [draw_case(rng, k, c) for k, c in enumerate(schedule)]  # every class drawn: stable case numbers
     cases = [c for c in cases if c["class"] in classes]
+    results, wall = run_all(cases, run_case, args)
+    report(results, args.seed, wall, args.jobs, args.fit_jobs)
+
+
+def run_all(cases: list[dict], run_case, args) -> tuple[list[dict], float]:
+    """The cases of ``args.cases`` (all if empty) side by side on ``args.jobs`` processes, each
+    diagnosis with ``args.fit_jobs``; a line on stderr as each one ends (a long study shows its
+    progress); the results in case order, written to ``args.json`` if given; and the wall time."""
+    from joblib import Parallel, delayed
+
     if args.cases:
         keep = {int(k) for k in args.cases.split(",")}
         cases = [c for c in cases if c["k"] in keep]
-    from joblib import Parallel, delayed
-
     t0 = time.perf_counter()
-    results = Parallel(n_jobs=args.jobs)(delayed(run_case)(c, args.fit_jobs) for c in cases)
-    wall = time.perf_counter() - t0
+    results = []
+    for r in Parallel(n_jobs=args.jobs, return_as="generator_unordered")(delayed(run_case)(c, args.fit_jobs) for c in cases):
+        results.append(r)
+        print(f"  [{len(results)}/{len(cases)}, {time.perf_counter() - t0:.0f} s] case {r['case']} {r['class']}: "
+              f"{'+'.join(r['named']) or r['verdict']} ({'right' if r['right'] else 'wrong'}), {r['seconds']:.0f} s",
+              file=sys.stderr, flush=True)
+    results.sort(key=lambda r: r["case"])
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1, default=float))
-    report(results, args.seed, wall, args.jobs, args.fit_jobs)
+    return results, time.perf_counter() - t0
 
 
 if __name__ == "__main__":

@@ -29,7 +29,6 @@ Keep a held-out seed: tune on one seed, report another.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import tempfile
@@ -146,6 +145,10 @@ def run_case(case: dict, jobs: int = 1) -> dict:
         out.update(verdict="refused", named=[], right=False, counted=True, refused=str(exc), seconds=time.perf_counter() - t0,
                    reduced_chi2=math.nan, adequate=False)
         return out
+    except Exception as exc:  # a crash is a bug to report, not a reason to lose the other cases
+        out.update(verdict="error", named=[], right=False, counted=True, refused=f"{type(exc).__name__}: {exc}",
+                   seconds=time.perf_counter() - t0, reduced_chi2=math.nan, adequate=False)
+        return out
     out["seconds"] = time.perf_counter() - t0
     v = rep["verdict"]
     d = Diagnosis(run, cfg)
@@ -215,7 +218,7 @@ def report(results: list[dict], seed: int, wall: float, markdown: bool) -> str:
                      f"{'yes' if r['right'] else ('no' if r['counted'] else 'not counted')} | {r['seconds']:.0f} |")
     for r in results:
         if r.get("refused"):
-            lines.append(f"\ncase {r['case']} refused: {r['refused']}")
+            lines.append(f"\ncase {r['case']} {r['verdict']}: {r['refused']}")
     text = "\n".join(lines)
     return text if markdown else text.replace("|", " ")
 
@@ -232,16 +235,7 @@ def main() -> None:
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     cases = [draw_case(rng, k, c) for k, c in enumerate(c for _ in range(args.per_class) for c in CLASSES)]
-    if args.cases:
-        keep = {int(k) for k in args.cases.split(",")}
-        cases = [c for c in cases if c["k"] in keep]
-    from joblib import Parallel, delayed
-
-    t0 = time.perf_counter()
-    results = Parallel(n_jobs=args.jobs)(delayed(run_case)(c, args.fit_jobs) for c in cases)
-    wall = time.perf_counter() - t0
-    if args.json:
-        Path(args.json).write_text(json.dumps(results, indent=1, default=float))
+    results, wall = B.run_all(cases, run_case, args)
     print(report(results, args.seed, wall, args.markdown))
 
 

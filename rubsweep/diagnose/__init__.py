@@ -101,7 +101,8 @@ def _candidate_row(fit: Fit, nominal: Fit, n: int) -> dict:
            "cost_before": nominal.cost, "cost_after": fit.cost, "chi2": fit.chi2, "bic_gain": _gain(nominal, fit, n),
            "reduced_chi2": fit.reduced_chi2, "adequate": fit.adequate, **fit.extra}
     if len(fit.effects) > 1:
-        row["effects"] = [{"effect": e, "parameters": fit.parameters[e], "parameter_sigma": fit.sigma[e]} for e in fit.effects]
+        row["effects"] = [{"effect": e, "parameters": fit.parameters.get(e, {}), "parameter_sigma": fit.sigma.get(e, {})}
+                          for e in fit.effects]
     if fit.indistinct:
         row["indistinct"] = fit.indistinct
     if fit.error:

@@ -133,15 +133,16 @@ class Fit:
     @property
     def flat_parameters(self) -> dict:
         """The parameters of one effect as they are; of two, as ``<effect>.<parameter>``."""
+        # (a fit that failed, reported with its error, has none)
         if len(self.effects) == 1:
-            return dict(self.parameters[self.effects[0]])
-        return {f"{e}.{k}": v for e in self.effects for k, v in self.parameters[e].items()}
+            return dict(self.parameters.get(self.effects[0], {}))
+        return {f"{e}.{k}": v for e in self.effects for k, v in self.parameters.get(e, {}).items()}
 
     @property
     def flat_sigma(self) -> dict:
         if len(self.effects) == 1:
-            return {**self.sigma[self.effects[0]], "mu": self.mu_sigma}
-        return {**{f"{e}.{k}": v for e in self.effects for k, v in self.sigma[e].items()}, "mu": self.mu_sigma}
+            return {**self.sigma.get(self.effects[0], {}), "mu": self.mu_sigma}
+        return {**{f"{e}.{k}": v for e in self.effects for k, v in self.sigma.get(e, {}).items()}, "mu": self.mu_sigma}
 
 
 @dataclass
