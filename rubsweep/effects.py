@@ -183,16 +183,8 @@ class SideLoad(Effect):
     def null(self, rig, mu):
         return {"force_N": 0.0, "angle_deg": 0.0}
 
-    @staticmethod
-    def _scale(ctx) -> float:
-        """The force (N) that deflects the shaft by its clearance, ks x clearance: the size a side
-        load is measured in (8.6 N on the paper's rig, 9,300 N on a 46 kg rig of 844 um)."""
-        return ctx.rig.ks_N_per_m * ctx.rig.clearance_m
-
     def coordinates(self, ctx):
-        # bounds and step in the rig's own force scale (fixed at 0-100 N, a 9.3 kN side load on a
-        # 46 kg rig could not be fitted: wide study seed 100, case 10)
-        f = self._scale(ctx)
+        f = ctx.force_scale  # bounds and step in the rig's own force scale (0-103 N on the paper's rig)
         return [Coord("force_N", 0.0, 12.0 * f, 0.12 * f), Coord("angle_deg", -360.0, 360.0, 10.0)]
 
     def estimate(self, ctx):
@@ -200,11 +192,11 @@ class SideLoad(Effect):
         # rotor alone) where there are any, else over all plateaus (the stator confines it there)
         free = ctx.free_plateaus
         dc = complex(np.mean([p["dc"] for p in free])) if free else ctx.orbit_centre
-        return max(abs(dc) * ctx.rig.ks_N_per_m, 0.006 * self._scale(ctx)), math.degrees(math.atan2(dc.imag, dc.real))
+        return max(abs(dc) * ctx.rig.ks_N_per_m, 0.006 * ctx.force_scale), math.degrees(math.atan2(dc.imag, dc.real))
 
     def starts(self, ctx):
         f0, ang = self.estimate(ctx)
-        f = self._scale(ctx)
+        f = ctx.force_scale
         return [(f0, ang)] + list(product((f0, 0.12 * f, 0.35 * f), range(-180, 180, 45)))
 
     def nested(self, ctx):

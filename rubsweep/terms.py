@@ -219,11 +219,13 @@ class ShaftForce1X(LibraryTerm):
         return {"force_N": 0.0, "phase_deg": 0.0}
 
     def coordinates(self, ctx):
-        return [Coord("force_N", 0.0, 100.0, 0.1), Coord("phase_deg", -360.0, 360.0, 10.0)]
+        f = ctx.force_scale  # the rig's own force scale, as the side load's (0-103 N on the paper's rig)
+        return [Coord("force_N", 0.0, 12.0 * f, 0.012 * f), Coord("phase_deg", -360.0, 360.0, 10.0)]
 
     def starts(self, ctx):
         est = ctx.estimates.get(self.name)
-        grid = [(f, a) for f in (0.5, 2.0) for a in range(-180, 180, 90)]
+        f = ctx.force_scale
+        grid = [(g * f, a) for g in (0.058, 0.23) for a in range(-180, 180, 90)]  # 0.5 and 2 N on the paper's rig
         return ([(est["force_N"], est["phase_deg"])] if est else []) + grid
 
     def nested(self, ctx):

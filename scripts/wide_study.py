@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import tempfile
 import time
 from collections import defaultdict
 from dataclasses import replace
@@ -115,10 +114,8 @@ def draw_case(rng, k: int, klass: str) -> dict:
 
 
 def _config(rig: Rig) -> config.Config:
-    text = config.toml_text({"rig": {k: v for k, v in rig.to_dict().items() if v is not None}})
-    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
-        f.write(text)
-    return config.load(f.name)
+    """The engineer's config: the rig's nominal values, the default priors."""
+    return config.from_dict({"rig": {k: v for k, v in rig.to_dict().items() if v is not None}}, "<wide study>")
 
 
 def run_case(case: dict, jobs: int = 1) -> dict:

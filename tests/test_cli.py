@@ -233,3 +233,15 @@ def test_map_with_effects_table(tmp_path):
     cfg.write_text(rig + "\n[effects]\nprobe_runout = { amplitude_m = 1e-6, phase_deg = 0 }\n")
     r = runner.invoke(app, ["simulate", str(cfg), "--omega", "0.5", "-o", str(out)])
     assert r.exit_code == 2 and "measurement effect" in r.output
+
+
+def test_diagnose_rejects_an_unknown_effect(tmp_path):
+    """--effects with a name outside the catalogue: one line naming the option, the bad name and
+    the catalogue, exit 2, before the recording is read, and no report written."""
+    out = tmp_path / "report.json"
+    r = runner.invoke(app, ["diagnose", str(tmp_path / "missing.parquet"), "--config", str(ROOT / "configs" / "paper_rig.toml"),
+                            "--effects", "side_load,side_lod", "--json", str(out)])
+    assert r.exit_code == 2, r.output
+    lines = r.output.strip().splitlines()
+    assert len(lines) == 1 and "--effects" in lines[0] and "side_lod" in lines[0] and "stator_offset" in lines[0]
+    assert not out.exists()

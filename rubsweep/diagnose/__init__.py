@@ -35,7 +35,7 @@ from ..effects import CATALOGUE, lookup
 from ..errors import InputError
 from .candidates import ADEQUATE_SIGMAS, CHANGE_MIN, SIGNIFICANT, Diagnosis, Fit
 from .features import FEATURES, FeatureTable, Plateau, noise_sigma, plateaus  # noqa: F401
-from .costs import Costs, Meter
+from .costs import Costs, charge, counted
 from .report import Figures, Orbit, Report, cost_by_feature, mismatch
 
 BIC_SIGNIFICANT = 6.0  # "strong" evidence (Kass & Raftery): a 1-parameter effect needs chi^2 down by 6 + ln n
@@ -61,14 +61,13 @@ def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], g
     """One candidate's fit (a candidate that cannot be fitted is reported, not fatal), its seconds,
     evaluations and kernel steps."""
     t0 = time.perf_counter()
-    meter = Meter(d.sim)
     try:
-        fit = d.candidate(names, nominal, parts, grid)
+        fit, evals, steps = counted(d.sim, d.candidate, names, nominal, parts, grid)
     except InputError:
         raise
     except Exception as exc:
-        fit = Fit(names, mu=nominal.mu, dphase=nominal.dphase, error=f"{type(exc).__name__}: {exc}")
-    return (fit, time.perf_counter() - t0, *meter.read())
+        fit, evals, steps = Fit(names, mu=nominal.mu, dphase=nominal.dphase, error=f"{type(exc).__name__}: {exc}"), 0, 0
+    return fit, time.perf_counter() - t0, evals, steps
 
 
 def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True) -> list[Fit]:
@@ -87,6 +86,7 @@ def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True)
             progress(fit.name)
         fits.append(fit)
         costs.add(fit.name, sec, evals, steps)
+        charge(d.sim, evals, steps)  # this simulator counts everything, wherever the fit ran
     costs.wall(costs.stage, time.perf_counter() - t0)  # side by side: less than the fits' seconds
     order = [t[0] for t in tasks]
     return sorted(fits, key=lambda f: order.index(f.effects))  # the finishing order is not repeatable
@@ -155,31 +155,26 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     every sample (slower in proportion to the samples; the baseline of scripts/bench_diagnose.py)."""
     t0 = time.perf_counter()
     d = Diagnosis(run, cfg, whole=whole)
-    seconds = Costs()  # by stage and by fit (diagnose.costs)
-    seconds.add("setup", time.perf_counter() - t0, d.sim.evaluations, d.sim.kernel_steps, stage="setup")
-    seconds.wall("setup", time.perf_counter() - t0)
-    t1, meter = time.perf_counter(), Meter(d.sim)
-    nominal = d.nominal(jobs)
+    costs = Costs()  # by stage and by fit (diagnose.costs)
+    costs.add("setup", time.perf_counter() - t0, d.sim.evaluations, d.sim.kernel_steps, stage="setup")
+    costs.wall("setup", time.perf_counter() - t0)
+    with costs.measure("none", "nominal", d.sim):
+        nominal = d.nominal(jobs)
     if progress:
         progress("none")
     n = d.n
-    seconds.add("none", time.perf_counter() - t1, *meter.read())
-    seconds.wall("nominal", time.perf_counter() - t1)
-    seconds.stage = "singles"
-    singles = _fit_all(d, jobs, [((e,), []) for e in candidates], nominal, progress, seconds)
-    t1 = time.perf_counter()
-    seconds.stage = "refits"
-    meter = Meter(d.sim)
-    better = d.renominal(nominal, singles)  # where a model containing the nominal one found a better basin
-    seconds.add("none (refit)", time.perf_counter() - t1, *meter.read())
-    seconds.wall("refits", time.perf_counter() - t1)
+    costs.stage = "singles"
+    singles = _fit_all(d, jobs, [((e,), []) for e in candidates], nominal, progress, costs)
+    costs.stage = "refits"
+    with costs.measure("none (refit)", "refits", d.sim):
+        better = d.renominal(nominal, singles)  # where a model containing the nominal one found a better basin
     if better is not None:
         nominal = better
         # the candidates that ended above the better nominal fit, again from it
         redo = [f for f in singles if not f.error and f.cost > nominal.cost]
         if redo:
             again = {f.effects: f for f in _fit_all(d, jobs, [(f.effects, [f]) for f in redo], nominal, progress,
-                                                   seconds, grid=False)}
+                                                   costs, grid=False)}
             singles = [again.get(f.effects, f) for f in singles]
     ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
     best1 = ranked[0] if ranked else None
@@ -191,8 +186,8 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT and best1.strained(STRAINED_SIGMAS):
         top = ranked[:PAIR_TOP]
         tasks = [((a.effects[0], b.effects[0]), [a, b]) for i, a in enumerate(top) for b in top[i + 1:]]
-        seconds.stage = "pairs"
-        pairs = _fit_all(d, jobs, tasks, nominal, progress, seconds)
+        costs.stage = "pairs"
+        pairs = _fit_all(d, jobs, tasks, nominal, progress, costs)
         # forward selection: the best single with every other effect as well (a second effect
         # whose single fit ranks low, because alone it explains little of what the first one
         # leaves, can still be the one that is missing); where a pair of the top ones reaches the
@@ -203,7 +198,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         if any(p.adequate and not p.error for p in pairs):
             more = [b for b in more if _gain(nominal, b, n) > 0]
         pairs += _fit_all(d, jobs, [((best1.effects[0], b.effects[0]), [best1, b]) for b in more], nominal, progress,
-                          seconds)
+                          costs)
         # reverse nesting: a pair contains each of its singles, so where a pair ended well below one
         # of them (its other effect near null, typically), that single is refitted from the pair's
         # point: the single's own fit had missed the basin
@@ -217,8 +212,8 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
             if below:
                 redo.append((a.effects, [min(below, key=lambda p: p.cost)]))
         if redo:
-            seconds.stage = "refits"
-            again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, seconds, grid=False)}
+            costs.stage = "refits"
+            again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, costs, grid=False)}
             singles = [again[f.effects] if f.effects in again and again[f.effects].cost < f.cost else f for f in singles]
             ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
             best1 = ranked[0]
@@ -232,10 +227,8 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         if best2 is not None and _gain(named, best2, n) > BIC_SIGNIFICANT:
             chosen = best2
     if chosen is not nominal:  # the sigmas a profile widens, for the verdict's model
-        t1, meter = time.perf_counter(), Meter(d.sim)
-        widened = d.widen(chosen, nominal)
-        seconds.add(f"{chosen.name} (profile)", time.perf_counter() - t1, *meter.read(), stage="profile")
-        seconds.wall("profile", time.perf_counter() - t1)
+        with costs.measure(f"{chosen.name} (profile)", "profile", d.sim):
+            widened = d.widen(chosen, nominal)
         singles = [widened if f is chosen else f for f in singles]
         pairs = [widened if f is chosen else f for f in pairs]
         chosen = widened
@@ -243,17 +236,9 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     if not chosen.adequate:  # outside the catalogue: the residual force, the library, a verification fit
         from .discovery import discover
 
-        seconds.stage = "discovery"
-        t1, meter = time.perf_counter(), Meter(d.sim)
-        discovery = discover(d, nominal, _fit_all, jobs, progress, seconds)
-        # the search itself (the residual force's regression), less the fits it ran
-        fits = seconds.by_stage.get("discovery", {})
-        fits_wall = fits.get("wall_seconds", 0.0)
-        evals, steps = meter.read()
-        if jobs == 1:  # the fits ran in this process, on this simulator: counted already
-            evals, steps = evals - fits.get("evaluations", 0), steps - fits.get("kernel_steps", 0)
-        seconds.add("discovery (search)", 0.0, evals, steps)
-        seconds.wall("discovery", time.perf_counter() - t1 - fits_wall)
+        costs.stage = "discovery"
+        with costs.measure("discovery (search)", "discovery", d.sim):  # the regression, less the fits it runs
+            discovery = discover(d, nominal, _fit_all, jobs, progress, costs)
         v = discovery.verified
         if v is not None and not v.error and _gain(nominal, v, n) > BIC_SIGNIFICANT:
             best = _best(nominal, singles + pairs, n)
@@ -343,9 +328,9 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         residuals=n,
         noise_m=d.noise,
         seconds=time.perf_counter() - t0,
-        seconds_by_fit=seconds.seconds_by_fit,
-        cost_by_stage=seconds.by_stage,
-        cost_by_fit=seconds.by_fit,
+        seconds_by_fit=costs.seconds_by_fit,
+        cost_by_stage=costs.by_stage,
+        cost_by_fit=costs.by_fit,
         figures=_figures(d, nominal, chosen, verdict["model"], discovery, verdict.get("separation", [])),
         corrected=_corrected(d, chosen) if adequate else None,
         discovery=discovery.to_dict() if discovery is not None else None,

@@ -27,6 +27,7 @@ from ..config import Config, Model
 from ..effects import Coord, Effect, lookup
 from ..errors import InputError
 from .features import QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, sigmas, unlocked_share
+from .costs import charge, counted
 from .fit import N_POLISH, Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
 
@@ -164,6 +165,13 @@ class FitContext:
     estimates: dict = field(default_factory=dict)  # library term -> parameters the residual force's regression gave
     calibration_start: dict = field(default_factory=dict)  # ... and the calibration beside them (fit coordinates)
     nominal_calibration: dict = field(default_factory=dict)  # [rig] key -> ln(fitted / config) of the nominal fit
+
+    @property
+    def force_scale(self) -> float:
+        """The force (N) that deflects the shaft by its clearance, ks x clearance: what a static or
+        shaft-locked force is measured in (8.6 N on the paper's rig, 9,300 N on a 46 kg rig of
+        844 um, whose side load a fixed 0-100 N range could not fit: wide study seed 100, case 10)."""
+        return self.rig.ks_N_per_m * self.rig.clearance_m
 
 
 def measured_friction(run, cfg):
@@ -561,12 +569,6 @@ class Diagnosis:
             return None
         return {c.name: float(np.clip(math.log(kb / rig.kb_N_per_m), c.lo, c.hi))}
 
-    def _fit_counted(self, starts: list[dict], staged: bool) -> tuple["Fit", int, int]:
-        """The nominal model's fit from ``starts``, with the evaluations and kernel steps it took."""
-        e0, s0 = self.sim.evaluations, self.sim.kernel_steps
-        fit = self._fit((), None, starts, staged=staged)
-        return fit, self.sim.evaluations - e0, self.sim.kernel_steps - s0
-
     def nominal(self, jobs: int = 1) -> Fit:
         """The calibrated Eq. (1) with mu and the unbalance phase: the calibration starts at the
         config's values and at the rotor's linear response on the free plateaus; mu from a scan of
@@ -594,16 +596,13 @@ class Diagnosis:
         # subset of the plateaus first, and a narrow basin in mu (a regime that only the plateaus
         # left out show) can be lost there. The two side by side where there are two jobs: nothing
         # else runs while the nominal fit does
-        if jobs > 1:
-            from joblib import Parallel, delayed
+        from joblib import Parallel, delayed
 
-            done = Parallel(n_jobs=2)(delayed(self._fit_counted)(starts, staged) for staged in (True, False))
-        else:
-            done = [self._fit_counted(starts, staged) for staged in (True, False)]
+        done = Parallel(n_jobs=min(jobs, 2))(delayed(counted)(self.sim, self._fit, (), None, starts, staged=staged)
+                                             for staged in (True, False))
+        for _, evals, steps in done:  # on this simulator's count, wherever they ran (diagnose.costs)
+            charge(self.sim, evals, steps)
         (fit, *_), (flat, *_) = done
-        if jobs > 1:  # what the workers simulated, on this simulator's count (diagnose.costs)
-            self.sim.evaluations += sum(c[1] for c in done)
-            self.sim.kernel_steps += sum(c[2] for c in done)
         if flat.cost < fit.cost:
             fit = flat
         self.noise_reference(fit)

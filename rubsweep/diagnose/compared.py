@@ -13,11 +13,12 @@ fitted:
   transient after the ramp, compared as it was) and its last ``half`` (the steady state), where
   ``half`` is the longest of TRIM_MIN_S, SETTLE_DECAYS decay times (1/(zeta omega0) of the free
   rotor, or, in contact, that of full annular rub's least-damped mode, which is far slower and
-  infinite near the Hopf point: :func:`contact_decay_s`), STEADY_REVS revolutions, and as many compared samples as keep the probe noise under half
-  the model floor of the averaged features, (2 noise / (FLOOR clearance))^2: 10,000 for 1 um of
-  noise in a 100 um clearance, so that no evidence worth the name is given away. The cut is a
-  whole number of revolutions of the keyphasor's angle (to within half a sample of it), so the
-  unbalance keeps its phase; the model runs on through the cut as if the dwell had been shorter. That holds only where the motion has settled, so
+  infinite near the Hopf point: :func:`contact_decay_s`), STEADY_REVS revolutions, and as many
+  compared samples as keep the probe noise under half the model floor of the averaged features,
+  (2 noise / (FLOOR clearance))^2: 10,000 for 1 um of noise in a 100 um clearance, so that no
+  evidence worth the name is given away. The cut is a whole number of revolutions of the
+  keyphasor's angle (to within half a sample of it), so the unbalance keeps its phase; the model
+  runs on through the cut as if the dwell had been shorter. That holds only where the motion has settled, so
   a dwell is cut only where the recording itself is stationary from the end of its first half on
   (:func:`settled`), and only after the last dwell that is not: an orbit that grows for seconds
   past a Hopf point and then jumps into backward whirl is kept whole, so is one that grows by a
@@ -170,12 +171,12 @@ def settled(x, y, theta, p: Plateau, nh: int, dt: float, noise: float, r0: float
 
 
 def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast: float, noise: float,
-            whole: bool = False, step_s: float | None = None, mu: float = 0.12) -> Compared:
+            mu: float, whole: bool = False, step_s: float | None = None) -> Compared:
     """The compared record of ``run`` (its unbalance angle ``theta``, its segments ``segs`` of
-    ``kind`` "plateaus" or "windows") for ``rig``, with probe noise ``noise`` (m) and the kernel's
-    step ``step_s`` (s) and friction ``mu``. A run-up (windows) is only decimated: its state moves all the time, and
-    no stretch of it can be left out. ``whole``: every sample (the
-    baseline the reduction is measured against)."""
+    ``kind`` "plateaus" or "windows") for ``rig``, with probe noise ``noise`` (m), friction ``mu``
+    (the slowest decay in contact turns on it) and the kernel's step ``step_s`` (s). A run-up
+    (windows) is only decimated: its state moves all the time, and no stretch of it can be left
+    out. ``whole``: every sample (the baseline the reduction is measured against)."""
     t = run.t
     n = len(t)
     dt = float(t[1] - t[0])
@@ -191,12 +192,19 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         floor_n = int(math.ceil((2.0 * noise / (FLOOR * rig.clearance_m)) ** 2)) * step
         # in contact, a transient dies as slowly as full annular rub's least-damped mode: what a cut
         # leaves of it in the model (e^-5 of a ramp's transient, against the recording's that had
-        # the whole dwell to die) must be as small as off contact
-        def decay(p: Plateau) -> float:
+        # the whole dwell to die) must be as small as off contact (a dwell too short to cut even off
+        # contact is not looked at)
+        def half(p: Plateau) -> int:
+            free = max(int(math.ceil(kept_half(rig, p.speed) / dt)), floor_n)
+            if (p.i1 - p.start) <= TRIM_OVER * 2 * free:
+                return free
             r = np.hypot(run.x[p.i0:p.i1], run.y[p.i0:p.i1])
-            return contact_decay_s(rig, mu, p.speed) if float(np.mean(r)) >= IN_CONTACT * rig.clearance_m else 0.0
+            if float(np.mean(r)) < IN_CONTACT * rig.clearance_m:
+                return free
+            s = kept_half(rig, p.speed, contact_decay_s(rig, mu, p.speed))
+            return max(free, int(math.ceil(s / dt))) if math.isfinite(s) else p.i1 - p.start  # never cut
 
-        halves = [max(int(math.ceil(min(kept_half(rig, p.speed, decay(p)), 1e9) / dt)), floor_n) for p in segs]
+        halves = [half(p) for p in segs]
         # a dwell is stationary when the recording holds still from the end of its first half on.
         # One that still moves later (a whirl growing for seconds past a Hopf point, a jump into
         # backward whirl) is kept whole, and so is every dwell before it: the growth starts from

@@ -4,6 +4,8 @@ through the compared record) and kernel steps. The report carries it (``cost_by_
 
 from __future__ import annotations
 
+import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 
@@ -30,18 +32,38 @@ class Costs:
         row = self.by_stage.setdefault(stage, {"seconds": 0.0, "evaluations": 0, "kernel_steps": 0})
         row["wall_seconds"] = row.get("wall_seconds", 0.0) + seconds
 
+    @contextmanager
+    def measure(self, name: str, stage: str, sim):
+        """Time the block as ``name`` of ``stage``: its wall seconds, and the evaluations and kernel
+        steps on the simulator ``sim``, less what fits of that stage added during the block (a
+        search that runs fits of its own, discovery's, is not counted twice)."""
+        before = dict(self.by_stage.get(stage, {}))
+        t0, e0, s0 = time.perf_counter(), sim.evaluations, sim.kernel_steps
+        yield
+        after = self.by_stage.get(stage, {})
+        inner = {k: after.get(k, 0) - before.get(k, 0) for k in ("evaluations", "kernel_steps", "wall_seconds")}
+        sec = time.perf_counter() - t0 - inner["wall_seconds"]
+        self.add(name, sec, sim.evaluations - e0 - inner["evaluations"], sim.kernel_steps - s0 - inner["kernel_steps"], stage)
+        self.wall(stage, sec)
+
     @property
     def seconds_by_fit(self) -> dict:
         """Seconds of each fit (the report's ``seconds_by_fit``)."""
         return {k: v["seconds"] for k, v in self.by_fit.items()}
 
 
-class Meter:
-    """Counts a simulator's evaluations and kernel steps between two readings."""
+def counted(sim, fn, *args, **kwargs):
+    """``fn(*args, **kwargs)``, and the evaluations and kernel steps it made on the simulator
+    ``sim``, which is left as it was: the caller adds them to its own simulator, the same whether
+    ``fn`` ran in this process or on a worker's copy."""
+    e0, s0 = sim.evaluations, sim.kernel_steps
+    out = fn(*args, **kwargs)
+    spent = sim.evaluations - e0, sim.kernel_steps - s0
+    sim.evaluations, sim.kernel_steps = e0, s0
+    return out, *spent
 
-    def __init__(self, sim):
-        self.sim = sim
-        self.e0, self.s0 = sim.evaluations, sim.kernel_steps
 
-    def read(self) -> tuple[int, int]:
-        return self.sim.evaluations - self.e0, self.sim.kernel_steps - self.s0
+def charge(sim, evaluations: int, steps: int) -> None:
+    """Add work done on a copy of ``sim`` (see :func:`counted`) to ``sim``."""
+    sim.evaluations += int(evaluations)
+    sim.kernel_steps += int(steps)

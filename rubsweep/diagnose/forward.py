@@ -61,8 +61,8 @@ class Simulator:
         # the kernel's step through this recording (s), as the physics asks for it
         m0 = self.rig.model(self.rig.mu if self.rig.mu is not None else cfg.model.mu)
         h, _ = profile_step(m0, float(np.max(run.speed)) / self.rig.omega0, cfg.solver)
-        self.compared = compare(run, theta, pls, kind, self.rig, w_fast, self.noise, whole=whole,
-                                step_s=h / self.rig.omega0, mu=m0.mu)
+        self.compared = compare(run, theta, pls, kind, self.rig, w_fast, self.noise, m0.mu, whole=whole,
+                                step_s=h / self.rig.omega0)
         run = self.run = self.compared.run
         self.theta, self.pls, self.kind = self.compared.theta, self.compared.segments, kind
         t = run.t
