@@ -537,8 +537,10 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     profile (a recording's keyphasor angle at its samples), that angle, linear between breakpoints
     and shifted to start at ``theta0``: a speed column's small errors then cannot drift the phase.
     An empty ``prof_theta`` integrates the speed. Uses S_H, S_SAMPLE_EVERY, S_ETA and S_R_DIVERGE of
-    ``s``. ``theta0`` is the shaft angle at the start (to continue a run). Returns ``(status,
-    samples, y_end, theta_end)``; samples have N_COLS_PROFILE columns (tau, X, Y, X', Y', contact,
+    ``s``. ``theta0`` is the shaft angle at the start (to continue a run). ``y0``: the rotor's
+    (X, Y, X', Y'), or with a mounted stator's (U, V, U', V') after it (else the stator starts at
+    rest). Returns ``(status, samples, y_end, theta_end)``, ``y_end`` all eight states; samples
+    have N_COLS_PROFILE columns (tau, X, Y, X', Y', contact,
     stick, Omega, theta mod 2 pi).
     """
     follow = len(prof_theta) == len(prof_tau)
@@ -552,7 +554,10 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     inv_tc = 1.0 / (2.0 * h)
     n_steps = int(math.ceil((prof_tau[-1] - prof_tau[0]) / h))
     samples = np.empty((n_steps // every + 2, N_COLS_PROFILE))
-    z = State(y0[0], y0[1], y0[2], y0[3], 0.0, 0.0, 0.0, 0.0)
+    if len(y0) >= 8:  # a mounted stator's state carried on (a continued run, a shooting map)
+        z = State(y0[0], y0[1], y0[2], y0[3], y0[4], y0[5], y0[6], y0[7])
+    else:
+        z = State(y0[0], y0[1], y0[2], y0[3], 0.0, 0.0, 0.0, 0.0)
     mounted = q.inv_mr > 0.0
     sticking = False
     vrel_prev = 0.0
@@ -607,7 +612,7 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
             if not _finite(z) or z.x * z.x + z.y * z.y > r_div * r_div:
                 status = STATUS_DIVERGED
                 break
-    y_end = np.array([z.x, z.y, z.vx, z.vy])
+    y_end = np.array([z.x, z.y, z.vx, z.vy, z.u, z.v, z.vu, z.vv])
     return status, samples[:n_s], y_end, theta % (2.0 * math.pi)
 
 

@@ -56,11 +56,11 @@ def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells
     c = d.sim.compared
     dt = float(long_dwells.t[1] - long_dwells.t[0])
     # 12.8 kHz is kept whole: every 2nd sample would take the kernel two steps per sample, as many as now;
-    # the free dwell is cut, the two in full annular rub (whose transients die in 0.2 s and not at all,
-    # 0.5 and 0.75 omega0) are not
+    # every dwell is cut, the two in full annular rub too (0.5 and 0.75 omega0, the second past the Hopf
+    # point, but stationary over its 2.5 s): the model is carried over the cut by the map of a revolution
     assert decimation(1 / dt, W_FAST, 0.75 * RIG.omega0) == 2 and c.step == 1
-    assert [round(cut["speed_rad_s"] / RIG.omega0, 2) for cut in c.cuts] == [0.3]
-    assert c.compared_s == pytest.approx(c.recorded_s - c.cuts[0]["seconds_cut"], abs=2 * dt)
+    assert [round(cut["speed_rad_s"] / RIG.omega0, 2) for cut in c.cuts] == [0.3, 0.5, 0.75]
+    assert c.compared_s == pytest.approx(c.recorded_s - sum(cut["seconds_cut"] for cut in c.cuts), abs=4 * dt)
     full = d.sim.theta_original
     ts = c.run.t[1] - c.run.t[0]
     assert ts == pytest.approx(c.step * dt)
@@ -82,9 +82,9 @@ def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells
 def test_in_contact_a_transient_dies_as_full_annular_rub_s_slowest_mode():
     """The kernel's full annular rub on the paper's rig, pushed 1% off its radius, returns to it at
     the rate of the slowest root of the linearised quartic (within 15%), far slower than the free
-    rotor's zeta omega0; past the Hopf point no rate is given, and a dwell there is never cut."""
+    rotor's zeta omega0: a cut that only waited out the free rotor's decay would leave the model a
+    transient the recording had lost (what the carry over a cut is for)."""
     from rubsweep import theory
-    from rubsweep.diagnose.compared import contact_decay_s
     from rubsweep.integrate import C_X, C_Y, C_TAU
     from rubsweep.speedrun import profile_run
 
@@ -101,9 +101,33 @@ def test_in_contact_a_transient_dies_as_full_annular_rub_s_slowest_mode():
     slowest = max(np.roots([1.0, *theory.full_annular_quartic(m, om, R)]).real)
     assert rate == pytest.approx(-slowest * RIG.omega0, rel=0.15)
     assert 1.0 / rate > 4.0 / (RIG.zeta * RIG.omega0)
-    assert contact_decay_s(RIG, 0.12, om * RIG.omega0) >= 1.0 / rate * 0.85
-    assert math.isinf(contact_decay_s(RIG, 0.12, 0.9 * RIG.omega0))  # past the Hopf point
-    assert contact_decay_s(RIG, 0.12, 0.3 * RIG.omega0) == 0.0  # no full annular rub there
+
+
+def test_the_model_through_the_compared_record_is_the_model_through_the_whole(long_dwells):
+    """The model carried over each cut lands where the whole dwell brings it: at every kept sample
+    the compared record's simulation and the whole recording's agree to 0.25 of the probe noise
+    (what is left is the two runs' different steps over the left-out revolutions, RK4's own
+    error), in full annular rub whose transient dies over seconds as well as off contact. Carried
+    over the cut as if the dwell had been shorter (the model before the carry), the dwell past the
+    Hopf point misses by more than half a noise sigma."""
+    d = Diagnosis(long_dwells, CFG)
+    whole = Diagnosis(long_dwells, CFG, whole=True)
+    m = RIG.model(0.12)
+    x, y = d.sim.simulate(RIG, m)
+    xw, yw = whole.sim.simulate(RIG, m)
+    assert d.sim.carried["linear"] >= 2  # the dwells in stable full annular rub (and the free one)
+    idx = np.flatnonzero(np.isin(long_dwells.x, d.sim.run.x))
+    miss = np.hypot(x - xw[idx], y - yw[idx]) / d.noise
+    assert float(np.max(miss)) < 0.25
+    import rubsweep.diagnose.forward as forward
+
+    real = forward.carry
+    try:
+        forward.carry = lambda P, z, revs, R0: (z[:P.dim], "linear")  # no carry: the dwell as if shorter
+        x0, y0 = d.sim.simulate(RIG, m)
+    finally:
+        forward.carry = real
+    assert float(np.max(np.hypot(x0 - xw[idx], y0 - yw[idx]))) / d.noise > 0.5
 
 
 def test_the_truth_explains_the_compared_record_to_the_noise(long_dwells):

@@ -11,18 +11,17 @@ fitted:
   noise level measured on the full-rate recording still holds.
 * **trimming**: a dwell longer than TRIM_OVER times what it needs keeps its first ``half`` (the
   transient after the ramp, compared as it was) and its last ``half`` (the steady state), where
-  ``half`` is the longest of TRIM_MIN_S, SETTLE_DECAYS decay times (1/(zeta omega0) of the free
-  rotor, or, in contact, that of full annular rub's least-damped mode, which is far slower and
-  infinite near the Hopf point: :func:`contact_decay_s`), STEADY_REVS revolutions, and as many
-  compared samples as keep the probe noise under half the model floor of the averaged features,
-  (2 noise / (FLOOR clearance))^2: 10,000 for 1 um of noise in a 100 um clearance, so that no
-  evidence worth the name is given away. The cut is a whole number of revolutions of the
-  keyphasor's angle (to within half a sample of it), so the unbalance keeps its phase; the model
-  runs on through the cut as if the dwell had been shorter. That holds only where the motion has settled, so
-  a dwell is cut only where the recording itself is stationary from the end of its first half on
-  (:func:`settled`), and only after the last dwell that is not: an orbit that grows for seconds
-  past a Hopf point and then jumps into backward whirl is kept whole, so is one that grows by a
-  few um over its dwell, and so is every dwell before either, whose end state seeds the growth.
+  ``half`` is the longest of TRIM_MIN_S, SETTLE_DECAYS decay times of the free rotor
+  (1/(zeta omega0)), STEADY_REVS revolutions, and as many compared samples as keep the probe noise
+  under half the model floor of the averaged features, (2 noise / (FLOOR clearance))^2: 10,000 for
+  1 um of noise in a 100 um clearance, so that no evidence worth the name is given away. The cut
+  is a whole number of revolutions of the keyphasor's angle (to within half a sample of it), so
+  the unbalance keeps its phase, and the model is carried over it by the once-per-revolution map
+  (:mod:`rubsweep.shooting`): to the state the whole dwell would have left it in, however slowly
+  its transient dies (in full annular rub near the Hopf point, seconds). The recording's middle is
+  left out only where it is evidence of nothing: where the recording is stationary from the end
+  of its first half on (:func:`settled`). An orbit that grows for seconds past a Hopf point and then
+  jumps into backward whirl is kept whole, and so is one that grows by a few um over its dwell.
 
 Lengths in m, speeds in rad/s, times in s.
 """
@@ -59,6 +58,9 @@ class Compared:
     step: int  # decimation: every step-th sample
     recorded_s: float  # the recording's duration
     cuts: list[dict] = field(default_factory=list)  # per trimmed dwell: speed_rad_s, seconds cut
+    # per cut: the first kept sample after it, the whole revolutions left out before that sample, and
+    # the angle's rate there (rad/s): where the model is carried over the cut by the map of a revolution
+    joins: list[tuple[int, int, float]] = field(default_factory=list)
 
     @property
     def compared_s(self) -> float:
@@ -89,36 +91,11 @@ def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None 
     return min(range(1, most + 1), key=lambda k: (steps_per_s(k), k))
 
 
-MU_SPREAD = (0.5, 1.0, 2.0)  # the rig's friction times these: the slowest decay of full annular rub over them
-
-
-def contact_decay_s(rig, mu: float, speed: float) -> float:
-    """The slowest decay time (s) of a disturbance of full annular rub at ``speed`` (rad/s): the
-    least-damped root of its characteristic quartic (theory.full_annular_quartic), over the friction
-    ``mu`` times MU_SPREAD (it is fitted, and the decay near the Hopf point turns on it); infinite
-    where the state is unstable or marginal there. 0 where no full annular state exists. In contact
-    a transient dies far slower than the free rotor's 1/(zeta omega0): on the paper's rig 131 ms at
-    0.43 omega0, 309 ms at 0.59 and 678 ms at 0.67 (free: 42 ms); at 0.74 omega0 it does not die."""
-    from .. import theory
-
-    worst = 0.0
-    for f in MU_SPREAD:
-        m = rig.model(mu * f)
-        om = speed / rig.omega0
-        for R in theory.full_annular_radii(m, om)[:1]:
-            re = float(np.max(np.roots([1.0, *theory.full_annular_quartic(m, om, R)]).real))
-            worst = max(worst, math.inf if re >= -1e-6 else -1.0 / (re * rig.omega0))
-    return worst
-
-
-def kept_half(rig, speed: float, contact_decay: float = 0.0) -> float:
+def kept_half(rig, speed: float) -> float:
     """Seconds of each kept half of a trimmed dwell at ``speed`` (rad/s): SETTLE_DECAYS decay times
-    of the free rotor, or of full annular rub (``contact_decay``, s) for a dwell in contact."""
-    decay = max(1.0 / max(rig.zeta * rig.omega0, 1e-9), contact_decay)
+    of the free rotor, STEADY_REVS revolutions, TRIM_MIN_S."""
+    decay = 1.0 / max(rig.zeta * rig.omega0, 1e-9)
     return max(TRIM_MIN_S, SETTLE_DECAYS * decay, STEADY_REVS * 2.0 * math.pi / max(speed, 1e-9))
-
-
-IN_CONTACT = 0.95  # a dwell whose recorded mean radius reaches this share of the clearance is in contact
 
 
 def _window(x, y, theta, a, b, dt, speed):
@@ -171,10 +148,10 @@ def settled(x, y, theta, p: Plateau, nh: int, dt: float, noise: float, r0: float
 
 
 def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast: float, noise: float,
-            mu: float, whole: bool = False, step_s: float | None = None) -> Compared:
+            whole: bool = False, step_s: float | None = None) -> Compared:
     """The compared record of ``run`` (its unbalance angle ``theta``, its segments ``segs`` of
-    ``kind`` "plateaus" or "windows") for ``rig``, with probe noise ``noise`` (m), friction ``mu``
-    (the slowest decay in contact turns on it) and the kernel's step ``step_s`` (s). A run-up
+    ``kind`` "plateaus" or "windows") for ``rig``, with probe noise ``noise`` (m) and the kernel's
+    step ``step_s`` (s). A run-up
     (windows) is only decimated: its state moves all the time, and no stretch of it can be left
     out. ``whole``: every sample (the baseline the reduction is measured against)."""
     t = run.t
@@ -190,41 +167,21 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         # dwell gives (a transient window of 0.2 s instead of 1 s cost a contact damping a fifth of
         # its evidence)
         floor_n = int(math.ceil((2.0 * noise / (FLOOR * rig.clearance_m)) ** 2)) * step
-        # in contact, a transient dies as slowly as full annular rub's least-damped mode: what a cut
-        # leaves of it in the model (e^-5 of a ramp's transient, against the recording's that had
-        # the whole dwell to die) must be as small as off contact (a dwell too short to cut even off
-        # contact is not looked at)
-        def half(p: Plateau) -> int:
-            free = max(int(math.ceil(kept_half(rig, p.speed) / dt)), floor_n)
-            if (p.i1 - p.start) <= TRIM_OVER * 2 * free:
-                return free
-            r = np.hypot(run.x[p.i0:p.i1], run.y[p.i0:p.i1])
-            if float(np.mean(r)) < IN_CONTACT * rig.clearance_m:
-                return free
-            s = kept_half(rig, p.speed, contact_decay_s(rig, mu, p.speed))
-            return max(free, int(math.ceil(s / dt))) if math.isfinite(s) else p.i1 - p.start  # never cut
-
-        halves = [half(p) for p in segs]
-        # a dwell is stationary when the recording holds still from the end of its first half on.
-        # One that still moves later (a whirl growing for seconds past a Hopf point, a jump into
-        # backward whirl) is kept whole, and so is every dwell before it: the growth starts from
-        # what the earlier dwells left, and what a cut leaves of a ramp's transient (a tenth of a
-        # um, invisible to the features, and slow to die near the Hopf point) grows a hundredfold
-        # there (the paper's rig held 4 s at 0.82 and 0.9 omega0: a cut two dwells before moved the
-        # growth at 0.82 omega0 by 27 sigma)
+        halves = [max(int(math.ceil(kept_half(rig, p.speed) / dt)), floor_n) for p in segs]
+        # a dwell is stationary when the recording holds still from the end of its first half on;
+        # one that still moves later (a whirl growing for seconds past a Hopf point, a jump into
+        # backward whirl) is kept whole: its middle is evidence. The model needs no such care: it
+        # is carried over a cut by the once-per-revolution map (forward.Simulator), to the state the
+        # whole dwell would have left, so a cut before a growing whirl leaves its seed as it was
         # (a dwell too short to cut is compared whole, and counts as still: its two halves are its own)
         long = [(p.i1 - p.start) > TRIM_OVER * 2 * nh for p, nh in zip(segs, halves)]
-        still = [not lg or settled(run.x, run.y, theta, p, nh, dt, noise, rig.clearance_m) <= p.start + nh
-                 for p, nh, lg in zip(segs, halves, long)]
-        moving = [k for k, s_ in enumerate(still) if not s_]
-        after = moving[-1] + 1 if moving else 0  # the first dwell after the last one that moves
         for k, (p, nh) in enumerate(zip(segs, halves)):
-            if long[k] and k >= after:
+            if long[k] and settled(run.x, run.y, theta, p, nh, dt, noise, rig.clearance_m) <= p.start + nh:
                 cuts_at.append((k, p.start + nh, p.i1 - nh))
     if step == 1 and not cuts_at:  # nothing to leave out: the recording as it is
         return Compared(run, theta, segs, 1, float(t[-1] - t[0]))
     idx_parts, th_parts, cuts = [], [], []
-    cur, shift, junction = 0, 0.0, {}
+    cur, shift, junction, rates = 0, 0.0, {}, []
     for k, a, target in cuts_at:
         idx = np.arange(cur, a, step)
         last = int(idx[-1])
@@ -244,6 +201,7 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         shift += 2.0 * math.pi * revs
         cuts.append({"speed_rad_s": float(segs[k].speed), "seconds_cut": float((j - last - step) * dt),
                      "revolutions_cut": int(revs)})
+        rates.append(w)
         cur = junction[k] = j
     idx = np.arange(cur, n, step)
     idx_parts.append(idx)
@@ -263,4 +221,5 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     for k, p in enumerate(segs):
         mid = at(junction[k]) if k in junction else at(p.i0)
         out.append(Plateau(mid, at(p.i1), p.speed, at(p.start)))
-    return Compared(reduced, theta_c, out, step, float(t[-1] - t[0]), cuts)
+    joins = [(at(junction[k]), c["revolutions_cut"], w) for (k, _, _), c, w in zip(cuts_at, cuts, rates)]
+    return Compared(reduced, theta_c, out, step, float(t[-1] - t[0]), cuts, joins)

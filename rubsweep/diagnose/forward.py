@@ -13,6 +13,7 @@ from .. import integrate as K
 from ..config import Config, Model
 from ..errors import InputError
 from ..layout import divergence_radius, pack, settings
+from ..shooting import Revolution, carry
 from ..speedrun import profile_step
 from .compared import compare
 from .features import MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, noise_sigma, segments
@@ -41,6 +42,7 @@ class Simulator:
         self.cfg, self.rig = cfg, cfg.rig
         self.evaluations = 0  # simulations through the record (diagnose.costs)
         self.kernel_steps = 0  # kernel steps of every run, the start windows' included
+        self.carried = {"linear": 0, "integrated": 0}  # how the model was carried over the record's cuts
         self.original = run  # the recording as given; self.run is the part compared
         t = run.t
         w_fast = self.rig.omega0 * math.sqrt(1.0 + self.rig.ks_N_per_m / self.rig.kb_N_per_m)
@@ -61,7 +63,7 @@ class Simulator:
         # the kernel's step through this recording (s), as the physics asks for it
         m0 = self.rig.model(self.rig.mu if self.rig.mu is not None else cfg.model.mu)
         h, _ = profile_step(m0, float(np.max(run.speed)) / self.rig.omega0, cfg.solver)
-        self.compared = compare(run, theta, pls, kind, self.rig, w_fast, self.noise, m0.mu, whole=whole,
+        self.compared = compare(run, theta, pls, kind, self.rig, w_fast, self.noise, whole=whole,
                                 step_s=h / self.rig.omega0)
         run = self.run = self.compared.run
         self.theta, self.pls, self.kind = self.compared.theta, self.compared.segments, kind
@@ -93,18 +95,41 @@ class Simulator:
 
     def _run(self, rig, m: Model, y0: np.ndarray, theta0: float, n_samples: int | None = None):
         """The kernel through the recording's speed profile (the first n_samples of it), sampled at
-        the recording's times: dimensionless samples."""
+        the recording's times: dimensionless samples. At each cut of the compared record the state
+        is carried over the revolutions left out by the map of one revolution (shooting.carry): the
+        steady half of the dwell starts where the whole dwell would have brought the model."""
         w0 = rig.omega0
         end = len(self.t_rel) if n_samples is None else min(n_samples + 1, len(self.t_rel))
         prof_tau = self.t_rel[:end] * w0
         prof_om = self.speed[:end] / w0
         om_max = float(np.max(prof_om))
         h, every = profile_step(m, om_max, self.cfg.solver, self.ts * w0)
-        s = settings(h, every, divergence_radius(m, om_max))
-        self.kernel_steps += int(math.ceil((prof_tau[-1] - prof_tau[0]) / h))
-        _, samples, _, _ = K.run_profile(pack(m, float(prof_om[0])), y0, s, prof_tau, prof_om, theta0,
-                                         self.theta_prof[:end])
-        return samples
+        r_div = divergence_radius(m, om_max)
+        s = settings(h, every, r_div)
+        p = pack(m, float(prof_om[0]))
+        shift = theta0 - float(self.theta_prof[0])
+        parts, a, y = [], 0, np.asarray(y0, float)
+        for j, revs, rate in self.compared.joins:
+            if j >= end - 1:
+                break
+            tau = prof_tau[a:j + 1].copy()
+            tau[-1] -= 1e-6 * h  # the segment ends on sample j's step, whatever the round-off of its length
+            status, samples, y_end, _ = K.run_profile(p, y, s, tau, prof_om[a:j + 1], float(self.theta_prof[a] + shift),
+                                                      self.theta_prof[a:j + 1])
+            self.kernel_steps += int(math.ceil((tau[-1] - tau[0]) / h))
+            parts.append(samples[:j - a])
+            if status == K.STATUS_DIVERGED or len(samples) < j - a:
+                return np.concatenate(parts)
+            rev = Revolution(p, rate / w0, float(self.theta_prof[j] + shift), h, r_div)
+            y, how = carry(rev, y_end, revs, m.R0)
+            self.kernel_steps += rev.steps
+            self.carried[how] += 1
+            a = j
+        _, samples, _, _ = K.run_profile(p, y, s, prof_tau[a:], prof_om[a:], float(self.theta_prof[a] + shift),
+                                         self.theta_prof[a:end])
+        self.kernel_steps += int(math.ceil((prof_tau[-1] - prof_tau[a]) / h))
+        parts.append(samples)
+        return np.concatenate(parts) if len(parts) > 1 else samples
 
     def start_state(self, rig, m: Model, chain=(), dphase: float = 0.0) -> np.ndarray:
         """The rotor state (dimensionless) the recording starts in, for this model: the initial state

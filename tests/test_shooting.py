@@ -1,0 +1,88 @@
+"""Shooting on the once-per-revolution map: its fixed points and Floquet multipliers against the
+closed forms of the isotropic model, and the carry over left-out revolutions against integrating
+them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rubsweep import theory
+from rubsweep.config import Model
+from rubsweep.layout import divergence_radius, pack
+from rubsweep.shooting import Revolution, carry, periodic_orbit
+
+PAPER = Model(zeta=0.042, beta=0.2927, R0=1.4967, Rd=561.25, mu=0.12)
+H = 0.01  # tau: some 600 steps per revolution at 0.9 omega0
+
+
+def _map(m: Model, om: float, theta0: float = 0.3) -> Revolution:
+    return Revolution(pack(m, om), om, theta0, H, divergence_radius(m, om))
+
+
+def _state(A: complex, om: float, theta0: float) -> np.ndarray:
+    """x, y, x', y' of the synchronous orbit A e^{i theta} at shaft angle theta0."""
+    z = A * np.exp(1j * theta0)
+    return np.array([z.real, z.imag, (1j * om * z).real, (1j * om * z).imag])
+
+
+def test_off_contact_the_fixed_point_is_the_linear_response():
+    """Below the rub speeds the map is linear: one Newton step finds the unbalance response of the
+    free rotor (closed form), stable, with multipliers exp(-zeta T) (the free rotor's decay over a
+    revolution of T = 2 pi / Omega)."""
+    om = 0.3
+    P = _map(PAPER, om)
+    orbit = periodic_orbit(P, np.zeros(4), PAPER.R0)
+    want = _state(theory.linear_response(PAPER, om), om, P.theta0)
+    assert orbit.found and orbit.stable
+    assert np.max(np.abs(orbit.state - want)) < 1e-6 * PAPER.R0
+    lam = np.abs(orbit.multipliers)
+    assert np.allclose(lam, math.exp(-PAPER.zeta * 2 * math.pi / om), rtol=1e-4)
+
+
+@pytest.mark.parametrize("om", [0.5, 0.59, 0.67])
+def test_full_annular_multipliers_are_the_rotating_frame_eigenvalues(om):
+    """Full annular rub is an equilibrium of the rotating frame, whose perturbations grow as
+    exp(s tau) with s the roots of the linearised quartic; over a revolution the frame turns back,
+    so the fixed frame's Floquet multipliers are exp(s T): the largest |multiplier| within 1% (in
+    its logarithm), and the orbit on the clearance-radius the closed form gives."""
+    R = theory.full_annular_radii(PAPER, om)[0]
+    A = theory.full_annular_amplitude(PAPER, om, R)
+    P = _map(PAPER, om)
+    orbit = periodic_orbit(P, _state(A * 1.01, om, P.theta0), PAPER.R0)
+    assert orbit.found and orbit.stable
+    assert math.hypot(orbit.state[0], orbit.state[1]) == pytest.approx(R, rel=1e-4)
+    s = np.roots([1.0, *theory.full_annular_quartic(PAPER, om, R)])
+    want = float(np.max(s.real)) * 2 * math.pi / om
+    assert math.log(float(np.max(np.abs(orbit.multipliers)))) == pytest.approx(want, rel=0.01)
+
+
+def test_past_the_hopf_point_the_orbit_is_found_unstable():
+    """At 0.9 omega0 (past the Hopf point of mu = 0.12) full annular rub still exists, but a
+    multiplier lies outside the unit circle, as the quartic's root with a positive real part says."""
+    om = 0.9
+    R = theory.full_annular_radii(PAPER, om)[0]
+    assert not theory.full_annular_stable(PAPER, om, R)
+    P = _map(PAPER, om)
+    orbit = periodic_orbit(P, _state(theory.full_annular_amplitude(PAPER, om, R), om, P.theta0), PAPER.R0)
+    assert orbit.found and not orbit.stable
+
+
+@pytest.mark.parametrize("m, om", [(PAPER, 0.59), (PAPER, 0.67),
+                                   (PAPER.with_terms(stator_inv_mass=20.0, mount_stiffness=3.0, mount_damping=0.05), 0.59)])
+def test_a_carry_over_left_out_revolutions_is_integrating_them(m, om):
+    """A transient of 3% of the clearance in full annular rub, carried over 60 revolutions by the
+    linearised map about the orbit, lands where integrating the 60 revolutions does, to 1e-4 of
+    the clearance (0.01 um in 100 um; the probe noise is some 1 um); with a mounted stator too
+    (eight states)."""
+    R = theory.full_annular_radii(PAPER, om)[0]
+    P = _map(m, om)
+    z = np.zeros(P.dim)
+    z[:4] = _state(theory.full_annular_amplitude(PAPER, om, R) * 1.03, om, P.theta0)
+    exact = P(z, 60)
+    carried, how = carry(P, z, 60, m.R0)
+    assert how == "linear"
+    assert np.max(np.abs(carried[:2] - exact[:2])) < 1e-4 * m.R0
+    assert np.max(np.abs(z[:2] - exact[:2])) > 1e-2 * m.R0  # the transient had not died: the test can fail
