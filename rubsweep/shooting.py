@@ -6,7 +6,8 @@ stability is that of the Floquet multipliers, the eigenvalues of P's Jacobian th
 state z is carried by N revolutions to y* + J^N (z - y*): a transient that would take seconds of
 simulation to die is settled in a few revolutions of work, exactly to first order in its size.
 This is what lets a diagnosis leave out the middle of a long dwell and still start its steady part
-from the state the rig had there (:mod:`rubsweep.diagnose.forward`).
+from the state the rig had there, and read the model over the revolutions it left out
+(:mod:`rubsweep.diagnose.forward`).
 
 Dimensionless, as the kernels are: time tau = omega0 t, lengths in units of e. The state is the
 rotor's (X, Y, X', Y'), with a mounted stator's (U, V, U', V') after it.
@@ -23,50 +24,78 @@ from . import integrate as K
 from .layout import P_INV_MR, settings
 
 NEWTON_ITER = 8  # Newton steps before a fixed point counts as not found
-NEWTON_TOL = 1e-8  # |P(y) - y| (of the clearance R0) at which a fixed point is found (1e-6 um in 100)
+NEWTON_TOL = 1e-6  # |P(y) - y| (of the clearance R0) at which a fixed point is found (1e-4 um in 100 um)
 FD_DELTA = 1e-6  # the finite-difference step of the Jacobian columns (of R0, and of Omega R0 for velocities)
-EXACT_J = 1e-6  # a transient left larger than this (of R0) after the cut is carried by the Jacobian at the orbit
+MARGINAL = 0.98  # an orbit whose largest multiplier (from Broyden's Jacobian) is past this gets its Jacobian
+# at the orbit itself before it is called stable: near a Hopf point a first-order error could call it either
+EXACT_J = 2e-4  # ... and so does one that leaves more than this (of R0) of the transient after the cut: Broyden's
+# Jacobian carries it to some 10%, which would then be over a tenth of the model floor (2e-4 of the clearance)
 LINEAR = 0.02  # a transient of at most this share of R0 is carried by the linear map; a larger one is
-# integrated until it is this small (its second-order error is then ~LINEAR^2 R0: 0.04 um in 100 um)
+# integrated until it is this small. Its second-order error, measured in full annular rub over 60
+# revolutions: 2e-6 R0 for 4% at 0.59 omega0, 1.8e-5 at 0.67 (slow decay), 1.6e-4 for 12% there
 
 
 class Revolution:
     """The once-per-revolution map of a packed model ``p`` at dimensionless speed ``om``, started
     at shaft angle ``theta0`` (rad), with at most ``h`` per step (a whole number of steps per
-    revolution, so that the map is exactly periodic). ``steps`` counts the kernel steps taken."""
+    revolution, so that the map is exactly periodic). ``steps`` counts the kernel steps taken.
+    ``feats``: a function of the samples of a revolution (X, Y dimensionless, shaft angle rad) to
+    a vector of means over them; the map then also gives it for each revolution it integrates."""
 
-    def __init__(self, p: np.ndarray, om: float, theta0: float, h: float, r_diverge: float):
+    def __init__(self, p: np.ndarray, om: float, theta0: float, h: float, r_diverge: float, feats=None):
         self.p, self.om, self.theta0 = p, float(om), float(theta0)
         self.period = 2.0 * math.pi / self.om
         self.n = max(1, int(math.ceil(self.period / h - 1e-9)))
         self.h = self.period / self.n * (1.0 + 1e-12)  # n steps exactly, whatever the round-off of n h
         self.r_diverge = r_diverge
         self.dim = 8 if p[P_INV_MR] > 0.0 else 4
+        self.feats = feats
         self.steps = 0
+        self._tau1 = np.array([0.0, self.period])
+        self._om = np.array([self.om, self.om])
+        self._th1 = np.array([self.theta0, self.theta0 + 2.0 * math.pi])
+
+    def run(self, y: np.ndarray, revs: int = 1, first: int | None = None):
+        """The state after ``revs`` revolutions from ``y`` (NaN where the run diverged) and, with
+        ``feats`` and ``first`` < revs, the mean of the features over revolutions first .. revs-1."""
+        sampled = self.feats is not None and first is not None and first < revs
+        s = settings(self.h, 1 if sampled else self.n * revs + 1, self.r_diverge)
+        if revs == 1:
+            tau, th = self._tau1, self._th1
+        else:
+            tau = np.array([0.0, revs * self.period])
+            th = np.array([self.theta0, self.theta0 + 2.0 * math.pi * revs])
+        status, smp, y_end, _ = K.run_profile(self.p, np.ascontiguousarray(y, float), s, tau, self._om,
+                                              self.theta0, th)
+        self.steps += self.n * revs
+        if status == K.STATUS_DIVERGED or (sampled and len(smp) < self.n * revs):
+            return np.full(self.dim, np.nan), None
+        f = None
+        if sampled:
+            i = max(first, 0) * self.n
+            smp = smp[i:self.n * revs]
+            f = np.asarray(self.feats(smp[:, K.C_X], smp[:, K.C_Y], smp[:, K.C_THETA]), float)
+        return y_end[:self.dim], f
 
     def __call__(self, y: np.ndarray, revs: int = 1) -> np.ndarray:
         """The state after ``revs`` revolutions from ``y`` (NaN where the run diverged)."""
-        s = settings(self.h, self.n * revs + 1, self.r_diverge)
-        tau = np.array([0.0, revs * self.period])
-        status, _, y_end, _ = K.run_profile(self.p, np.ascontiguousarray(y, float), s, tau,
-                                            np.array([self.om, self.om]), self.theta0,
-                                            np.array([self.theta0, self.theta0 + 2.0 * math.pi * revs]))
-        self.steps += self.n * revs
-        if status == K.STATUS_DIVERGED:
-            return np.full(self.dim, np.nan)
-        return y_end[:self.dim]
+        return self.run(y, revs)[0]
 
 
 @dataclass
 class Orbit:
     """A fixed point of the once-per-revolution map: ``state`` at the map's start angle, the map's
-    Jacobian there, its Floquet multipliers, and whether Newton found it."""
+    Jacobian there, its Floquet multipliers, whether Newton found it, and (with the map's
+    ``feats``) the features over its revolution and their gradient in the state."""
 
     state: np.ndarray
     jacobian: np.ndarray
     multipliers: np.ndarray
     found: bool
     iterations: int
+    features: np.ndarray | None = None
+    gradient: np.ndarray | None = None
+    image: np.ndarray | None = None  # P(state), within NEWTON_TOL of it
 
     @property
     def stable(self) -> bool:
@@ -79,71 +108,117 @@ def _scales(P: Revolution, R0: float) -> np.ndarray:
     return np.array([pos, pos, vel, vel, pos, pos, vel, vel][:P.dim])
 
 
-def jacobian(P: Revolution, y: np.ndarray, Py: np.ndarray, R0: float) -> np.ndarray:
-    """The map's Jacobian at ``y`` (whose image is ``Py``) by forward differences."""
+def jacobian(P: Revolution, y: np.ndarray, Py: np.ndarray, R0: float, fy: np.ndarray | None = None):
+    """The map's Jacobian at ``y`` (whose image is ``Py``) by forward differences, and with the
+    features ``fy`` of y's revolution their gradient (else None)."""
     d = _scales(P, R0)
-    cols = []
+    cols, grads = [], []
     for i in range(P.dim):
         yi = y.copy()
         yi[i] += d[i]
-        cols.append((P(yi) - Py) / d[i])
-    return np.column_stack(cols)
+        Pi, fi = P.run(yi, 1, 0 if fy is not None else None)
+        cols.append((Pi - Py) / d[i])
+        if fy is not None:
+            grads.append((fi - fy) / d[i] if fi is not None else np.full(len(fy), np.nan))
+    return np.column_stack(cols), (np.column_stack(grads) if fy is not None else None)
 
 
-def periodic_orbit(P: Revolution, guess: np.ndarray, R0: float) -> Orbit:
+def at_orbit(P: Revolution, orbit: Orbit, R0: float) -> Orbit:
+    """The orbit with its Jacobian (and the features' gradient) by finite differences at the orbit
+    itself: its multipliers exact to the finite differences, not to first order."""
+    J, grad = jacobian(P, orbit.state, orbit.image, R0, orbit.features)
+    return Orbit(orbit.state, J, np.linalg.eigvals(J), True, orbit.iterations, orbit.features,
+                 grad if grad is not None else orbit.gradient, orbit.image)
+
+
+def periodic_orbit(P: Revolution, guess: np.ndarray, R0: float, exact: bool = False) -> Orbit:
     """The period-1 response near ``guess``: Newton on G(y) = P(y) - y = 0, its Jacobian by
     finite differences once, at the guess, and then kept up to date by Broyden's update (each new
     one would cost dim more revolutions; the guess is near the orbit, where it changes little).
     The multipliers are those of that Jacobian: exact where the map is linear (off contact), and to
-    first order in the distance from guess to orbit in contact. Not found where Newton does not
-    converge to NEWTON_TOL R0 in NEWTON_ITER steps, or the run diverges."""
+    first order in the distance from guess to orbit in contact. With the map's ``feats``, every
+    revolution is sampled: the orbit's features are those of its own revolution, their gradient
+    that at the guess. ``exact``: the Jacobian at the found orbit (:func:`at_orbit`). Not found
+    where Newton does not converge to NEWTON_TOL R0 in NEWTON_ITER steps, or the run diverges."""
+    want = 0 if P.feats is not None else None
     y = np.asarray(guess, float)[:P.dim].copy()
-    Py = P(y)
-    G = jacobian(P, y, Py, R0) - np.eye(P.dim)
+    Py, fy = P.run(y, 1, want)
+    Jp, grad = jacobian(P, y, Py, R0, fy)
+    G = Jp - np.eye(P.dim)
     F = Py - y
     for it in range(1, NEWTON_ITER + 1):
         if not (np.all(np.isfinite(F)) and np.all(np.isfinite(G))):
             break
         if np.max(np.abs(F)) < NEWTON_TOL * R0:
             J = G + np.eye(P.dim)
-            return Orbit(y, J, np.linalg.eigvals(J), True, it)
+            orbit = Orbit(y, J, np.linalg.eigvals(J), True, it, fy, grad, Py)
+            return at_orbit(P, orbit, R0) if exact else orbit
         try:
             dy = -np.linalg.solve(G, F)
         except np.linalg.LinAlgError:
             break
         y = y + dy
-        F_new = P(y) - y
+        Py, fy = P.run(y, 1, want)
+        F_new = Py - y
         G = G + np.outer(F_new, dy) / float(dy @ dy)  # Broyden: G dy = F_new - F, as G dy = -F
         F = F_new
     J = G + np.eye(P.dim)
     return Orbit(y, J, np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.full(P.dim, np.nan), False, NEWTON_ITER)
 
 
-def carry(P: Revolution, z: np.ndarray, revs: int, R0: float) -> tuple[np.ndarray, str]:
-    """The state ``revs`` revolutions after ``z``, and how it was found: "linear" (y* + J^revs
-    (z - y*) about the stable period-1 orbit, once the transient is under LINEAR R0, integrating
-    the revolutions it takes to get there), or "integrated" (every revolution, where no stable
-    orbit is found near z: the map itself, as the dwell would have run)."""
+def _geometric_mean(J: np.ndarray, a: int, b: int) -> np.ndarray:
+    """(J^a + J^(a+1) + ... + J^(b-1)) / (b - a), for J with no eigenvalue at 1: (I - J)^-1 (J^a - J^b)."""
+    eye = np.eye(len(J))
+    return np.linalg.solve(eye - J, np.linalg.matrix_power(J, a) - np.linalg.matrix_power(J, b)) / (b - a)
+
+
+def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None = None):
+    """The state ``revs`` revolutions after ``z``, how it was found, and (with the map's ``feats``
+    and ``first`` < revs) the features' mean over revolutions first .. revs-1, as the whole dwell
+    would have given them (else None). "linear": y* + J^revs (z - y*) about the period-1 orbit,
+    while the transient is under LINEAR R0 (integrating the revolutions it takes to get there,
+    where it decays); the features f(y*) + G (mean of J^r) (z - y*), G their gradient: exact to
+    first order in the transient, like the state. An unstable orbit (past a Hopf point) is carried
+    the same way while its transient, growing, stays under LINEAR R0. "integrated": every
+    revolution, where no orbit is found near z or its transient does not stay small, the map
+    itself as the dwell would have run, the features from its samples."""
     z = np.asarray(z, float)[:P.dim]
     if revs <= 0:
-        return z, "linear"
+        return z, "linear", None
+    want = P.feats is not None and first is not None and first < revs
+    first = first if want else None
+
+    def integrated():
+        y_end, f = P.run(z, revs, first)
+        return y_end, "integrated", f
+
     orbit = periodic_orbit(P, z, R0)
-    if not orbit.stable:
-        return P(z, revs), "integrated"
+    if not orbit.found:
+        return integrated()
     d = z - orbit.state
     size = float(np.max(np.abs(d[:2])))
     lam = float(np.max(np.abs(orbit.multipliers)))
-    if lam**revs * size > EXACT_J * R0:  # what is left of the transient matters: the Jacobian at the orbit itself
-        J = jacobian(P, orbit.state, P(orbit.state), R0)
-        orbit = Orbit(orbit.state, J, np.linalg.eigvals(J), True, orbit.iterations)
+    if lam > MARGINAL or lam**revs * size > EXACT_J * R0:  # the Jacobian at the orbit itself
+        orbit = at_orbit(P, orbit, R0)
         lam = float(np.max(np.abs(orbit.multipliers)))
-        if lam >= 1.0:
-            return P(z, revs), "integrated"
-    k = 0
-    if size > LINEAR * R0:  # integrate the revolutions the transient needs to shrink under LINEAR R0
+    k, f_int = 0, None
+    if lam >= 1.0:
+        # past a Hopf point the transient grows, slowly near it: linear while it stays small (a
+        # settled recording there holds still for seconds), integrated where it would not
+        if size * lam**revs > LINEAR * R0:
+            return integrated()
+    elif size > LINEAR * R0:  # integrate the revolutions the transient needs to shrink under LINEAR R0
         k = int(math.ceil(math.log(LINEAR * R0 / size) / math.log(lam))) if lam > 0 else 1
         if k >= revs:
-            return P(z, revs), "integrated"
-        z = P(z, k)
+            return integrated()
+        z, f_int = P.run(z, k, first if want and first < k else None)
         d = z - orbit.state
-    return orbit.state + np.linalg.matrix_power(orbit.jacobian, revs - k) @ d, "linear"
+    carried = orbit.state + np.linalg.matrix_power(orbit.jacobian, revs - k) @ d
+    if not want or orbit.features is None or orbit.gradient is None or not np.all(np.isfinite(orbit.gradient)):
+        return carried, "linear", None
+    a = max(first, k)  # the revolutions of the window carried linearly: a .. revs-1
+    f_lin = orbit.features + orbit.gradient @ (_geometric_mean(orbit.jacobian, a - k, revs - k) @ d)
+    if f_int is None:
+        return carried, "linear", f_lin
+    n_int, n_lin = k - max(first, 0), revs - a
+    return carried, "linear", (n_int * f_int + n_lin * f_lin) / (n_int + n_lin)

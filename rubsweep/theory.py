@@ -18,7 +18,9 @@ def coupled_frequency(m: Model) -> float:
     return math.sqrt(1.0 + m.beta)
 
 
-STATOR_STEPS = 12  # RK4 steps per period of a mounted stator's own mode: stable (RK4 needs 2.2), and the mode is nearly quasi-static; its features move under 0.03 sigma from 48 steps (tests/test_convergence.py)
+STATOR_STEPS = 16  # RK4 steps per period of a mounted stator's own mode (RK4 is stable from 2.2): every compared
+# feature within 0.01 sigma of 64 steps (tests/test_convergence.py); 12 sufficed for whole dwells, but not for the
+# violent first 0.2 s after a ramp that a trimmed dwell keeps as its transient (0.16 sigma, 50 g on a stiff mount)
 
 
 def max_step(m: Model, omega: float, steps_per_whirl: int) -> float:

@@ -10,8 +10,8 @@ import pytest
 
 from rubsweep import config
 from rubsweep.diagnose import Diagnosis
-from rubsweep.diagnose.compared import COMPARE_PER_PERIOD, decimation, kept_half, settled
-from rubsweep.diagnose.features import FLOOR, Plateau
+from rubsweep.diagnose.compared import COMPARE_PER_PERIOD, decimation, kept_halves, settled
+from rubsweep.diagnose.features import Plateau
 from rubsweep.io import RunData
 from rubsweep.synth import recording, stepped_plan
 
@@ -48,8 +48,7 @@ def test_decimation_keeps_enough_samples_per_period():
 
 
 def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells):
-    """Each dwell keeps its first and last ``half`` (at least as many samples as keep the noise
-    under the model floor); the angle left out is a whole number of
+    """Each dwell keeps its first and last ``half``; the angle left out is a whole number of
     revolutions to within one sample's turn, so the kept samples see the unbalance where the
     recording saw it (cos and sin of the angle unchanged), and the reduced angle runs on smoothly."""
     d = Diagnosis(long_dwells, CFG)
@@ -73,10 +72,19 @@ def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells
     assert np.allclose(np.cos(c.theta), np.cos(full[idx]), atol=1e-9)
     assert np.allclose(np.sin(c.theta), np.sin(full[idx]), atol=1e-9)
     for p, cut in zip(d.sim.pls, c.cuts):
-        floor_n = (2 * d.noise / (FLOOR * RIG.clearance_m)) ** 2  # compared samples that keep the noise under the floor
-        half = max(kept_half(RIG, p.speed), floor_n * ts)
-        assert (p.i0 - p.start) * ts == pytest.approx(half, abs=2 * ts + 2 * math.pi / p.speed)
-        assert (p.i1 - p.i0) * ts == pytest.approx(half, abs=2 * math.pi / p.speed + 2 * ts)
+        first, last = kept_halves(RIG, p.speed)
+        assert (p.i0 - p.start) * ts == pytest.approx(first, abs=2 * ts + 2 * math.pi / p.speed)
+        assert (p.i1 - p.i0) * ts == pytest.approx(last, abs=2 * math.pi / p.speed + 2 * ts)
+    # a trimmed dwell's steady averages over two windows, each a whole number of revolutions (to half
+    # a sample's turn): the recording's whole steady half, and the kept part of the model's
+    trimmed = [w for w in c.long if w is not None]
+    assert len(trimmed) == len(c.cuts)
+    for k, ((ra, rn), (ca, cn), first, _) in enumerate(c.long):
+        p = d.sim.pls[k]
+        assert ca == p.i0 and c.theta[ca] + 2 * math.pi * cn <= c.theta[p.i1 - 1]  # the kept part's revolutions
+        assert full[ra] + 2 * math.pi * rn <= full[-1]
+        assert cn >= 9 and rn > 2 * cn  # the recording's window is the longer
+        assert first >= 0  # and it starts inside the left-out revolutions
 
 
 def test_in_contact_a_transient_dies_as_full_annular_rub_s_slowest_mode():
@@ -105,7 +113,7 @@ def test_in_contact_a_transient_dies_as_full_annular_rub_s_slowest_mode():
 
 def test_the_model_through_the_compared_record_is_the_model_through_the_whole(long_dwells):
     """The model carried over each cut lands where the whole dwell brings it: at every kept sample
-    the compared record's simulation and the whole recording's agree to 0.25 of the probe noise
+    the compared record's simulation and the whole recording's agree to 0.15 of the probe noise
     (what is left is the two runs' different steps over the left-out revolutions, RK4's own
     error), in full annular rub whose transient dies over seconds as well as off contact. Carried
     over the cut as if the dwell had been shorter (the model before the carry), the dwell past the
@@ -118,12 +126,12 @@ def test_the_model_through_the_compared_record_is_the_model_through_the_whole(lo
     assert d.sim.carried["linear"] >= 2  # the dwells in stable full annular rub (and the free one)
     idx = np.flatnonzero(np.isin(long_dwells.x, d.sim.run.x))
     miss = np.hypot(x - xw[idx], y - yw[idx]) / d.noise
-    assert float(np.max(miss)) < 0.25
+    assert float(np.max(miss)) < 0.15
     import rubsweep.diagnose.forward as forward
 
     real = forward.carry
     try:
-        forward.carry = lambda P, z, revs, R0: (z[:P.dim], "linear")  # no carry: the dwell as if shorter
+        forward.carry = lambda P, z, revs, R0, first=None: (z[:P.dim], "linear", None)  # the dwell as if shorter
         x0, y0 = d.sim.simulate(RIG, m)
     finally:
         forward.carry = real
@@ -140,6 +148,34 @@ def test_the_truth_explains_the_compared_record_to_the_noise(long_dwells):
     whole = Diagnosis(long_dwells, CFG, whole=True)
     zw, _ = whole.residual(RIG, RIG.model(0.12))
     assert np.sum(zw**2) / len(zw) < 2.0
+
+
+def test_two_windows_read_the_model_over_the_recording_s_steady_window():
+    """A trimmed dwell's averaged features (phasors, orbit centre, mean radius) are the recording's
+    over its whole steady half against the model's over the same revolutions: the left-out ones
+    carried to first order in the transient, the kept ones from its samples. They are the whole
+    recording's simulation over that window to 0.05 of their uncertainty (the model floor, 2e-4 of
+    the clearance, 20 nm here) on every dwell, in full annular rub up to and past the Hopf point
+    (0.75 omega0) as well as off contact."""
+    from rubsweep.diagnose.features import AVERAGED, angle_means
+
+    m = RIG.model(0.12)
+    tau, om = stepped_plan(RIG, speeds=(0.3, 0.63, 0.69, 0.75), holds_s=2.5)
+    cols, meta = recording(m, RIG, tau, om, seed=4, fs_hz=12_800.0)
+    run = _run(cols, meta)
+    d = Diagnosis(run, CFG)
+    rows = list(d.long_rows)
+    assert len(rows) == 4
+    th = d.sim.theta_original
+    xw, yw = Diagnosis(run, CFG, whole=True).sim.simulate(RIG, m)
+    want = angle_means(xw, yw, th, [d.long[k][0] for k in rows])
+    _, _, xc, yc = d.sim.simulate(RIG, m, clean=True)
+    sig = d.sig[np.ix_(rows, AVERAGED)]
+    bias = np.zeros(len(AVERAGED))
+    bias[-1] = 1.0  # the mean radius' noise bias, which the simulation has not
+    f = d._long(xc, yc)
+    f = f - bias * d.noise**2 / (2.0 * f[:, -1:])
+    assert float(np.max(np.abs(f - want) / sig)) < 0.05
 
 
 def test_a_dwell_that_changes_is_not_cut():

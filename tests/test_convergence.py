@@ -57,8 +57,9 @@ def test_ensemble_size(paper, om, mu):
 ])
 def test_a_mounted_stator_is_converged_in_its_step(monkeypatch, mount):
     """A mounted stator's mode is resolved by theory.STATOR_STEPS steps per period: through the
-    default test plan, every diagnosis feature is within 0.1 of its sigma of the same run at four
-    times as many steps (light and heavy stators, soft and stiff mounts)."""
+    default test plan, every compared feature is within 0.1 of its sigma of the same run at four
+    times as many steps (light and heavy stators, soft and stiff mounts; the top dwell of 2 s is
+    trimmed, its steady averages read over two windows against the model floor)."""
     import numpy as np
 
     from rubsweep import config, theory
@@ -77,10 +78,9 @@ def test_a_mounted_stator_is_converged_in_its_step(monkeypatch, mount):
                   keyphasor=cols["keyphasor"])
     d = Diagnosis(run, cfg)
     m = lookup("stator_mount").apply(rig.model(0.12), rig, p)
-    feats = {}
+    z = {}
     for steps in (theory.STATOR_STEPS, 4 * theory.STATOR_STEPS):
         monkeypatch.setattr(theory, "STATOR_STEPS", steps)
-        _, (x, y) = d.residual(rig, m)
-        feats[steps] = d.features(x, y)
-    a, b = feats.values()
-    assert np.max(np.abs((a - b) / d.sig)[d.active]) < 0.1
+        z[steps], _ = d.residual(rig, m)  # what the diagnosis compares, in sigmas (a trimmed dwell's two windows too)
+    a, b = z.values()
+    assert np.max(np.abs(a - b)) < 0.1

@@ -143,9 +143,11 @@ def test_cli_synth_diagnose_json_plots_and_html(tmp_path):
     assert v["cost_after"] < 0.1 * v["cost_before"] or v["cost_before"] - v["cost_after"] > 25
     for key in ("mismatch", "candidates", "verdict"):
         assert key in report
-    # a 10 kHz recording of short dwells is compared whole, and the report and the terminal say so
-    assert report["compared"]["decimation"] == 1 and not report["compared"]["trimmed"]
-    assert report["compared"]["compared_s"] == pytest.approx(report["compared"]["recorded_s"])
+    # a 10 kHz recording is not decimated; of its dwells only the 2 s top one is long enough to be
+    # trimmed; the report and the terminal say so
+    cmp = report["compared"]
+    assert cmp["decimation"] == 1 and len(cmp["trimmed"]) == 1 and cmp["trimmed"][0]["seconds_cut"] > 1.0
+    assert cmp["compared_s"] == pytest.approx(cmp["recorded_s"] - cmp["trimmed"][0]["seconds_cut"], abs=1e-3)
     assert "compared:" in r.output
     c = report["candidates"][0]
     assert {"effect", "parameters", "cost_before", "cost_after", "bic_gain"} <= set(c)

@@ -51,7 +51,7 @@ def test_full_annular_multipliers_are_the_rotating_frame_eigenvalues(om):
     R = theory.full_annular_radii(PAPER, om)[0]
     A = theory.full_annular_amplitude(PAPER, om, R)
     P = _map(PAPER, om)
-    orbit = periodic_orbit(P, _state(A * 1.01, om, P.theta0), PAPER.R0)
+    orbit = periodic_orbit(P, _state(A * 1.01, om, P.theta0), PAPER.R0, exact=True)
     assert orbit.found and orbit.stable
     assert math.hypot(orbit.state[0], orbit.state[1]) == pytest.approx(R, rel=1e-4)
     s = np.roots([1.0, *theory.full_annular_quartic(PAPER, om, R)])
@@ -66,7 +66,7 @@ def test_past_the_hopf_point_the_orbit_is_found_unstable():
     R = theory.full_annular_radii(PAPER, om)[0]
     assert not theory.full_annular_stable(PAPER, om, R)
     P = _map(PAPER, om)
-    orbit = periodic_orbit(P, _state(theory.full_annular_amplitude(PAPER, om, R), om, P.theta0), PAPER.R0)
+    orbit = periodic_orbit(P, _state(theory.full_annular_amplitude(PAPER, om, R), om, P.theta0), PAPER.R0, exact=True)
     assert orbit.found and not orbit.stable
 
 
@@ -82,7 +82,25 @@ def test_a_carry_over_left_out_revolutions_is_integrating_them(m, om):
     z = np.zeros(P.dim)
     z[:4] = _state(theory.full_annular_amplitude(PAPER, om, R) * 1.03, om, P.theta0)
     exact = P(z, 60)
-    carried, how = carry(P, z, 60, m.R0)
+    carried, how, _ = carry(P, z, 60, m.R0)
     assert how == "linear"
     assert np.max(np.abs(carried[:2] - exact[:2])) < 1e-4 * m.R0
     assert np.max(np.abs(z[:2] - exact[:2])) > 1e-2 * m.R0  # the transient had not died: the test can fail
+
+
+def test_past_the_hopf_point_a_small_transient_is_carried_as_it_grows():
+    """Past the Hopf point the transient about full annular rub grows; while it stays small the
+    linear map carries it (a recording that holds still there for seconds), to 1e-4 of the
+    clearance of integrating the revolutions; where it would grow large, they are integrated."""
+    om = 0.76
+    R = theory.full_annular_radii(PAPER, om)[0]
+    P = _map(PAPER, om)
+    z = _state(theory.full_annular_amplitude(PAPER, om, R) * 1.002, om, P.theta0)
+    orbit = periodic_orbit(P, z, PAPER.R0, exact=True)
+    assert not orbit.stable
+    exact = P(z, 60)
+    carried, how, _ = carry(P, z, 60, PAPER.R0)
+    assert how == "linear"
+    assert np.max(np.abs(carried[:2] - exact[:2])) < 1e-4 * PAPER.R0
+    _, how, _ = carry(P, _state(theory.full_annular_amplitude(PAPER, om, R) * 1.05, om, P.theta0), 600, PAPER.R0)
+    assert how == "integrated"

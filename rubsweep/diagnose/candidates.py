@@ -26,7 +26,7 @@ from ..calibration import MAX_LOG, calibrated, prior
 from ..config import Config, Model
 from ..effects import Coord, Effect, lookup
 from ..errors import InputError
-from .features import QUASI_PERIODIC, UNLOCKED, J, FeatureTable, clip_level, sigmas, unlocked_share
+from .features import AVERAGED, QUASI_PERIODIC, UNLOCKED, J, FeatureTable, angle_means, clip_level, sigmas, unlocked_share
 from .costs import charge, counted
 from .fit import N_POLISH, Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
@@ -174,6 +174,12 @@ class FitContext:
         return self.rig.ks_N_per_m * self.rig.clearance_m
 
 
+def _samples(theta: np.ndarray, window: tuple[int, int]) -> int:
+    """Samples of a window (first sample, whole revolutions) of the angle ``theta`` (rad)."""
+    a, revs = window
+    return int(np.searchsorted(theta, theta[a] + 2.0 * math.pi * revs)) - a
+
+
 def measured_friction(run, cfg):
     """The friction identified from the recording's contact forces (``identify friction``), or
     None where it has too little sliding contact: a start for mu, and the curve against sliding
@@ -206,6 +212,7 @@ class Diagnosis:
         run = self.run = self.sim.run  # what is compared: decimated, long dwells trimmed (diagnose.compared)
         self.features = FeatureTable(run.t, self.sim.theta, r0, self.rig.contact_radius_m, self.sim.pls, self.noise)
         self.rec = self.features(run.x, run.y)
+        self._two_windows(r0)
         # what is compared: every feature of every plateau, but a speed window's transient (it has none)
         self.active = np.ones(self.rec.shape, bool)
         ss = run.extra.get("speed_sigma")
@@ -224,7 +231,7 @@ class Diagnosis:
         self.noise_xy = self.noise * rng.standard_normal((2, len(run.t)))
         self.unlocked = unlocked_share(run.x, run.y, self.sim.theta, self.sim.pls, self.noise)
         self.sig = sigmas(self.sim.pls, self.noise, r0, self.sim.ts, self.rec, self.unlocked,
-                          run.extra.get("phase_sigma"))
+                          run.extra.get("phase_sigma"), self.long_n)
         self.friction = measured_friction(self.original, cfg)
         # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
         # and fastest plateau in contact (or of all plateaus, if none is)
@@ -242,6 +249,44 @@ class Diagnosis:
         # set by the search outside the catalogue before it verifies library terms
         self.term_estimates: dict = {}
         self.calibration_start: dict = {}
+
+    def _two_windows(self, r0: float) -> None:
+        """The trimmed dwells' AVERAGED features over two windows (compared.Compared.long): the
+        recording's over its whole steady half at the full rate (they replace those of the kept
+        part in ``rec``), and the model's over the kept part, noise-free (``long_features``)."""
+        self.long = {k: w for k, w in enumerate(self.sim.compared.long) if w is not None}
+        self.long_rows = np.array(sorted(self.long), dtype=int)
+        self.long_features, self.long_n = None, {}
+        if not self.long:
+            return
+        rows = list(self.long_rows)
+        orig = self.original
+
+        rec = angle_means(orig.x, orig.y, self.sim.theta_original, [self.long[k][0] for k in rows])
+        self.long_n = {k: _samples(self.sim.theta_original, self.long[k][0]) for k in rows}
+        self.rec[np.ix_(rows, AVERAGED)] = rec
+        kept = [self.long[k][1] for k in rows]
+        self.long_features = lambda x, y: angle_means(x, y, self.sim.theta, kept)
+        self.long_kept_s = np.array([n * 2.0 * math.pi / self.sim.pls[k].speed for k, (_, n) in zip(rows, kept)])
+        # compared samples against recorded ones: the noise reference scales the kept part's noise by it
+        n_kept = [_samples(self.sim.theta, w) for w in kept]
+        self.long_share = np.sqrt(np.array(n_kept) / np.array([self.long_n[k] for k in rows]))
+
+    def _long(self, xc: np.ndarray, yc: np.ndarray, carried: bool = True) -> np.ndarray:
+        """The model's AVERAGED features of the trimmed dwells over the recording's steady window:
+        its noise-free x, y (m, through the measuring chain) over the kept part, and the left-out
+        revolutions inside the window as the simulator carried them (Simulator.cut_features),
+        weighted by their seconds; as the recording's noise would leave them: the mean radius of a
+        noisy orbit is larger by noise^2 / (2 r). ``carried=False``: the kept part alone."""
+        f = self.long_features(xc, yc)
+        for i, k in enumerate(self.long_rows if carried else ()):
+            cut = self.sim.cut_features.get(int(k))
+            if cut is not None:
+                fc, t_cut = cut
+                f[i] = (t_cut * fc + self.long_kept_s[i] * f[i]) / (t_cut + self.long_kept_s[i])
+        r = f[:, J["r_mean"]]
+        f[:, J["r_mean"]] = r + self.noise**2 / (2.0 * np.maximum(r, 1e-30))
+        return f
 
     def stages(self, effects=()) -> list[np.ndarray]:
         """The plateaus a fit takes on before all of them (row masks): the free ones (the rotor
@@ -296,16 +341,28 @@ class Diagnosis:
         rig, m, chain, dphase, _ = self.build(effects, fit.values, None)
         x, y = self.sim.simulate(rig, m, (), dphase)
         th = self.sim.theta + dphase
+
+        def measured(xn, yn):
+            for effect, params in chain:
+                xn, yn = effect.measure(xn, yn, th, params)
+            return xn, yn
+
+        # the noise of a realisation over the kept part, against the same part noise-free, scaled to
+        # the recording's steady window
+        clean = self._long(*measured(x, y), carried=False) if self.long else None
+        rows = np.ix_(self.long_rows, AVERAGED)
         rng = np.random.default_rng(NOISE_REFERENCE_SEED)
         chis = []
         for _ in range(NOISE_REALISATIONS):
-            fs = []
+            fs, noisy = [], []
             for _ in range(2):
-                xn, yn = x + self.noise * rng.standard_normal(len(x)), y + self.noise * rng.standard_normal(len(y))
-                for effect, params in chain:
-                    xn, yn = effect.measure(xn, yn, th, params)
+                xn, yn = measured(x + self.noise * rng.standard_normal(len(x)), y + self.noise * rng.standard_normal(len(y)))
                 fs.append(self.features(xn, yn))
-            chis.append(float(np.sum((((fs[0] - fs[1]) / self.sig)[self.active]) ** 2)))
+                noisy.append((xn, yn))
+            diff = fs[0] - fs[1]
+            if self.long:  # one realisation over the recording's long window, against the noise-free model
+                diff[rows] = (self.long_features(*noisy[0]) - clean) * self.long_share[:, None]
+            chis.append(float(np.sum(((diff / self.sig)[self.active]) ** 2)))
         self.noise_chi2, self.noise_chi2_sd = float(np.mean(chis)), float(np.std(chis))
 
     def _check_units(self, run) -> None:
@@ -355,10 +412,15 @@ class Diagnosis:
     def residual(self, rig, m: Model, chain=(), dphase: float = 0.0):
         """Normalised feature residuals of model ``m`` (measured through ``chain``), over the
         compared features, and its (x, y)."""
-        x, y = self.sim.simulate(rig, m, chain, dphase, self.noise_xy, self.n_end)
+        if self.long:
+            x, y, xc, yc = self.sim.simulate(rig, m, chain, dphase, self.noise_xy, self.n_end, clean=True)
+        else:
+            x, y = self.sim.simulate(rig, m, chain, dphase, self.noise_xy, self.n_end)
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             return np.full(self.n, 1e6), (x, y)
         f = self.features(x, y)
+        if self.long:  # a trimmed dwell's steady averages: the model's noise-free (two windows)
+            f[np.ix_(self.long_rows, AVERAGED)] = self._long(xc, yc)
         return ((f - self.rec) / self.sig)[self.active], (x, y)
 
     def table(self, z: np.ndarray) -> np.ndarray:

@@ -11,17 +11,25 @@ fitted:
   noise level measured on the full-rate recording still holds.
 * **trimming**: a dwell longer than TRIM_OVER times what it needs keeps its first ``half`` (the
   transient after the ramp, compared as it was) and its last ``half`` (the steady state), where
-  ``half`` is the longest of TRIM_MIN_S, SETTLE_DECAYS decay times of the free rotor
-  (1/(zeta omega0)), STEADY_REVS revolutions, and as many compared samples as keep the probe noise
-  under half the model floor of the averaged features, (2 noise / (FLOOR clearance))^2: 10,000 for
-  1 um of noise in a 100 um clearance, so that no evidence worth the name is given away. The cut
-  is a whole number of revolutions of the keyphasor's angle (to within half a sample of it), so
-  the unbalance keeps its phase, and the model is carried over it by the once-per-revolution map
-  (:mod:`rubsweep.shooting`): to the state the whole dwell would have left it in, however slowly
-  its transient dies (in full annular rub near the Hopf point, seconds). The recording's middle is
-  left out only where it is evidence of nothing: where the recording is stationary from the end
-  of its first half on (:func:`settled`). An orbit that grows for seconds past a Hopf point and then
-  jumps into backward whirl is kept whole, and so is one that grows by a few um over its dwell.
+  the first lasts SETTLE_DECAYS decay times of the free rotor (1/(zeta omega0)) and the last
+  STEADY_REVS revolutions, each at least TRIM_MIN_S (:func:`kept_halves`). The cut leaves out whole revolutions of the
+  keyphasor's angle (to within half a sample of it), so the unbalance keeps its phase, and the
+  model is carried over it by the once-per-revolution map (:mod:`rubsweep.shooting`, in
+  :class:`.forward.Simulator`): to the state the whole dwell would have left it in, however slowly
+  its transient dies (in full annular rub near the Hopf point, seconds).
+* **two windows**: no evidence is given away. The averaged features of a trimmed dwell's steady
+  state (phasors, orbit centre, mean radius) are the recording's over its whole steady half at
+  the full rate, against the model's over the same revolutions without noise: the left-out ones
+  as the carry gives them (to first order in what is left of the transient), the kept ones from
+  its samples (``long``: each window's first sample and its number of revolutions, read by
+  :func:`.features.angle_means` over exactly that many).
+
+The recording's middle is left out only where it is evidence of nothing but that steady state:
+the first kept part lasts until the recording is stationary (:func:`settled`), so a transient in
+full annular rub that takes a second to die is kept for that second, and an orbit that grows for
+seconds past a Hopf point and then jumps into backward whirl is kept up to the jump; a dwell that
+does not settle is kept whole, and so is every dwell of a clipped recording (the mean of a
+clipped noisy signal is not that of the clipped clean one).
 
 Lengths in m, speeds in rad/s, times in s.
 """
@@ -34,7 +42,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..spectrum import full_spectrum, strongest_line
-from .features import FLOOR, QUASI_PERIODIC, QP_SIGMA, SMOOTH, Plateau
+from .features import FLOOR, QUASI_PERIODIC, QP_SIGMA, SATURATION_TOL, SMOOTH, Plateau
 
 COMPARE_PER_PERIOD = 40  # samples per period of the fastest motion the features read
 TRIM_OVER = 1.5  # a dwell is trimmed where it is longer than this many times what it keeps
@@ -61,6 +69,11 @@ class Compared:
     # per cut: the first kept sample after it, the whole revolutions left out before that sample, and
     # the angle's rate there (rad/s): where the model is carried over the cut by the map of a revolution
     joins: list[tuple[int, int, float]] = field(default_factory=list)
+    # per segment, None, or for a trimmed dwell the two windows of its steady state, each (first
+    # sample, whole revolutions): the recording's as given, whose averaged features are the recorded
+    # ones; the kept samples', where the model's are read from its samples; then the first left-out
+    # revolution inside the recording's window, and the index of its cut in ``joins``
+    long: list = field(default_factory=list)
 
     @property
     def compared_s(self) -> float:
@@ -70,6 +83,12 @@ class Compared:
     def to_dict(self) -> dict:
         return {"decimation": self.step, "sample_rate_hz": 1.0 / float(self.run.t[1] - self.run.t[0]),
                 "recorded_s": self.recorded_s, "compared_s": self.compared_s, "trimmed": self.cuts}
+
+
+def revolutions(theta: np.ndarray, a: int, b: int) -> tuple[int, int]:
+    """The whole revolutions of the angle ``theta`` (continuous, rad) from sample a that samples
+    a .. b - 1 cover: (a, how many)."""
+    return a, int((theta[b - 1] - theta[a]) // (2.0 * math.pi))
 
 
 def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None = None) -> int:
@@ -91,11 +110,12 @@ def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None 
     return min(range(1, most + 1), key=lambda k: (steps_per_s(k), k))
 
 
-def kept_half(rig, speed: float) -> float:
-    """Seconds of each kept half of a trimmed dwell at ``speed`` (rad/s): SETTLE_DECAYS decay times
-    of the free rotor, STEADY_REVS revolutions, TRIM_MIN_S."""
+def kept_halves(rig, speed: float) -> tuple[float, float]:
+    """Seconds of the two kept parts of a trimmed dwell at ``speed`` (rad/s): the transient after
+    the ramp, SETTLE_DECAYS decay times of the free rotor; the steady state, STEADY_REVS
+    revolutions (its whirl line to a tenth of the speed); each at least TRIM_MIN_S."""
     decay = 1.0 / max(rig.zeta * rig.omega0, 1e-9)
-    return max(TRIM_MIN_S, SETTLE_DECAYS * decay, STEADY_REVS * 2.0 * math.pi / max(speed, 1e-9))
+    return max(TRIM_MIN_S, SETTLE_DECAYS * decay), max(TRIM_MIN_S, STEADY_REVS * 2.0 * math.pi / max(speed, 1e-9))
 
 
 def _window(x, y, theta, a, b, dt, speed):
@@ -162,26 +182,32 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     step = decimation(1.0 / dt, w_fast, float(np.max(np.abs(run.speed))), step_s)
     cuts_at = []  # (k, a, target): dwell k is cut from sample a to about target
     if kind == "plateaus":
-        # each kept part holds at least enough samples that the probe noise stays under half the
-        # model floor of each averaged feature: its uncertainty then within 12% of what the whole
-        # dwell gives (a transient window of 0.2 s instead of 1 s cost a contact damping a fifth of
-        # its evidence)
-        floor_n = int(math.ceil((2.0 * noise / (FLOOR * rig.clearance_m)) ** 2)) * step
-        halves = [max(int(math.ceil(kept_half(rig, p.speed) / dt)), floor_n) for p in segs]
-        # a dwell is stationary when the recording holds still from the end of its first half on;
-        # one that still moves later (a whirl growing for seconds past a Hopf point, a jump into
-        # backward whirl) is kept whole: its middle is evidence. The model needs no such care: it
-        # is carried over a cut by the once-per-revolution map (forward.Simulator), to the state the
-        # whole dwell would have left, so a cut before a growing whirl leaves its seed as it was
-        # (a dwell too short to cut is compared whole, and counts as still: its two halves are its own)
-        long = [(p.i1 - p.start) > TRIM_OVER * 2 * nh for p, nh in zip(segs, halves)]
-        for k, (p, nh) in enumerate(zip(segs, halves)):
-            if long[k] and settled(run.x, run.y, theta, p, nh, dt, noise, rig.clearance_m) <= p.start + nh:
-                cuts_at.append((k, p.start + nh, p.i1 - nh))
+        # each kept part as the physics asks (the free rotor's decay, ten revolutions): the averaged
+        # features of a trimmed dwell's steady state are the recording's over its whole steady half,
+        # at the full rate, against the model's over the same revolutions, noise-free: those left out
+        # carried by the map of a revolution to first order in what is left of the transient
+        # (shooting.carry), those kept from its samples (two windows), so a short kept part gives no
+        # evidence away
+        halves = [tuple(int(math.ceil(h / dt)) for h in kept_halves(rig, p.speed)) for p in segs]
+        # The transient is kept until the recording has settled (settled(), in windows of the steady
+        # part's length), and at least its SETTLE_DECAYS free decay times: in contact it can take
+        # seconds, and an orbit that grows for seconds past a Hopf point and jumps into backward whirl
+        # is kept up to the jump. The model needs no such care: it is carried over a cut by the
+        # once-per-revolution map (forward.Simulator), to the state the whole dwell would have left.
+        # A clipped probe: the mean of a clipped noisy signal is not that of the clipped clean one, so
+        # the model's steady state cannot be read noise-free: compared whole
+        if not clipped(run.x, run.y, segs, noise):
+            for k, (p, (n0, n1)) in enumerate(zip(segs, halves)):
+                if (p.i1 - p.start) <= TRIM_OVER * (n0 + n1):
+                    continue
+                n0 = max(n0, settled(run.x, run.y, theta, p, n1, dt, noise, rig.clearance_m) - p.start)
+                if (p.i1 - p.start) > TRIM_OVER * (n0 + n1):
+                    cuts_at.append((k, p.start + n0, p.i1 - n1))
     if step == 1 and not cuts_at:  # nothing to leave out: the recording as it is
         return Compared(run, theta, segs, 1, float(t[-1] - t[0]))
     idx_parts, th_parts, cuts = [], [], []
-    cur, shift, junction, rates = 0, 0.0, {}, []
+    cur, shift, junction, rates, cut_from = 0, 0.0, {}, [], {}
+    cut_start = {k: a for k, a, _ in cuts_at}
     for k, a, target in cuts_at:
         idx = np.arange(cur, a, step)
         last = int(idx[-1])
@@ -202,6 +228,7 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         cuts.append({"speed_rad_s": float(segs[k].speed), "seconds_cut": float((j - last - step) * dt),
                      "revolutions_cut": int(revs)})
         rates.append(w)
+        cut_from[k] = float(theta[last] + w * step * dt)  # the angle where the left-out revolutions begin
         cur = junction[k] = j
     idx = np.arange(cur, n, step)
     idx_parts.append(idx)
@@ -217,9 +244,30 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     def at(i: int) -> int:
         return int(np.searchsorted(keep, i))
 
-    out = []
+    out, long = [], []
     for k, p in enumerate(segs):
         mid = at(junction[k]) if k in junction else at(p.i0)
         out.append(Plateau(mid, at(p.i1), p.speed, at(p.start)))
+        if k in junction:
+            rec_w = revolutions(theta, max(p.i0, cut_start[k]), p.i1)  # the recording's steady half, cut or later
+            cmp_w = revolutions(theta_c, mid, at(p.i1))  # the model's kept part
+            first = int(round((theta[rec_w[0]] - cut_from[k]) / (2.0 * math.pi)))  # its first left-out revolution
+            long.append((rec_w, cmp_w, first, sorted(junction).index(k)))
+        else:
+            long.append(None)
     joins = [(at(junction[k]), c["revolutions_cut"], w) for (k, _, _), c, w in zip(cuts_at, cuts, rates)]
-    return Compared(reduced, theta_c, out, step, float(t[-1] - t[0]), cuts, joins)
+    return Compared(reduced, theta_c, out, step, float(t[-1] - t[0]), cuts, joins, long)
+
+
+CLIPPED = 0.01  # a dwell with this share of its samples at the probe's extreme is clipped (as candidates.SATURATED)
+
+
+def clipped(x: np.ndarray, y: np.ndarray, segs: list[Plateau], noise: float) -> bool:
+    """Whether any dwell has CLIPPED of its samples within SATURATION_TOL noise of the signal's own
+    extreme |x| or |y| (a saturated DAQ repeats its full-scale value)."""
+    top = max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - SATURATION_TOL * noise
+    for p in segs:
+        sat = (np.abs(x[p.start:p.i1]) >= top) | (np.abs(y[p.start:p.i1]) >= top)
+        if sat.size and float(np.mean(sat)) >= CLIPPED:
+            return True
+    return False

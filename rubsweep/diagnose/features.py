@@ -33,6 +33,10 @@ FEATURES = ("fwd1_re", "fwd1_im", "bwd1_re", "bwd1_im", "fwd2_re", "fwd2_im", "b
             "whirl_frequency", "vrel_ratio")
 J = {name: j for j, name in enumerate(FEATURES)}
 LENGTHS = [j for j, f in enumerate(FEATURES) if f not in ("contact_fraction", "saturated", "whirl_frequency", "vrel_ratio")]
+# the averages over a steady window: what a trimmed dwell reads over two windows (the recording's
+# whole steady half, the model's kept part without noise); the maxima, ripple, saturation, contact
+# share and whirl line carry the noise or the window's length, and are read over one
+AVERAGED = list(range(J["r_max"]))  # fwd1, bwd1, fwd2, bwd2 (re, im), dc_x, dc_y, r_mean
 
 
 @dataclass
@@ -137,8 +141,10 @@ class FeatureTable:
     stator, about 1 when it slides; 1 without contact).
     """
 
-    def __init__(self, t: np.ndarray, theta: np.ndarray, r0: float, rd: float, pls: list[Plateau], noise: float):
+    def __init__(self, t: np.ndarray, theta: np.ndarray, r0: float, rd: float, pls: list[Plateau], noise: float,
+                 whirl: bool = True):
         self.t, self.r0, self.rd, self.pls, self.tol = t, r0, rd, pls, SATURATION_TOL * noise
+        self.whirl = whirl  # False: the whirl frequency is not computed (left 1)
         self.cos, self.sin = np.cos(theta), np.sin(theta)
         self.seg = np.array([[p.i0, p.i1, p.start] for p in pls], dtype=np.int64).reshape(-1, 3)
         self.speed = np.array([p.speed for p in pls], float)
@@ -150,6 +156,9 @@ class FeatureTable:
         _segment_features(np.ascontiguousarray(x, float), np.ascontiguousarray(y, float), self.cos, self.sin, self.seg,
                           self.speed, self.r0, self.rd, top, self.dt, out)
         for k, p in enumerate(self.pls):
+            if not self.whirl:
+                out[k, J["whirl_frequency"]] = 1.0
+                continue
             z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
             freq, amp = full_spectrum(self.t[p.i0:p.i1], z, fast=True)
             out[k, J["whirl_frequency"]] = strongest_line(freq, amp) / p.speed if len(amp) else 1.0
@@ -247,6 +256,45 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
         o[SAT] = sat / max(i1 - st, 1)
 
 
+def averaged(x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """The AVERAGED features (fwd1, bwd1, fwd2, bwd2 as re, im; dc_x, dc_y, r_mean) of samples x, y
+    (m) at shaft angles ``theta`` (rad), as :func:`_segment_features` gives them for a window."""
+    out = np.zeros((1, len(FEATURES)))
+    _segment_features(np.ascontiguousarray(x, float), np.ascontiguousarray(y, float), np.cos(theta), np.sin(theta),
+                      np.array([[0, len(x), 0]], dtype=np.int64), np.ones(1), np.inf, 0.0, np.inf, 1.0, out)
+    return out[0, AVERAGED]
+
+
+def angle_means(x: np.ndarray, y: np.ndarray, theta: np.ndarray, windows: list[tuple[int, int]]) -> np.ndarray:
+    """The AVERAGED features of each window (a, revs) of samples x, y (m) at shaft angles ``theta``
+    (rad, continuous): means over exactly ``revs`` revolutions from sample a, by the trapezoid rule
+    in the angle, the last interval cut where the angle completes them. A plain mean over samples
+    spans a whole number of revolutions only to within a sample, and the orbit's own forward 1X
+    leaks that share of itself into every other average (up to half the model floor over tens of
+    revolutions at 200 samples a revolution); over whole revolutions exactly, the trapezoid rule
+    leaves the square of it."""
+    out = np.zeros((len(windows), len(AVERAGED)))
+    for k, (a, revs) in enumerate(windows):
+        end = theta[a] + 2.0 * math.pi * revs
+        b = int(np.searchsorted(theta, end, side="right"))  # theta[b - 1] <= end < theta[b]
+        b = min(max(b, a + 2), len(theta) - 1)
+        th = theta[a:b + 1]
+        z = x[a:b + 1] + 1j * y[a:b + 1]
+        e1 = np.exp(-1j * th)
+        cols = [z * e1, z * np.conj(e1), z * e1 * e1, z * np.conj(e1 * e1), z, np.abs(z)]
+        frac = (end - th[-2]) / (th[-1] - th[-2])
+        d = np.diff(th)
+        d[-1] = end - th[-2]  # the last interval up to where the revolutions end
+        vals = []
+        for c in cols:
+            c = c.copy()
+            c[-1] = c[-2] + frac * (c[-1] - c[-2])  # the value where they end, linear between samples
+            vals.append(np.sum(0.5 * (c[1:] + c[:-1]) * d) / (end - th[0]))
+        f1, b1, f2, b2, dc, r = vals
+        out[k] = [f1.real, f1.imag, b1.real, b1.imag, f2.real, f2.imag, b2.real, b2.imag, dc.real, dc.imag, r.real]
+    return out
+
+
 SYNC_ORDERS = 8  # harmonics of the shaft angle in the synchronous part of an orbit: -8X .. 8X
 UNLOCKED = 0.02  # RMS of the orbit not locked to the shaft above this share of the mean radius: not synchronous
 
@@ -268,7 +316,8 @@ def unlocked_share(x: np.ndarray, y: np.ndarray, theta: np.ndarray, pls: list[Pl
 
 
 def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarray,
-           unlocked: np.ndarray | None = None, phase_sigma: np.ndarray | None = None) -> np.ndarray:
+           unlocked: np.ndarray | None = None, phase_sigma: np.ndarray | None = None,
+           long_n: dict | None = None) -> np.ndarray:
     """Uncertainty of each feature: the noise of two independent realisations (the recording's and
     the one the simulation is measured with) over the plateau's samples, plus the model floor.
     On a plateau whose recorded orbit is not synchronous (partial rub, backward whirl, dry whip),
@@ -278,13 +327,17 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
     forward 1X under QUASI_PERIODIC of the power, or more than UNLOCKED of the orbit not locked
     to the shaft (:func:`unlocked_share`). Where the recording says how well its shaft angle is
     known (``phase_sigma``, rad, of a keyphasor-only rig file), a shaft-locked phasor of order q
-    gains q |phasor| phase_sigma in quadrature."""
+    gains q |phasor| phase_sigma in quadrature. ``long_n``: plateau -> samples of the recording's
+    window of its AVERAGED features, where it is read over two windows (a trimmed dwell, compared
+    with the model's noise-free ones): one realisation of noise over that many samples."""
     out = np.zeros((len(pls), len(FEATURES)))
     noise = math.sqrt(2.0) * noise
     for k, p in enumerate(pls):
         n = max(p.i1 - p.i0, 1)
         s = math.hypot(noise / math.sqrt(n), FLOOR * r0)
         out[k, :J["r_max"]] = s  # the phasors, orbit centre and mean radius
+        if long_n and k in long_n:  # the recording's noise over its long window; the model's has none
+            out[k, AVERAGED] = math.hypot(noise / math.sqrt(2.0 * long_n[k]), FLOOR * r0)
         out[k, J["r_max"]] = math.hypot(noise / math.sqrt(SMOOTH), FLOOR * r0)  # a maximum of the smoothed radius
         out[k, J["contact_fraction"]] = 0.02 + 1.0 / math.sqrt(n)
         out[k, J["transient_r_std"]] = math.hypot(noise / math.sqrt(max(p.i0 - p.start, 1) / 2.0), FLOOR * r0)

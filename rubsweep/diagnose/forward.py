@@ -16,7 +16,7 @@ from ..layout import divergence_radius, pack, settings
 from ..shooting import Revolution, carry
 from ..speedrun import profile_step
 from .compared import compare
-from .features import MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, noise_sigma, segments
+from .features import averaged, MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, noise_sigma, segments
 
 START_SAMPLES = 300  # samples of the start window (30 ms at 10 kHz: 1.5 periods of the free rotor)
 START_MIN = 24  # fewer samples before the first contact: the start from a local polynomial instead
@@ -43,6 +43,7 @@ class Simulator:
         self.evaluations = 0  # simulations through the record (diagnose.costs)
         self.kernel_steps = 0  # kernel steps of every run, the start windows' included
         self.carried = {"linear": 0, "integrated": 0}  # how the model was carried over the record's cuts
+        self.cut_features: dict = {}  # trimmed dwell -> the model's AVERAGED features over its left-out revolutions
         self.original = run  # the recording as given; self.run is the part compared
         t = run.t
         w_fast = self.rig.omega0 * math.sqrt(1.0 + self.rig.ks_N_per_m / self.rig.kb_N_per_m)
@@ -66,6 +67,8 @@ class Simulator:
         self.compared = compare(run, theta, pls, kind, self.rig, w_fast, self.noise, whole=whole,
                                 step_s=h / self.rig.omega0)
         run = self.run = self.compared.run
+        # cut (index in joins) -> (dwell, its first left-out revolution in the recording's steady window)
+        self.windows = {w[3]: (k, w[2]) for k, w in enumerate(self.compared.long) if w is not None}
         self.theta, self.pls, self.kind = self.compared.theta, self.compared.segments, kind
         t = run.t
         self.n = len(t)
@@ -93,11 +96,14 @@ class Simulator:
             out.append((p[-1], p[-2]))
         return np.array([out[0][0], out[1][0], out[0][1], out[1][1]])
 
-    def _run(self, rig, m: Model, y0: np.ndarray, theta0: float, n_samples: int | None = None):
+    def _run(self, rig, m: Model, y0: np.ndarray, theta0: float, n_samples: int | None = None, feats=None):
         """The kernel through the recording's speed profile (the first n_samples of it), sampled at
         the recording's times: dimensionless samples. At each cut of the compared record the state
         is carried over the revolutions left out by the map of one revolution (shooting.carry): the
-        steady half of the dwell starts where the whole dwell would have brought the model."""
+        steady half of the dwell starts where the whole dwell would have brought the model. With
+        ``feats`` (x, y (dimensionless), theta -> the AVERAGED features, m), the features' means
+        over the left-out revolutions inside the recording's steady window of each trimmed dwell
+        are kept in ``self.cut_features`` (dwell -> (features, seconds)), for the two windows."""
         w0 = rig.omega0
         end = len(self.t_rel) if n_samples is None else min(n_samples + 1, len(self.t_rel))
         prof_tau = self.t_rel[:end] * w0
@@ -112,16 +118,32 @@ class Simulator:
         for j, revs, rate in self.compared.joins:
             if j >= end - 1:
                 break
-            tau = prof_tau[a:j + 1].copy()
-            tau[-1] -= 1e-6 * h  # the segment ends on sample j's step, whatever the round-off of its length
-            status, samples, y_end, _ = K.run_profile(p, y, s, tau, prof_om[a:j + 1], float(self.theta_prof[a] + shift),
-                                                      self.theta_prof[a:j + 1])
+            # to the last kept sample before the cut (j - 1), then over the rest of the dwell: the part
+            # of a revolution between the two kept samples on either side of the cut (its own angle, so
+            # the unbalance does not jump), and the whole revolutions left out (shooting.carry)
+            tau = prof_tau[a:j].copy()
+            tau[-1] -= 1e-6 * h  # the segment ends on sample j - 1's step, whatever the round-off of its length
+            status, samples, y_end, _ = K.run_profile(p, y, s, tau, prof_om[a:j], float(self.theta_prof[a] + shift),
+                                                      self.theta_prof[a:j])
             self.kernel_steps += int(math.ceil((tau[-1] - tau[0]) / h))
-            parts.append(samples[:j - a])
-            if status == K.STATUS_DIVERGED or len(samples) < j - a:
+            if status == K.STATUS_DIVERGED or len(samples) < j - 1 - a:
+                parts.append(samples)
                 return np.concatenate(parts)
-            rev = Revolution(p, rate / w0, float(self.theta_prof[j] + shift), h, r_div)
-            y, how = carry(rev, y_end, revs, m.R0)
+            last = np.zeros((1, samples.shape[1]))
+            last[0, K.C_X], last[0, K.C_Y] = y_end[0], y_end[1]
+            parts.append(np.concatenate([samples[:j - 1 - a], last]))
+            turn = float(self.theta_prof[j] - self.theta_prof[j - 1])  # rad, under one revolution
+            n_turn = max(1, int(math.ceil(turn / (rate / w0) / h)))
+            th0 = float(self.theta_prof[j - 1] + shift)
+            _, _, y_end, _ = K.run_profile(p, y_end, settings(turn / (rate / w0) / n_turn * (1.0 + 1e-12), n_turn + 1, r_div),
+                                           np.array([0.0, turn / (rate / w0)]), np.full(2, rate / w0), th0,
+                                           np.array([th0, th0 + turn]))
+            self.kernel_steps += n_turn
+            win = self.windows.get(len(parts) - 1) if feats is not None else None
+            rev = Revolution(p, rate / w0, float(self.theta_prof[j] + shift), h, r_div, feats if win else None)
+            y, how, f = carry(rev, y_end, revs, m.R0, None if win is None else win[1])
+            if win is not None and f is not None:
+                self.cut_features[win[0]] = (f, (revs - max(win[1], 0)) * 2.0 * math.pi / rate)
             self.kernel_steps += rev.steps
             self.carried[how] += 1
             a = j
@@ -162,24 +184,37 @@ class Simulator:
         s, *_ = np.linalg.lstsq(A, b, rcond=None)
         return s
 
-    def simulate(self, rig, m: Model, chain=(), dphase: float = 0.0, noise=None, n_end: int | None = None):
+    def simulate(self, rig, m: Model, chain=(), dphase: float = 0.0, noise=None, n_end: int | None = None,
+                 clean: bool = False):
         """x, y (m) of model ``m`` of ``rig`` at the recording's samples, noise-free or with ``noise``
         (x and y arrays, m) added before the measuring ``chain`` ((effect, parameters) pairs of the
         catalogue's measurement effects); ``dphase`` (rad) turns the unbalance. ``n_end``: simulate
-        the first n_end samples only (the rest are zeros, for a fit of the early plateaus)."""
+        the first n_end samples only (the rest are zeros, for a fit of the early plateaus).
+        ``clean``: also the noise-free x, y through the chain (x, y, x_clean, y_clean)."""
         self.evaluations += 1
         y0 = self.start_state(rig, m, chain, dphase)
-        samples = self._run(rig, m, y0, float(self.theta[0] + dphase), n_end)
         e = rig.eccentricity_m
+        feats = None
+        self.cut_features = {}
+        if clean and self.windows:
+            def feats(xd, yd, th):
+                xs, ys = xd * e, yd * e
+                for effect, params in chain:
+                    xs, ys = effect.measure(xs, ys, th, params)
+                return averaged(xs, ys, th)
+        samples = self._run(rig, m, y0, float(self.theta[0] + dphase), n_end, feats)
         n = self.n
         x, y = samples[:n, K.C_X] * e, samples[:n, K.C_Y] * e
         if len(x) < n:
             short = n_end is not None and len(x) >= min(n_end, n)
             x = np.concatenate([x, np.full(n - len(x), 0.0 if short else np.nan)])
             y = np.concatenate([y, np.full(n - len(y), 0.0 if short else np.nan)])
+        xc, yc = x, y
         if noise is not None:
             x, y = x + noise[0], y + noise[1]
         th = self.theta + dphase
         for effect, params in chain:
             x, y = effect.measure(x, y, th, params)
-        return x, y
+            if clean:
+                xc, yc = effect.measure(xc, yc, th, params)
+        return (x, y, xc, yc) if clean else (x, y)
