@@ -141,11 +141,11 @@ def test_two_effects_at_once_are_both_named():
 
 @pytest.fixture(scope="module")
 def run_up(tmp_path_factory):
-    """A continuous run-up 100 -> 500 rad/s over 12 s with a side load, diagnosed through the CLI
+    """A continuous run-up 100 -> 500 rad/s over 8 s with a side load, diagnosed through the CLI
     with a corrected config written (among the two effects that move the orbit centre: what is
     asserted is the reading in speed windows; the blind study's run-up class has the catalogue)."""
     tmp = tmp_path_factory.mktemp("runup")
-    _, cols = rig_recording(effects={"side_load": {"force_N": 3.0, "angle_deg": 60.0}}, plan=(100.0, 500.0, 12.0))
+    _, cols = rig_recording(effects={"side_load": {"force_N": 3.0, "angle_deg": 60.0}}, plan=(100.0, 500.0, 8.0))
     rec = tmp / "runup.parquet"
     write(pa.table(cols), {"units": "SI"}, rec)
     out, fixed = tmp / "report.json", tmp / "rig_fitted.toml"
@@ -154,6 +154,10 @@ def run_up(tmp_path_factory):
     return r, json.loads(out.read_text()) if out.exists() else None, fixed
 
 
+RUN_UP = pytest.mark.xdist_group("run_up")  # one worker builds the run-up's diagnosis for both its tests
+
+
+@RUN_UP
 @pytest.mark.slow
 def test_a_run_up_is_read_in_speed_windows(run_up):
     r, rep, _ = run_up
@@ -166,6 +170,7 @@ def test_a_run_up_is_read_in_speed_windows(run_up):
 
 
 @pytest.mark.slow
+@RUN_UP
 def test_the_corrected_config_maps_the_rig_as_calibrated(run_up, tmp_path):
     """--corrected-config writes the calibrated rig with the verdict's side load as a config that
     rubsweep map takes."""

@@ -24,11 +24,14 @@ from rubsweep.cli import app
 
 from .conftest import ROOT
 
-pytestmark = pytest.mark.slow  # end to end: run in CI, not in the fast tier
+# end to end: run in CI, not in the fast tier; one worker runs them all, so that the case count sees them
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("fuzz")]
 
 runner = CliRunner()
 CASES = {"config": 0, "file": 0}
 FUZZ_SETTINGS = settings(max_examples=120, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+# a run file's case is six commands, two of them plots (0.6 s a case): fewer of them, the same derandomised draws
+FILE_SETTINGS = settings(FUZZ_SETTINGS, max_examples=50)
 
 
 def check(args, outputs):
@@ -250,7 +253,7 @@ def run_tables(draw):
     return table
 
 
-@FUZZ_SETTINGS
+@FILE_SETTINGS
 @given(table=st.one_of(mutated_tables(), mutated_tables(), run_tables()), truncate=st.sampled_from([None, None, None, 10, 100, -20]), csv=st.booleans())
 def test_fuzz_run_files(tmp_path_factory, table, truncate, csv):
     d = tmp_path_factory.mktemp("run")
@@ -352,4 +355,4 @@ def test_fuzz_case_count():
     """Runs after the fuzz tests (file order): they ran their cases."""
     print(f"fuzz cases: {CASES['config']} configs x 3 commands, {CASES['file']} run files x 6 commands, "
           f"{CASES['ingest']} channel descriptions")
-    assert CASES["config"] >= 100 and CASES["file"] >= 100 and CASES["ingest"] >= 100
+    assert CASES["config"] >= 100 and CASES["file"] >= 40 and CASES["ingest"] >= 100

@@ -27,9 +27,11 @@ fitted:
 The recording's middle is left out only where it is evidence of nothing but that steady state:
 the first kept part lasts until the recording is stationary (:func:`settled`), so a transient in
 full annular rub that takes a second to die is kept for that second, and an orbit that grows for
-seconds past a Hopf point and then jumps into backward whirl is kept up to the jump; a dwell that
-does not settle is kept whole, and so is every dwell of a clipped recording (the mean of a
-clipped noisy signal is not that of the clipped clean one).
+seconds past a Hopf point and then jumps into backward whirl is kept up to the jump. A dwell that
+does not settle is kept whole, and so is one that does not end synchronous (partial rub, backward
+whirl: the model has no period-1 orbit there to be carried by, and integrating every left-out
+revolution would cost what comparing them does), and every dwell of a clipped recording (the mean
+of a clipped noisy signal is not that of the clipped clean one).
 
 Lengths in m, speeds in rad/s, times in s.
 """
@@ -200,6 +202,8 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
             for k, (p, (n0, n1)) in enumerate(zip(segs, halves)):
                 if (p.i1 - p.start) <= TRIM_OVER * (n0 + n1):
                     continue
+                if not _window(run.x, run.y, theta, p.i1 - n1, p.i1, dt, p.speed)[5]:
+                    continue  # not synchronous (partial rub, backward whirl): no period-1 orbit to carry it by
                 n0 = max(n0, settled(run.x, run.y, theta, p, n1, dt, noise, rig.clearance_m) - p.start)
                 if (p.i1 - p.start) > TRIM_OVER * (n0 + n1):
                     cuts_at.append((k, p.start + n0, p.i1 - n1))

@@ -131,7 +131,7 @@ class Simulator:
                 return np.concatenate(parts)
             last = np.zeros((1, samples.shape[1]))
             last[0, K.C_X], last[0, K.C_Y] = y_end[0], y_end[1]
-            parts.append(np.concatenate([samples[:j - 1 - a], last]))
+            parts += [samples[:j - 1 - a], last]
             turn = float(self.theta_prof[j] - self.theta_prof[j - 1])  # rad, under one revolution
             n_turn = max(1, int(math.ceil(turn / (rate / w0) / h)))
             th0 = float(self.theta_prof[j - 1] + shift)
@@ -139,7 +139,7 @@ class Simulator:
                                            np.array([0.0, turn / (rate / w0)]), np.full(2, rate / w0), th0,
                                            np.array([th0, th0 + turn]))
             self.kernel_steps += n_turn
-            win = self.windows.get(len(parts) - 1) if feats is not None else None
+            win = self.windows.get(len(parts) // 2 - 1) if feats is not None else None  # two parts per cut
             rev = Revolution(p, rate / w0, float(self.theta_prof[j] + shift), h, r_div, feats if win else None)
             y, how, f = carry(rev, y_end, revs, m.R0, None if win is None else win[1])
             if win is not None and f is not None:
