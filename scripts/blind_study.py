@@ -14,6 +14,7 @@ kernel (a stator mount). Classes:
 * run_up          a continuous run-up 100 -> 500 rad/s over 12 s (no plateau), none or one effect
 
     python scripts/blind_study.py [--seed 0] [--per-class 3] [--classes none,parameter] [--jobs 2] [--json out.json]
+                                  [--hold-s 1.4]   # every dwell 1.4 s: the 12 s stepped test of a user
 
 "Right": none/parameter: the verdict is none (and for a parameter draw the offset quantity is the
 largest change of verdict.calibration); an effect class: the verdict names exactly the effects that
@@ -117,6 +118,8 @@ def _record(rig, effects, case, noise=1e-6):
     independent = all(e in rigsim.DYNAMIC | rigsim.MEASUREMENT for e in effects)
     if case["plan"] == "run_up":
         prof = rigsim.run_up_si(*RUN_UP)
+    elif case.get("hold_s"):  # every dwell held this long (--hold-s)
+        prof = rigsim.stepped_plan_si(rig.omega0, holds=(case["hold_s"],) * 8)
     else:
         prof = rigsim.stepped_plan_si(rig.omega0)
     if independent:
@@ -291,12 +294,16 @@ def main() -> None:
     ap.add_argument("--fit-jobs", type=int, default=1,
                     help="processes of each diagnosis (its --jobs): --jobs 1 --fit-jobs 2 times each as a user runs it")
     ap.add_argument("--json", default="", help="write every case's result here")
+    ap.add_argument("--hold-s", type=float, default=0.0,
+                    help="hold every dwell of the stepped plan this long (1.4: a 12 s test; default 0.5 s and 2 s at the top)")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     classes = args.classes.split(",") if args.classes else list(CLASSES)
     schedule = [c for _ in range(args.per_class) for c in CLASSES]
     cases = [draw_case(rng, k, c) for k, c in enumerate(schedule)]  # every class drawn: stable case numbers
     cases = [c for c in cases if c["class"] in classes]
+    for c in cases:
+        c["hold_s"] = args.hold_s
     results, wall = run_all(cases, run_case, args)
     report(results, args.seed, wall, args.jobs, args.fit_jobs)
 

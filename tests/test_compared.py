@@ -197,3 +197,14 @@ def test_a_dwell_that_changes_is_not_cut():
     a = settled(still.real + rng.normal(0, 1e-6, len(t)), still.imag + rng.normal(0, 1e-6, len(t)), theta, p, nh,
                 1 / fs, 1e-6, 1e-4)
     assert a / fs < 0.3
+
+
+def test_a_clipped_recording_is_compared_whole(long_dwells):
+    """A probe that saturates: the mean of a clipped noisy signal is not that of the clipped clean
+    one, so no dwell's steady state is read over two windows; none is trimmed."""
+    from dataclasses import replace
+
+    top = 0.9 * float(np.max(np.abs(long_dwells.x)))
+    clipped = replace(long_dwells, x=np.clip(long_dwells.x, -top, top), y=np.clip(long_dwells.y, -top, top))
+    assert Diagnosis(long_dwells, CFG).sim.compared.cuts
+    assert not Diagnosis(clipped, CFG).sim.compared.cuts

@@ -26,7 +26,7 @@ from ..calibration import MAX_LOG, calibrated, prior
 from ..config import Config, Model
 from ..effects import Coord, Effect, lookup
 from ..errors import InputError
-from .features import AVERAGED, QUASI_PERIODIC, UNLOCKED, J, FeatureTable, angle_means, clip_level, sigmas, unlocked_share
+from .features import AVERAGED, QUASI_PERIODIC, SATURATED, UNLOCKED, J, FeatureTable, angle_means, clip_level, sigmas, unlocked_share
 from .costs import charge, counted
 from .fit import N_POLISH, Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
@@ -56,7 +56,6 @@ LINEAR_SHARE = 0.7  # plateaus whose recorded radius stays under this share of t
 TRANSIENT = ("transient_r_std", "transient_r_max")
 WHIP_RATIO = 0.5  # a backward whirl faster than this share of the speed: dry whip, at the coupled natural frequency
 PARTIAL = 0.05  # a plateau in contact for more than 1 - this of its samples is in contact throughout
-SATURATED = 0.01  # a plateau with this share of its samples at the probe's extreme is clipped
 RAMP_KNOWN = 0.005  # the relative speed error under which the ramp into a plateau is known well enough for its transient
 
 

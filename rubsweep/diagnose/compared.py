@@ -44,7 +44,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..spectrum import full_spectrum, strongest_line
-from .features import FLOOR, QUASI_PERIODIC, QP_SIGMA, SATURATION_TOL, SMOOTH, Plateau
+from .features import FLOOR, QUASI_PERIODIC, QP_SIGMA, SATURATED, SATURATION_TOL, SMOOTH, Plateau
 
 COMPARE_PER_PERIOD = 40  # samples per period of the fastest motion the features read
 TRIM_OVER = 1.5  # a dwell is trimmed where it is longer than this many times what it keeps
@@ -263,15 +263,12 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     return Compared(reduced, theta_c, out, step, float(t[-1] - t[0]), cuts, joins, long)
 
 
-CLIPPED = 0.01  # a dwell with this share of its samples at the probe's extreme is clipped (as candidates.SATURATED)
-
-
 def clipped(x: np.ndarray, y: np.ndarray, segs: list[Plateau], noise: float) -> bool:
-    """Whether any dwell has CLIPPED of its samples within SATURATION_TOL noise of the signal's own
-    extreme |x| or |y| (a saturated DAQ repeats its full-scale value)."""
+    """Whether any dwell has SATURATED of its samples within SATURATION_TOL noise of the signal's own
+    extreme |x| or |y| (a saturated DAQ repeats its full-scale value; the features' ``saturated``)."""
     top = max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - SATURATION_TOL * noise
     for p in segs:
         sat = (np.abs(x[p.start:p.i1]) >= top) | (np.abs(y[p.start:p.i1]) >= top)
-        if sat.size and float(np.mean(sat)) >= CLIPPED:
+        if sat.size and float(np.mean(sat)) >= SATURATED:
             return True
     return False

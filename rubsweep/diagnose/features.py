@@ -22,6 +22,7 @@ FLOOR = 2e-4  # model floor of each length feature, as a fraction of the clearan
 NOISE_WINDOW = 1024  # samples per window of the noise estimate
 SMOOTH = 15  # samples of the moving average under the radius maxima (noise would bias a raw maximum)
 SATURATION_TOL = 0.05  # probe noise sigmas: how near a signal's extreme a sample counts as saturated
+SATURATED = 0.01  # a plateau with this share of its samples at the probe's extreme is clipped
 QUASI_PERIODIC = 0.9  # forward-1X power share below which a plateau's orbit is not synchronous
 QP_SIGMA = 0.03  # uncertainty of every length feature there, as a fraction of the mean radius
 QP_CONTACT = 0.05  # and of the contact fraction

@@ -190,19 +190,20 @@ class Simulator:
         (x and y arrays, m) added before the measuring ``chain`` ((effect, parameters) pairs of the
         catalogue's measurement effects); ``dphase`` (rad) turns the unbalance. ``n_end``: simulate
         the first n_end samples only (the rest are zeros, for a fit of the early plateaus).
-        ``clean``: also the noise-free x, y through the chain (x, y, x_clean, y_clean)."""
+        ``clean``: also the noise-free x, y through the chain (x, y, x_clean, y_clean), and the
+        model's features over the left-out revolutions of each trimmed dwell (``cut_features``)."""
         self.evaluations += 1
         y0 = self.start_state(rig, m, chain, dphase)
         e = rig.eccentricity_m
-        feats = None
         self.cut_features = {}
-        if clean and self.windows:
-            def feats(xd, yd, th):
-                xs, ys = xd * e, yd * e
-                for effect, params in chain:
-                    xs, ys = effect.measure(xs, ys, th, params)
-                return averaged(xs, ys, th)
-        samples = self._run(rig, m, y0, float(self.theta[0] + dphase), n_end, feats)
+
+        def feats(xd, yd, th):  # the AVERAGED features of the model's samples of a left-out revolution, measured
+            xs, ys = xd * e, yd * e
+            for effect, params in chain:
+                xs, ys = effect.measure(xs, ys, th, params)
+            return averaged(xs, ys, th)
+
+        samples = self._run(rig, m, y0, float(self.theta[0] + dphase), n_end, feats if clean and self.windows else None)
         n = self.n
         x, y = samples[:n, K.C_X] * e, samples[:n, K.C_Y] * e
         if len(x) < n:
