@@ -77,6 +77,18 @@ class Revolution:
             f = np.asarray(self.feats(smp[:, K.C_X], smp[:, K.C_Y], smp[:, K.C_THETA]), float)
         return y_end[:self.dim], f
 
+    def lead_in(self, y: np.ndarray, turn: float) -> np.ndarray:
+        """The state at the map's start angle from ``y`` a ``turn`` (rad, under a revolution) before
+        it, at the map's speed: the part of a revolution that leads into whole ones (a cut of the
+        compared record: its kept samples on either side are not whole revolutions apart)."""
+        t = turn / self.om
+        n = max(1, int(math.ceil(t / (self.period / self.n) - 1e-9)))  # steps no longer than the map's
+        th0 = self.theta0 - turn
+        _, _, y_end, _ = K.run_profile(self.p, np.ascontiguousarray(y, float), settings(t / n * (1.0 + 1e-12), n + 1, self.r_diverge),
+                                       np.array([0.0, t]), self._om, th0, np.array([th0, self.theta0]))
+        self.steps += n
+        return y_end[:self.dim]
+
     def __call__(self, y: np.ndarray, revs: int = 1) -> np.ndarray:
         """The state after ``revs`` revolutions from ``y`` (NaN where the run diverged)."""
         return self.run(y, revs)[0]

@@ -44,7 +44,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..spectrum import full_spectrum, strongest_line
-from .features import FLOOR, QUASI_PERIODIC, QP_SIGMA, SATURATED, SATURATION_TOL, SMOOTH, Plateau
+from .features import FLOOR, QUASI_PERIODIC, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau
 
 COMPARE_PER_PERIOD = 40  # samples per period of the fastest motion the features read
 TRIM_OVER = 1.5  # a dwell is trimmed where it is longer than this many times what it keeps
@@ -198,7 +198,7 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         # once-per-revolution map (forward.Simulator), to the state the whole dwell would have left.
         # A clipped probe: the mean of a clipped noisy signal is not that of the clipped clean one, so
         # the model's steady state cannot be read noise-free: compared whole
-        if not clipped(run.x, run.y, segs, noise):
+        if not clipped(run, theta, segs, rig, noise):
             for k, (p, (n0, n1)) in enumerate(zip(segs, halves)):
                 if (p.i1 - p.start) <= TRIM_OVER * (n0 + n1):
                     continue
@@ -263,12 +263,8 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     return Compared(reduced, theta_c, out, step, float(t[-1] - t[0]), cuts, joins, long)
 
 
-def clipped(x: np.ndarray, y: np.ndarray, segs: list[Plateau], noise: float) -> bool:
-    """Whether any dwell has SATURATED of its samples within SATURATION_TOL noise of the signal's own
-    extreme |x| or |y| (a saturated DAQ repeats its full-scale value; the features' ``saturated``)."""
-    top = max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - SATURATION_TOL * noise
-    for p in segs:
-        sat = (np.abs(x[p.start:p.i1]) >= top) | (np.abs(y[p.start:p.i1]) >= top)
-        if sat.size and float(np.mean(sat)) >= SATURATED:
-            return True
-    return False
+def clipped(run, theta: np.ndarray, segs: list[Plateau], rig, noise: float) -> bool:
+    """Whether any dwell of the recording is clipped: its ``saturated`` feature (the share of its
+    samples at the probe's extreme) at SATURATED or more, as the diagnosis reads it."""
+    table = FeatureTable(run.t, theta, rig.clearance_m, rig.contact_radius_m, segs, noise, whirl=False)
+    return bool(np.any(table(run.x, run.y)[:, J["saturated"]] >= SATURATED))

@@ -132,15 +132,9 @@ class Simulator:
             last = np.zeros((1, samples.shape[1]))
             last[0, K.C_X], last[0, K.C_Y] = y_end[0], y_end[1]
             parts += [samples[:j - 1 - a], last]
-            turn = float(self.theta_prof[j] - self.theta_prof[j - 1])  # rad, under one revolution
-            n_turn = max(1, int(math.ceil(turn / (rate / w0) / h)))
-            th0 = float(self.theta_prof[j - 1] + shift)
-            _, _, y_end, _ = K.run_profile(p, y_end, settings(turn / (rate / w0) / n_turn * (1.0 + 1e-12), n_turn + 1, r_div),
-                                           np.array([0.0, turn / (rate / w0)]), np.full(2, rate / w0), th0,
-                                           np.array([th0, th0 + turn]))
-            self.kernel_steps += n_turn
             win = self.windows.get(len(parts) // 2 - 1) if feats is not None else None  # two parts per cut
             rev = Revolution(p, rate / w0, float(self.theta_prof[j] + shift), h, r_div, feats if win else None)
+            y_end = rev.lead_in(y_end, float(self.theta_prof[j] - self.theta_prof[j - 1]))  # at its own angle: no kick
             y, how, f = carry(rev, y_end, revs, m.R0, None if win is None else win[1])
             if win is not None and f is not None:
                 self.cut_features[win[0]] = (f, (revs - max(win[1], 0)) * 2.0 * math.pi / rate)
