@@ -371,6 +371,93 @@ def boundaries(
     typer.echo(f"wrote {output}: " + ", ".join(f"{k} {v} points" for k, v in counts.items()))
 
 
+def _floats(text: str, key: str) -> list[float]:
+    """A comma-separated list of numbers (an option that takes one or several)."""
+    try:
+        vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(f"expected a number or comma-separated numbers (got {text!r})", key=key) from None
+    if not vals:
+        raise InputError("expected a number", key=key)
+    return vals
+
+
+@app.command()
+@guarded
+def branches(
+    config: Path = typer.Argument(..., help="TOML config with [model] (or [rig]), and any [effects]: e.g. a corrected config."),
+    output: Path = typer.Option(..., "-o", "--output", help="Branches Parquet to write."),
+    mu: Optional[str] = typer.Option(None, "--mu", help="Continue in Omega at this friction (or several: 0.05,0.12,0.2). Default: the config's mu."),
+    omega: Optional[float] = typer.Option(None, "--omega", help="Continue in mu at this speed Omega instead."),
+    start: Optional[float] = typer.Option(None, "--from", help="Low end of the continued parameter (default: Omega 0.05 or mu 0)."),
+    stop: Optional[float] = typer.Option(None, "--to", help="High end (default: the [sweep]'s top, else Omega 1.3 or mu 0.4)."),
+    method: str = typer.Option("auto", "--method", help="frame (isotropic rigs: equilibria of the frame turning with the shaft), shooting (any rig), auto."),
+    starts: int = typer.Option(4, "--starts", min=0, help="Parameters across the window where simulated steady states start more branches."),
+):
+    """Branches of synchronous responses, stable and unstable, with their folds, Hopf / Neimark-Sacker points and contact events.
+
+    Pseudo-arclength continuation of the period-1 responses (shooting on the once-per-revolution map,
+    or equilibria of the turning frame for an isotropic rig), Floquet multipliers for stability.
+
+    Example: rubsweep branches configs/paper.toml --mu 0.12 --from 0.05 --to 1.3 -o branches.parquet
+    """
+    import math
+
+    from . import branches as B
+    from .config import MAX
+    from .io import write
+
+    cfg = _load_config(config)
+    _check_output(output)
+    if mu is not None and omega is not None:
+        raise InputError("give --mu (continue in Omega) or --omega (continue in mu), not both", key="--mu/--omega")
+    param = "mu" if omega is not None else "omega"
+    fixed = [omega] if omega is not None else (_floats(mu, "--mu") if mu is not None else [cfg.model.mu])
+    for v in fixed:
+        key, lim = ("--omega", MAX["omega"]) if param == "mu" else ("--mu", MAX["mu"])
+        if not math.isfinite(v) or not (0 < v if param == "mu" else 0 <= v) or v > lim:
+            raise InputError(f"must be {'> 0' if param == 'mu' else '>= 0'} and <= {lim:g} (got {v:g})", key=key)
+    sw = cfg.sweep
+    if param == "omega":
+        lo = 0.05 if start is None else start
+        hi = (max(sw.omega) if sw else 1.3) if stop is None else stop
+    else:
+        lo = 0.0 if start is None else start
+        hi = (max(sw.mu) if sw else 0.4) if stop is None else stop
+    for name, v in (("--from", lo), ("--to", hi)):
+        if not math.isfinite(v) or v < 0 or (param == "omega" and v <= 0) or v > MAX[param]:
+            raise InputError(f"must be {'> 0' if param == 'omega' else '>= 0'} and <= {MAX[param]:g} (got {v:g})", key=name)
+    if hi <= lo:
+        raise InputError(f"must be above --from ({lo:g} >= {hi:g})", key="--to")
+    label = "Omega" if param == "omega" else "mu"
+    results = []
+    for v in fixed:
+        m = cfg.model.with_mu(v) if param == "omega" else cfg.model
+        prob = B.formulation(m, param, v, (lo, hi), cfg.solver, method)
+        fixed_label = f"mu = {v:g}" if param == "omega" else f"Omega = {v:g}"
+        typer.echo(f"{fixed_label}: continuing in {label} from {lo:g} to {hi:g} ({prob.method})")
+
+        def echo(br, prob=prob):
+            rs = [r for r in B.rows(B.Result(prob, [br]))]
+            ev = ", ".join(f"{r['event']} {r[param]:.5g}" for r in rs if r["event"])
+            lam = [float(p.u[-1]) for p in br.points]
+            typer.echo(f"  branch from {br.start.kind} at {label} {br.start.lam:g}: {len(br.points)} points, "
+                       f"{label} {min(lam):.4g}..{max(lam):.4g}; ends: {br.end}" + (f"\n    events: {ev}" if ev else ""))
+
+        res = B.continue_branches(prob, starts=starts, echo=echo)
+        other = {}
+        for s in res.starts:
+            if not s.outcome.startswith(("branch", "on a branch")):
+                other.setdefault(s.outcome, []).append(f"{s.lam:.4g}")
+        for why, where in other.items():
+            typer.echo(f"  {len(where)} start(s) at {label} {', '.join(dict.fromkeys(where))}: {why}")
+        results.append(res)
+    tab, meta = B.table(results, cfg)
+    write(tab, meta, output)
+    typer.echo(f"wrote {output}: {len(tab)} points on {len(meta['branches'])} branch(es) in "
+               f"{sum(r.seconds for r in results):.1f} s")
+
+
 @app.command()
 @guarded
 def compare(
@@ -446,6 +533,83 @@ def plot_map(
         title += "\nwith " + "; ".join(f"{e} ({', '.join(f'{k} = {v:.3g}' for k, v in p.items())})"
                                       for e, p in cfg.effects.items())
     for p in plot.regime_map(cells, curves, regions, output, observations=obs, title=title):
+        typer.echo(f"wrote {p}")
+
+
+def _branches_input(path: Path):
+    from .io import read_table
+
+    table, meta = read_table(path)
+    missing = [c for c in ("branch", "omega", "mu", "r_max", "stable", "event") if c not in table.column_names]
+    if missing or meta.get("kind") != "branches":
+        raise InputError(f"not a branches file from `rubsweep branches` (missing {', '.join(missing) or 'its metadata'})", path)
+    return table.to_pydict(), meta
+
+
+@plot_app.command("branches")
+@guarded
+def plot_branches(
+    branches_file: Path = typer.Argument(..., help="Branches Parquet from `rubsweep branches`."),
+    output: list[Path] = typer.Option(..., "-o", "--output", help="Figure file(s); the suffix sets the format."),
+    map_file: Optional[Path] = typer.Option(None, "--map", help="A regime map to draw below, with the branches' events traced over mu."),
+):
+    """Draw continued branches: largest radius against speed (or mu), stable solid, unstable dashed, events marked.
+
+    With --map, a second panel: the regime map with the theory's boundaries and the continuation's
+    folds, Hopf / Neimark-Sacker points and contact events at each continued mu (run `branches`
+    with several --mu values to trace them as curves).
+
+    Example: rubsweep plot branches branches.parquet --map paper_map.parquet -o branches.png
+    """
+    import numpy as np
+
+    from . import plot
+    from .config import from_dict
+
+    for o in output:
+        _check_output(o)
+    cols, meta = _branches_input(branches_file)
+    cont = meta.get("continuation", {})
+    param = cont.get("parameter", "omega")
+    other = "mu" if param == "omega" else "omega"
+    cfg = from_dict(meta["config"]) if "config" in meta else None
+    ids = list(dict.fromkeys(cols["branch"]))
+    data = []
+    for b in ids:
+        idx = [i for i, v in enumerate(cols["branch"]) if v == b]
+        fixed = cols[other][idx[0]]
+        data.append({"label": f"branch {b} ({'mu' if other == 'mu' else 'Omega'} = {fixed:g})",
+                     "lam": [cols[param][i] for i in idx], "r_max": [cols["r_max"][i] for i in idx],
+                     "stable": [cols["stable"][i] for i in idx],
+                     "events": [(cols["event"][i], cols[param][i], cols["r_max"][i]) for i in idx if cols["event"][i]]})
+    panel = None
+    if map_file is not None:
+        from . import theory
+        from .boundaries import CURVES, Window, boundaries_table, curve
+        from .compare import regime_sets
+
+        table, mcfg = _map_input(map_file)
+        cells = regime_sets(table)
+        om_hi = max(k[0] for k in cells)
+        mu_hi = max(max(k[1] for k in cells), 1e-3)
+        bt = boundaries_table(mcfg.model, Window(0.0, om_hi, 0.0, mu_hi), dw=False)
+        curves = {n: curve(bt, n)[:2] for n in CURVES if len(curve(bt, n)[0])}
+        if param == "omega":
+            for name in plot.EVENT_STYLE:
+                pts = sorted((cols["mu"][i], cols["omega"][i]) for i in range(len(cols["event"])) if cols["event"][i] == name)
+                if pts:
+                    o, u = np.array([p[1] for p in pts]), np.array([p[0] for p in pts])
+                    if len(set(u)) < len(u):  # several at one mu: not one curve, the points alone
+                        o, u = np.c_[o, np.full(len(o), np.nan)].ravel(), np.c_[u, np.full(len(u), np.nan)].ravel()
+                    curves["branch " + name] = (o, u)
+        reg = theory.coexistence_regions(mcfg.model, om_hi, mu_hi)
+        panel = dict(cells=cells, curves=curves, regions={"0": (*reg["0"], "#e41a1c"), "1": (*reg["1"], "#377eb8")},
+                     title=f"{map_file.name}: the map, the theory's boundaries, and the continuation's events")
+    m = cfg.model if cfg else None
+    title = f"{branches_file.name}: {len(ids)} branch(es), {cont.get('method', '')}"
+    if cfg and cfg.effects:
+        title += "; with " + ", ".join(cfg.effects)
+    for p in plot.branches_figure(data, output, param=param, clearance=m.R0 if m else None, title=title, map_panel=panel):
         typer.echo(f"wrote {p}")
 
 

@@ -28,6 +28,17 @@ CURVE_STYLE = {
     "dw": dict(color="#a65628", ls=":", label="DW: unbalance triggers backward whirl above (numerical)"),
 }
 ORDER = REGIMES
+EVENT_STYLE = {  # events of a continued branch (rubsweep branches): marker, colour, legend
+    "fold": dict(marker="^", color="k", label="fold (saddle-node)"),
+    "hopf": dict(marker="D", color="#984ea3", label="Hopf (turning frame)"),
+    "neimark_sacker": dict(marker="D", color="#984ea3", label="Neimark-Sacker"),
+    "period_doubling": dict(marker="s", color="#ff7f00", label="period doubling"),
+    "contact_onset": dict(marker="o", color="#4daf4a", label="contact onset"),
+    "contact_loss": dict(marker="o", color="#a6d96a", label="contact loss"),
+}
+for _name, _st in EVENT_STYLE.items():  # the same events traced over mu, on a regime map
+    CURVE_STYLE["branch " + _name] = dict(color=_st["color"], ls="-", marker=_st["marker"], ms=5,
+                                          label=_st["label"] + " (continuation)")
 
 
 def _wedge(k: int, n: int) -> MPath:
@@ -61,14 +72,18 @@ def regime_map(
     observations: list[dict] | None = None,
     title: str = "",
     marker_size: float | None = None,
+    ax=None,
 ) -> list[Path]:
     """Draw a regime map.
 
     cells: {(omega, mu): set of regimes}; curves: {name: (omega array, mu array)};
     regions: {"0": (omega grid, mu grid, bool mask), "1": ...} shaded; observations: dicts with
-    omega (dimensionless), mu, regime, label.
+    omega (dimensionless), mu, regime, label. ``ax``: draw into these axes (a panel of a larger
+    figure, which its caller saves) instead of a figure of its own.
     """
-    fig, ax = plt.subplots(figsize=(10, 6.2))
+    fig = None
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(10, 6.2))
     oms = sorted({k[0] for k in cells})
     mus = sorted({k[1] for k in cells})
     if marker_size is None:
@@ -124,13 +139,14 @@ def regime_map(
     for name in curves:
         st = CURVE_STYLE.get(name)
         if st and st["label"] and len(curves[name][0]):
-            handles.append(Line2D([], [], color=st["color"], ls=st["ls"], lw=1.6, label=st["label"]))
+            handles.append(Line2D([], [], color=st["color"], ls=st["ls"], lw=1.6, marker=st.get("marker"),
+                                  label=st["label"]))
     if observations:
         handles.append(Line2D([], [], marker="*", ls="none", ms=12, mec="k", mfc="w", label="paper's observations (colour = regime reported):"))
         for ob in observations:
             handles.append(Patch(fc="none", ec="none", label="   " + ob["label"]))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
-    return _save(fig, outputs)
+    return _save(fig, outputs) if fig is not None else []
 
 
 REGION_TEXT = {
@@ -467,3 +483,46 @@ def recording_figures(v, outdir: Path, *, title: str = "") -> list[Path]:
                            title="full-spectrum cascade", speed_label="rpm" if si else "Omega",
                            freq_label="frequency (cpm; < 0: backward whirl)" if si else "frequency (rad per unit tau)")
     return written
+
+
+def branches_figure(branches: list[dict], outputs, *, param: str = "omega", clearance: float | None = None,
+                    title: str = "", map_panel: dict | None = None) -> list[Path]:
+    """Largest orbit radius along each continued branch against the continued parameter: stable
+    parts solid, unstable dashed, events marked. ``branches``: dicts with label, lam, r_max, stable
+    (arrays in branch order) and events [(name, lam, r_max)]. ``map_panel``: the arguments of
+    :func:`regime_map` for a second panel below (its curves carrying the events traced over mu)."""
+    if map_panel is not None:
+        fig, (ax, ax_map) = plt.subplots(2, 1, figsize=(10, 11.5), gridspec_kw=dict(height_ratios=[1, 1.15]))
+    else:
+        fig, ax = plt.subplots(figsize=(10, 5.6))
+    colors = ["#1f4e9c", "#e41a1c", "#4daf4a", "#984ea3", "#ff7f00", "#a65628"]
+    if len(branches) > len(colors):
+        colors = [plt.cm.viridis(x) for x in np.linspace(0.0, 0.9, len(branches))]
+    seen = set()
+    for k, b in enumerate(branches):
+        c = colors[k % len(colors)]
+        lam, r, st = (np.asarray(b[key]) for key in ("lam", "r_max", "stable"))
+        cuts = np.flatnonzero(st[1:] != st[:-1]) + 1
+        for a, e in zip(np.r_[0, cuts], np.r_[cuts, len(lam)]):
+            sl = slice(max(a - 1, 0), e)  # each piece starts where the last ended: no gap
+            ax.plot(lam[sl], r[sl], color=c, lw=1.6, ls="-" if st[a] else "--",
+                    label=b["label"] if a == 0 else None)
+        for name, x, y in b["events"]:
+            est = EVENT_STYLE.get(name, dict(marker="x", color="0.3", label=name))
+            ax.plot(x, y, ls="none", marker=est["marker"], ms=7, mfc=est["color"], mec="k", zorder=4,
+                    label=est["label"] if name not in seen else None)
+            seen.add(name)
+    if clearance is not None:
+        ax.axhline(clearance, color="r", ls=":", lw=1.0, label="clearance R0")
+    ax.plot([], [], color="0.3", ls="-", label="stable")
+    ax.plot([], [], color="0.3", ls="--", label="unstable")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"rotor speed $\Omega = \omega / \omega_0$" if param == "omega" else r"friction coefficient $\mu$")
+    ax.set_ylabel("largest orbit radius (units of e)")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    ax.grid(True, which="both", alpha=0.25)
+    if title:
+        ax.set_title(title, fontsize=11)
+    if map_panel is not None:
+        regime_map(**map_panel, outputs=[], ax=ax_map)
+    return _save(fig, outputs)

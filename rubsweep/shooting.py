@@ -38,14 +38,16 @@ LINEAR = 0.02  # a transient of at most this share of R0 is carried by the linea
 class Revolution:
     """The once-per-revolution map of a packed model ``p`` at dimensionless speed ``om``, started
     at shaft angle ``theta0`` (rad), with at most ``h`` per step (a whole number of steps per
-    revolution, so that the map is exactly periodic). ``steps`` counts the kernel steps taken.
+    revolution, so that the map is exactly periodic), or exactly ``n`` steps (a continuation's
+    derivative in the speed: the same steps, stretched). ``steps`` counts the kernel steps taken.
     ``feats``: a function of the samples of a revolution (X, Y dimensionless, shaft angle rad) to
     a vector of means over them; the map then also gives it for each revolution it integrates."""
 
-    def __init__(self, p: np.ndarray, om: float, theta0: float, h: float, r_diverge: float, feats=None):
+    def __init__(self, p: np.ndarray, om: float, theta0: float, h: float, r_diverge: float, feats=None,
+                 n: int | None = None):
         self.p, self.om, self.theta0 = p, float(om), float(theta0)
         self.period = 2.0 * math.pi / self.om
-        self.n = max(1, int(math.ceil(self.period / h - 1e-9)))
+        self.n = int(n) if n else max(1, int(math.ceil(self.period / h - 1e-9)))
         self.h = self.period / self.n * (1.0 + 1e-12)  # n steps exactly, whatever the round-off of n h
         self.r_diverge = r_diverge
         self.dim = 8 if p[P_INV_MR] > 0.0 else 4
