@@ -68,6 +68,7 @@ class _Rig:
         self.m, self.param, self.fixed, self.solver = m, param, float(fixed), solver
         self.bounds = (float(bounds[0]), float(bounds[1]))
         self.R0 = m.R0
+        self.r_limit = R_LIMIT  # clearances: a larger orbit leaves the window
 
     def speed_friction(self, lam: float) -> tuple[float, float]:
         return (lam, self.fixed) if self.param == "omega" else (self.fixed, lam)
@@ -80,8 +81,8 @@ class _Rig:
 
     def stop(self, u: np.ndarray) -> str | None:
         r = self.describe(u)["r_max"]
-        if not math.isfinite(r) or r > R_LIMIT * self.R0:
-            return f"left the window: the orbit's radius passed {R_LIMIT:g} R0"
+        if not math.isfinite(r) or r > self.r_limit * self.R0:
+            return f"left the window: the orbit's radius passed {self.r_limit:g} R0"
         return None
 
     def _fd(self, u: np.ndarray, G: np.ndarray, f) -> np.ndarray:
@@ -347,10 +348,11 @@ def known(prob: _Rig, branches: list, u: np.ndarray) -> bool:
 
 
 def continue_branches(prob: _Rig, *, starts: int = 4, ics: tuple[int, ...] = (0, 2), steps: Steps = Steps(),
-                      echo=None) -> Result:
+                      echo=None, guess=None) -> Result:
     """Every period-1 branch the starts reach: from the linear response at the window's low end,
-    then from the steady states simulated from ``ics`` at ``starts`` parameters across the window
-    (each continued both ways), skipping those on a branch already followed."""
+    (or ``guess``, a state at shaft angle 0), then from the steady states simulated from ``ics`` at
+    ``starts`` parameters across the window (each continued both ways), skipping those on a branch
+    already followed."""
     import time
 
     t0 = time.perf_counter()
@@ -362,7 +364,10 @@ def continue_branches(prob: _Rig, *, starts: int = 4, ics: tuple[int, ...] = (0,
     for lam, kind, ic in seeds:
         st = Start(lam, kind)
         res.starts.append(st)
-        y = linear_guess(prob, lam) if ic is None else simulated_guess(prob, lam, ic)
+        if ic is None:
+            y = linear_guess(prob, lam) if guess is None else np.asarray(guess, float)
+        else:
+            y = simulated_guess(prob, lam, ic)
         if y is None:
             st.outcome = "not period-1 (no synchronous steady state from this start)"
             continue
