@@ -549,7 +549,7 @@ def _branches_input(path: Path):
 @plot_app.command("branches")
 @guarded
 def plot_branches(
-    branches_file: Path = typer.Argument(..., help="Branches Parquet from `rubsweep branches`."),
+    branches_file: list[Path] = typer.Argument(..., help="Branches Parquet(s) from `rubsweep branches` (several: drawn together, e.g. a rig before and after its diagnosis)."),
     output: list[Path] = typer.Option(..., "-o", "--output", help="Figure file(s); the suffix sets the format."),
     map_file: Optional[Path] = typer.Option(None, "--map", help="A regime map to draw below, with the branches' events traced over mu."),
 ):
@@ -568,20 +568,28 @@ def plot_branches(
 
     for o in output:
         _check_output(o)
-    cols, meta = _branches_input(branches_file)
-    cont = meta.get("continuation", {})
-    param = cont.get("parameter", "omega")
-    other = "mu" if param == "omega" else "omega"
-    cfg = from_dict(meta["config"]) if "config" in meta else None
-    ids = list(dict.fromkeys(cols["branch"]))
     data = []
-    for b in ids:
-        idx = [i for i, v in enumerate(cols["branch"]) if v == b]
-        fixed = cols[other][idx[0]]
-        data.append({"label": f"branch {b} ({'mu' if other == 'mu' else 'Omega'} = {fixed:g})",
-                     "lam": [cols[param][i] for i in idx], "r_max": [cols["r_max"][i] for i in idx],
-                     "stable": [cols["stable"][i] for i in idx],
-                     "events": [(cols["event"][i], cols[param][i], cols["r_max"][i]) for i in idx if cols["event"][i]]})
+    cols = {}
+    methods, omega0 = [], set()
+    for f in branches_file:
+        c, meta = _branches_input(f)
+        cont = meta.get("continuation", {})
+        param = cont.get("parameter", "omega")
+        other = "mu" if param == "omega" else "omega"
+        cfg = from_dict(meta["config"]) if "config" in meta else None
+        methods.append(cont.get("method", ""))
+        omega0.add(round(cfg.rig.omega0, 6) if cfg is not None and cfg.rig is not None else None)
+        ids = list(dict.fromkeys(c["branch"]))
+        for b in ids:
+            idx = [i for i, v in enumerate(c["branch"]) if v == b]
+            fixed = c[other][idx[0]]
+            name = f"{f.stem}: " if len(branches_file) > 1 else ""
+            data.append({"label": f"{name}branch {b} ({'mu' if other == 'mu' else 'Omega'} = {fixed:.4g})",
+                         "lam": [c[param][i] for i in idx], "r_max": [c["r_max"][i] for i in idx],
+                         "stable": [c["stable"][i] for i in idx],
+                         "events": [(c["event"][i], c[param][i], c["r_max"][i]) for i in idx if c["event"][i]]})
+        for k, v in c.items():
+            cols.setdefault(k, []).extend(v)
     panel = None
     if map_file is not None:
         from . import theory
@@ -606,10 +614,14 @@ def plot_branches(
         panel = dict(cells=cells, curves=curves, regions={"0": (*reg["0"], "#e41a1c"), "1": (*reg["1"], "#377eb8")},
                      title=f"{map_file.name}: the map, the theory's boundaries, and the continuation's events")
     m = cfg.model if cfg else None
-    title = f"{branches_file.name}: {len(ids)} branch(es), {cont.get('method', '')}"
-    if cfg and cfg.effects:
+    title = f"{', '.join(f.name for f in branches_file)}: {len(data)} branch(es), {', '.join(dict.fromkeys(methods))}"
+    if cfg and cfg.effects and len(branches_file) == 1:
         title += "; with " + ", ".join(cfg.effects)
-    for p in plot.branches_figure(data, output, param=param, clearance=m.R0 if m else None, title=title, map_panel=panel):
+    w0s = sorted(omega0, key=lambda v: v is None)
+    # one speed axis in rad/s where every file has a rig and their omega0 agree within 0.5%
+    w0 = w0s[0] if param == "omega" and None not in omega0 and max(w0s) < 1.005 * min(w0s) else None
+    for p in plot.branches_figure(data, output, param=param, clearance=m.R0 if m else None, title=title, map_panel=panel,
+                                  omega0=w0):
         typer.echo(f"wrote {p}")
 
 

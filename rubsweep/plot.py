@@ -486,11 +486,12 @@ def recording_figures(v, outdir: Path, *, title: str = "") -> list[Path]:
 
 
 def branches_figure(branches: list[dict], outputs, *, param: str = "omega", clearance: float | None = None,
-                    title: str = "", map_panel: dict | None = None) -> list[Path]:
+                    title: str = "", map_panel: dict | None = None, omega0: float | None = None) -> list[Path]:
     """Largest orbit radius along each continued branch against the continued parameter: stable
     parts solid, unstable dashed, events marked. ``branches``: dicts with label, lam, r_max, stable
     (arrays in branch order) and events [(name, lam, r_max)]. ``map_panel``: the arguments of
-    :func:`regime_map` for a second panel below (its curves carrying the events traced over mu)."""
+    :func:`regime_map` for a second panel below (its curves carrying the events traced over mu).
+    ``omega0`` (rad/s, a rig's): the speed in rad/s and rpm on a second axis above."""
     if map_panel is not None:
         fig, (ax, ax_map) = plt.subplots(2, 1, figsize=(10, 11.5), gridspec_kw=dict(height_ratios=[1, 1.15]))
     else:
@@ -521,6 +522,9 @@ def branches_figure(branches: list[dict], outputs, *, param: str = "omega", clea
     ax.set_ylabel("largest orbit radius (units of e)")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax.grid(True, which="both", alpha=0.25)
+    if omega0:
+        top = ax.secondary_xaxis("top", functions=(lambda o: o * omega0, lambda w: w / omega0))
+        top.set_xlabel(f"rad/s (omega0 = {omega0:.1f} rad/s; 100 rad/s = {100 * 30 / np.pi:.0f} rpm)")
     if title:
         ax.set_title(title, fontsize=11)
     if map_panel is not None:
