@@ -490,6 +490,30 @@ plot_app = typer.Typer(help="Figures: regime maps with boundaries, and runs (orb
 app.add_typer(plot_app, name="plot")
 
 
+def _map_layers(map_file: Path, boundaries_file: Optional[Path] = None):
+    """What a regime map figure draws: the map's table and config, its cells' regime sets, the
+    boundary curves (from a boundaries file, else the closed forms without DW) and the theory's
+    coexistence regions."""
+    from . import theory
+    from .boundaries import CURVES, Window, boundaries_table, curve
+    from .compare import regime_sets
+
+    table, cfg = _map_input(map_file)
+    cells = regime_sets(table)
+    om_hi = max(k[0] for k in cells)
+    mu_hi = max(max(k[1] for k in cells), 1e-3)
+    bt = _boundaries_input(boundaries_file)
+    if bt is None:
+        bt = boundaries_table(cfg.model, Window(0.0, om_hi, 0.0, mu_hi), dw=False)
+    curves = {}
+    for name in CURVES:
+        o, u, _ = curve(bt, name)
+        if len(o):
+            curves[name] = (o, u)
+    reg = theory.coexistence_regions(cfg.model, om_hi, mu_hi)
+    return table, cfg, cells, curves, {"0": (*reg["0"], "#e41a1c"), "1": (*reg["1"], "#377eb8")}
+
+
 @plot_app.command("map")
 @guarded
 def plot_map(
@@ -509,20 +533,7 @@ def plot_map(
 
     for o in output:
         _check_output(o)
-    table, cfg = _map_input(map_file)
-    cells = regime_sets(table)
-    om_hi = max(k[0] for k in cells)
-    mu_hi = max(max(k[1] for k in cells), 1e-3)
-    bt = _boundaries_input(boundaries_file)
-    if bt is None:
-        bt = boundaries_table(cfg.model, Window(0.0, om_hi, 0.0, mu_hi), dw=False)
-    curves = {}
-    for name in CURVES:
-        o, u, _ = curve(bt, name)
-        if len(o):
-            curves[name] = (o, u)
-    reg = theory.coexistence_regions(cfg.model, om_hi, mu_hi)
-    regions = {"0": (*reg["0"], "#e41a1c"), "1": (*reg["1"], "#377eb8")}
+    table, cfg, cells, curves, regions = _map_layers(map_file, boundaries_file)
     from .observations import read_observations
 
     obs = read_observations(observations, omega0) if observations else None
@@ -592,16 +603,7 @@ def plot_branches(
             cols.setdefault(k, []).extend(v)
     panel = None
     if map_file is not None:
-        from . import theory
-        from .boundaries import CURVES, Window, boundaries_table, curve
-        from .compare import regime_sets
-
-        table, mcfg = _map_input(map_file)
-        cells = regime_sets(table)
-        om_hi = max(k[0] for k in cells)
-        mu_hi = max(max(k[1] for k in cells), 1e-3)
-        bt = boundaries_table(mcfg.model, Window(0.0, om_hi, 0.0, mu_hi), dw=False)
-        curves = {n: curve(bt, n)[:2] for n in CURVES if len(curve(bt, n)[0])}
+        _, _, cells, curves, regions = _map_layers(map_file)
         if param == "omega":
             for name in plot.EVENT_STYLE:
                 pts = sorted((cols["mu"][i], cols["omega"][i]) for i in range(len(cols["event"])) if cols["event"][i] == name)
@@ -610,8 +612,7 @@ def plot_branches(
                     if len(set(u)) < len(u):  # several at one mu: not one curve, the points alone
                         o, u = np.c_[o, np.full(len(o), np.nan)].ravel(), np.c_[u, np.full(len(u), np.nan)].ravel()
                     curves["branch " + name] = (o, u)
-        reg = theory.coexistence_regions(mcfg.model, om_hi, mu_hi)
-        panel = dict(cells=cells, curves=curves, regions={"0": (*reg["0"], "#e41a1c"), "1": (*reg["1"], "#377eb8")},
+        panel = dict(cells=cells, curves=curves, regions=regions,
                      title=f"{map_file.name}: the map, the theory's boundaries, and the continuation's events")
     m = cfg.model if cfg else None
     title = f"{', '.join(f.name for f in branches_file)}: {len(data)} branch(es), {', '.join(dict.fromkeys(methods))}"
