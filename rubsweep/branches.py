@@ -35,7 +35,7 @@ from .config import Model, Solver
 from .continuation import TOL, Steps, first_point, follow
 from .errors import InputError
 from .initial import initial_state
-from .layout import P_B1C, P_B1S, P_INV_MR, divergence_radius, pack
+from .layout import P_B1C, P_B1S, divergence_radius, pack
 from .shooting import Revolution
 from .simulate import plan_steps
 

@@ -527,9 +527,7 @@ def plot_map(
 
     Example: rubsweep plot map paper_map.parquet --boundaries curves.parquet -o map.png -o map.svg
     """
-    from . import plot, theory
-    from .boundaries import CURVES, Window, boundaries_table, curve
-    from .compare import regime_sets
+    from . import plot
 
     for o in output:
         _check_output(o)

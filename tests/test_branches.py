@@ -3,8 +3,6 @@ and against simulation from nearby starts (`rubsweep branches`)."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
