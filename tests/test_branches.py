@@ -230,3 +230,18 @@ def test_frame_refuses_a_rig_that_is_not_isotropic(tmp_path):
     cfg.write_text(open("configs/paper.toml").read().replace("mu = 0.12", "mu = 0.12\nforce_y = -0.1"))
     r = CliRunner().invoke(app, ["branches", str(cfg), "--method", "frame", "-o", str(tmp_path / "b.parquet")])
     assert r.exit_code == 2 and "isotropic" in r.output
+
+
+def test_a_simulated_start_is_continued_both_ways_into_the_same_branch(frame):
+    """Without the linear start, the steady state simulated from the synchronous start at
+    mid-window is continued down and up: the same one branch and events as from the linear response."""
+    prob = B.formulation(Model(mu=0.05), "omega", 0.05, (0.05, 1.3), Solver(), "frame")
+    res = B.continue_branches(prob, starts=1, ics=(2,), guess=np.array([np.nan, 0.0]))
+    assert len(res.branches) == 1 and res.starts[1].outcome == "branch 0"
+    rows = B.rows(res)
+    ref = frame[0.05][2]
+    for name in ("contact_onset", "fold", "contact_loss"):
+        assert rel(at(rows, name)[0], at(ref, name)[0]) < 1e-6
+    lam = [r["omega"] for r in rows]
+    assert min(lam) == pytest.approx(0.05) and max(lam) == pytest.approx(1.3)
+    assert "reached Omega = 0.05" in res.branches[0].end and "reached Omega = 1.3" in res.branches[0].end
