@@ -361,7 +361,7 @@ def from_dict(data: dict[str, Any], path: str | None = None) -> Config:
 
 def _read_effects(path, data, model: Model, rig: Rig | None):
     """[effects]: dynamic effects of the catalogue (SI parameters, needs [rig]) switched on in the model."""
-    from .effects import check, lookup
+    from .catalogue import check, lookup
 
     if not isinstance(data, dict):
         raise InputError("must be a table", path, "[effects]")

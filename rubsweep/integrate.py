@@ -625,25 +625,3 @@ def acceleration(p, state, fx, fy, om, stick, sgn, theta=0.0):
     z = State(state[0], state[1], state[2], state[3], 0.0, 0.0, 0.0, 0.0)
     a = _accel(q, z, fx, fy, math.cos(theta), math.sin(theta), om, 0.0, stick, sgn, 1.0)
     return a[0], a[1]
-
-
-def warm(kernel: str) -> None:
-    """Compile one kernel now, "steady" or "profile" (each with a form of ``acceleration``), or load it
-    from numba's cache: two processes compiling the two side by side take half the minute that one
-    process takes for both, one after the other (numba's compile is single-threaded Python)."""
-    from .config import Model
-    from .layout import pack, settings
-
-    m = Model(mu=0.12)
-    p = pack(m, 0.7)
-    if kernel == "steady":
-        from .simulate import simulate
-
-        simulate(m, 0.7)
-        acceleration(p, np.zeros(4), 0.0, 0.0, 0.7, False, 1.0)
-    elif kernel == "profile":
-        run_profile(p, np.zeros(4), settings(0.05, 1, 10.0), np.array([0.0, 1.0]), np.array([0.7, 0.7]), 0.0,
-                    np.empty(0))
-        acceleration(p, np.zeros(4), 0.0, 0.0, 0.7, False, 1.0, 0.0)
-    else:
-        raise ValueError(f"unknown kernel {kernel!r}")

@@ -132,3 +132,20 @@ def simulate(
         y0=y0, status=status_name, periods=int(periods), plan=plan, samples=samples,
         steady_start=steady_start, result=result, features=feats,
     )
+
+
+def warm(kernel: str) -> None:
+    """Compile one kernel now, "steady" or "profile" (each with a form of ``acceleration``), or load it
+    from numba's cache: two processes compiling the two side by side take half the minute that one
+    process takes for both, one after the other (numba's compile is single-threaded Python)."""
+    m = Model(mu=0.12)
+    p = pack(m, 0.7)
+    if kernel == "steady":
+        simulate(m, 0.7)
+        K.acceleration(p, np.zeros(4), 0.0, 0.0, 0.7, False, 1.0)
+    elif kernel == "profile":
+        K.run_profile(p, np.zeros(4), settings(0.05, 1, 10.0), np.array([0.0, 1.0]), np.array([0.7, 0.7]), 0.0,
+                    np.empty(0))
+        K.acceleration(p, np.zeros(4), 0.0, 0.0, 0.7, False, 1.0, 0.0)
+    else:
+        raise ValueError(f"unknown kernel {kernel!r}")

@@ -19,7 +19,7 @@ def recording(m: Model, rig: Rig, profile_tau, profile_omega, *, solver: Solver 
     would give it: t (s), x, y (m, with Gaussian noise of ``noise_m`` RMS), speed (rad/s), keyphasor.
     An ``effect`` of the catalogue (SI ``params``) is built into the dynamics or the measuring chain.
     The state's velocities, contact and rolling flags are not in it: a real recording has none."""
-    from .effects import lookup
+    from .catalogue import lookup
 
     params = params or {}
     eff = lookup(effect) if effect is not None else None

@@ -84,7 +84,7 @@ def main() -> None:
     ap.add_argument("--markdown", action="store_true")
     args = ap.parse_args()
     cache = Path(args.cache)
-    from rubsweep.integrate import warm
+    from rubsweep.simulate import warm
 
     warm("profile")  # compiled (or loaded from numba's cache) before anything is timed
     from joblib import Parallel, delayed

@@ -24,7 +24,7 @@ def pytest_sessionstart(session):
     if os.environ.get("PYTEST_XDIST_WORKER"):
         return
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
-    procs = [subprocess.Popen([sys.executable, "-c", f"from rubsweep.integrate import warm; warm({k!r})"], env=env)
+    procs = [subprocess.Popen([sys.executable, "-c", f"from rubsweep.simulate import warm; warm({k!r})"], env=env)
              for k in ("steady", "profile")]
     for p in procs:
         p.wait()

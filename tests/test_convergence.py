@@ -64,7 +64,7 @@ def test_a_mounted_stator_is_converged_in_its_step(monkeypatch, mount):
 
     from rubsweep import config, theory
     from rubsweep.diagnose.candidates import Diagnosis
-    from rubsweep.effects import lookup
+    from rubsweep.catalogue import lookup
     from rubsweep.io import RunData
     from rubsweep.synth import recording, stepped_plan
 

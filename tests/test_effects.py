@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from rubsweep import config, theory
-from rubsweep.effects import CATALOGUE, check, stribeck_mu
+from rubsweep.catalogue import check
+from rubsweep.effects import CATALOGUE, stribeck_mu
 from rubsweep.errors import InputError
 from rubsweep.layout import pack
 from rubsweep.simulate import simulate

@@ -31,7 +31,8 @@ import numpy as np
 
 from ..calibration import NAMES, QUANTITIES
 from ..config import Config
-from ..effects import CATALOGUE, lookup
+from ..catalogue import lookup
+from ..effects import CATALOGUE
 from ..errors import InputError
 from .candidates import ADEQUATE_SIGMAS, CHANGE_MIN, SIGNIFICANT, Diagnosis, Fit
 from .features import FEATURES, FeatureTable, Plateau, noise_sigma, plateaus  # noqa: F401

@@ -24,7 +24,8 @@ import numpy as np
 
 from ..calibration import MAX_LOG, calibrated, prior
 from ..config import Config, Model
-from ..effects import Coord, Effect, lookup
+from ..catalogue import lookup
+from ..effects import Coord, Effect
 from ..errors import InputError
 from .features import AVERAGED, QUASI_PERIODIC, SATURATED, UNLOCKED, J, FeatureTable, angle_means, clip_level, sigmas, unlocked_share
 from .costs import charge, counted

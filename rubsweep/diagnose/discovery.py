@@ -200,7 +200,7 @@ def _estimate_parts(d, names: tuple, nominal) -> list:
     regression fitted beside it. A staged fit ranks its starts on the first plateaus, where the
     nominal fit's bent calibration can look better than the estimate's: a turning stiffness of 8%
     of ks was lost so, and found from the config's calibration."""
-    from ..effects import lookup
+    from ..catalogue import lookup
     from .candidates import CAL, Fit
 
     ctx = d.context(nominal)

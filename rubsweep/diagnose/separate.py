@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import numpy as np
 
-from ..effects import lookup
+from ..catalogue import lookup
 from ..io import RunData
 from ..speedrun import shaft_angle
 from .features import FEATURES, LENGTHS, J, FeatureTable, sigmas
