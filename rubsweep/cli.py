@@ -939,6 +939,7 @@ def synth_recording(
     from . import effects as E
     from .io import write, atomic_write_text, versions
     from .speedrun import read_profile
+    from .catalogue import check
     from .synth import stepped_plan, recording
 
     cfg = _load_config(config)
@@ -946,7 +947,7 @@ def synth_recording(
         raise InputError("needs a [rig] (SI parameters) to make a recording", config)
     params = E.parse_params(param)
     if effect is not None:
-        params = E.check(effect, params)
+        params = check(effect, params)
     elif params:
         raise InputError("parameters given without --effect", key="--param")
     if not (math.isfinite(noise) and noise >= 0):
