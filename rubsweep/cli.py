@@ -10,7 +10,6 @@ import functools
 import json
 
 import os
-import sys
 from pathlib import Path
 from typing import Optional
 
@@ -120,7 +119,8 @@ def map_cmd(
     Stop it with Ctrl-C at any time; `--resume` continues without redoing finished runs.
     On a dask cluster: rubsweep map configs/paper.toml --backend dask --scheduler tcp://host:8786
     """
-    from .sweep import BACKENDS, Interrupted, estimate, n_runs, run_map
+    from .api import run_map
+    from .sweep import BACKENDS, Interrupted, estimate, n_runs
 
     if backend not in BACKENDS:
         raise InputError(f"unknown backend {backend!r}; use one of {', '.join(BACKENDS)}", key="--backend")
@@ -145,7 +145,8 @@ def map_cmd(
     progress, stop = _progress_bar(quiet)
     _sigterm_as_interrupt()
     try:
-        summary = run_map(cfg, out, jobs=jobs, resume=resume, progress=progress, backend=backend, scheduler=scheduler)
+        summary = run_map(cfg, jobs=jobs, progress=progress or False, output=out, resume=resume, backend=backend,
+                          scheduler=scheduler).summary
     except Interrupted as exc:
         stop()
         _fail(str(exc), EXIT_INTERRUPTED)
@@ -169,31 +170,9 @@ def _sigterm_as_interrupt() -> None:
 
 
 def _progress_bar(quiet: bool):
-    """A rich progress bar (runs done / total, ETA) on stderr; a no-op when quiet or not a terminal."""
-    if quiet or not sys.stderr.isatty():
-        return None, lambda: None
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from .progress import bar
 
-    bar = Progress(
-        TextColumn("runs"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("ETA"),
-        TimeRemainingColumn(), console=Console(stderr=True),
-    )
-    task = bar.add_task("runs", total=None)
-    state = {"started": False}
-
-    def update(done: int, total: int) -> None:
-        if not state["started"]:
-            bar.start()
-            state["started"] = True
-        bar.update(task, completed=done, total=total)
-
-    def stop() -> None:
-        if state["started"]:
-            bar.stop()
-            state["started"] = False
-
-    return update, stop
+    return bar(quiet)
 
 
 @app.command()
@@ -211,24 +190,12 @@ def simulate(
 
     Example: rubsweep simulate configs/paper.toml --omega 0.7 --mu 0.12 --ic rest -o run.parquet
     """
-    import math
+    from .api import simulate as sim
 
-    from .io import write, run_table
-    from .simulate import simulate as sim
-
-    cfg = _load_config(config)
-    from .config import MAX
-
-    if not math.isfinite(omega) or not 0 < omega <= MAX["omega"]:
-        raise InputError(f"must be > 0 and <= {MAX['omega']:g} (got {omega})", key="--omega")
-    if mu is not None and (not math.isfinite(mu) or not 0 <= mu <= MAX["mu"]):
-        raise InputError(f"must be >= 0 and <= {MAX['mu']:g} (got {mu})", key="--mu")
-    index = _start_index(ic)
     _check_output(output)
-    m = cfg.model if mu is None else cfg.model.with_mu(mu)
-    run = sim(m, omega, cfg.solver, ic=index, seed=seed, keep_transient=transient)
-    table, meta = run_table(run, m, cfg.to_dict())
-    write(table, meta, output)
+    run = sim(_load_config(config), omega, mu, ic=ic, seed=seed, transient=transient)
+    run.write(output)
+    table = run.samples
     r = run.result
     typer.echo(
         f"wrote {output}: {len(table)} samples, {run.periods} transient periods ({run.status}); "
@@ -238,16 +205,15 @@ def simulate(
 
 def _read_recording(path: Path, channels: Optional[Path]):
     """A run or recording file, or a rig's raw file read with its channel description."""
+    from . import api
     from .io import read_run
 
     if channels is None:
         return read_run(path)
-    from .ingest import as_run, ingest
-
-    ing = ingest(path, channels)
-    for line in ing.report:
+    run = api.ingest(path, channels)
+    for line in run.meta.get("ingest_report", []):
         typer.echo(f"  ingest: {line}", err=True)
-    return as_run(ing, path)
+    return run
 
 
 CHANNELS_HELP = "Read RUN as a rig's raw file (CSV, TDMS, .mat, vendor text) with this channel description (see rubsweep ingest)."
@@ -266,20 +232,20 @@ def classify(
 
     Example: rubsweep classify run.parquet --json
     """
-    from .recording import classify_file, speed_varies
-    from .speedrun import analyse
+    from . import api
+    from .speedrun import SpeedAnalysis
 
     cfg = _load_config(config) if config is not None else None
     run = _read_recording(run_file, channels)
-    if speed_varies(run):
-        a = analyse(run, cfg)
+    res = api.classify(run, cfg)
+    if isinstance(res, SpeedAnalysis):
+        a = res
         if as_json:
             typer.echo(json.dumps(a.to_dict(), indent=2))
             return
         typer.echo(f"{run_file}: speed varies ({len(a.windows)} windows)")
         _print_analysis(a, "rad/s" if run.units == "SI" else "Omega")
         return
-    res = classify_file(run, cfg)
     if as_json:
         typer.echo(json.dumps(res.to_dict(), indent=2))
         return
@@ -353,17 +319,12 @@ def boundaries(
 
     Example: rubsweep boundaries configs/paper.toml -o curves.parquet
     """
-    from .boundaries import DW_SCAN, DW_TOL, Window, boundaries_table
-    from .io import write, versions
+    from .api import boundaries as bounds
+    from .io import write
 
     cfg = _load_config(config)
     _check_output(output)
-    sw = cfg.sweep
-    w = Window(0.0, max(sw.omega) if sw else 1.3, 0.0, max(sw.mu) if sw else 0.4)
-    table = boundaries_table(cfg.model, w, dw=dw, solver=cfg.solver, jobs=jobs)
-    meta = {"kind": "boundaries", "config": cfg.to_dict(), "window": vars(w), "versions": versions(),
-            "dw": {"method": "scan of mu from rest, then bisection", "scan_points": DW_SCAN, "tolerance_mu": DW_TOL,
-                   "integration": "each run to its detected steady state, capped by [solver] max_periods / max_tau"}}
+    table, meta = bounds(cfg, dw=dw, jobs=jobs)
     write(table, meta, output)
     counts = {}
     for c in table.column("curve").to_pylist():
@@ -401,61 +362,37 @@ def branches(
 
     Example: rubsweep branches configs/paper.toml --mu 0.12 --from 0.05 --to 1.3 -o branches.parquet
     """
-    import math
-
-    from . import branches as B
-    from .config import MAX
-    from .io import write
+    from . import api
+    from . import periodic as B
 
     cfg = _load_config(config)
     _check_output(output)
-    if mu is not None and omega is not None:
-        raise InputError("give --mu (continue in Omega) or --omega (continue in mu), not both", key="--mu/--omega")
-    param = "mu" if omega is not None else "omega"
-    fixed = [omega] if omega is not None else (_floats(mu, "--mu") if mu is not None else [cfg.model.mu])
-    for v in fixed:
-        key, lim = ("--omega", MAX["omega"]) if param == "mu" else ("--mu", MAX["mu"])
-        if not math.isfinite(v) or not (0 < v if param == "mu" else 0 <= v) or v > lim:
-            raise InputError(f"must be {'> 0' if param == 'mu' else '>= 0'} and <= {lim:g} (got {v:g})", key=key)
-    sw = cfg.sweep
-    if param == "omega":
-        lo = 0.05 if start is None else start
-        hi = (max(sw.omega) if sw else 1.3) if stop is None else stop
-    else:
-        lo = 0.0 if start is None else start
-        hi = (max(sw.mu) if sw else 0.4) if stop is None else stop
-    for name, v in (("--from", lo), ("--to", hi)):
-        if not math.isfinite(v) or v < 0 or (param == "omega" and v <= 0) or v > MAX[param]:
-            raise InputError(f"must be {'> 0' if param == 'omega' else '>= 0'} and <= {MAX[param]:g} (got {v:g})", key=name)
-    if hi <= lo:
-        raise InputError(f"must be above --from ({lo:g} >= {hi:g})", key="--to")
-    label = "Omega" if param == "omega" else "mu"
-    results = []
-    for v in fixed:
-        m = cfg.model.with_mu(v) if param == "omega" else cfg.model
-        prob = B.formulation(m, param, v, (lo, hi), cfg.solver, method)
-        fixed_label = f"mu = {v:g}" if param == "omega" else f"Omega = {v:g}"
-        typer.echo(f"{fixed_label}: continuing in {label} from {lo:g} to {hi:g} ({prob.method})")
+    def echo(prob, br):
+        name = "Omega" if prob.param == "omega" else "mu"
+        if br is None:  # a continuation begins
+            lo, hi = prob.bounds
+            fixed_label = f"mu = {prob.fixed:g}" if prob.param == "omega" else f"Omega = {prob.fixed:g}"
+            typer.echo(f"{fixed_label}: continuing in {name} from {lo:g} to {hi:g} ({prob.method})")
+            return
+        rs = B.rows(B.Result(prob, [br]))
+        ev = ", ".join(f"{r['event']} {r[prob.param]:.5g}" for r in rs if r["event"])
+        lam = [float(p.u[-1]) for p in br.points]
+        typer.echo(f"  branch from {br.start.kind} at {name} {br.start.lam:g}: {len(br.points)} points, "
+                   f"{name} {min(lam):.4g}..{max(lam):.4g}; ends: {br.end}" + (f"\n    events: {ev}" if ev else ""))
 
-        def echo(br, prob=prob):
-            rs = [r for r in B.rows(B.Result(prob, [br]))]
-            ev = ", ".join(f"{r['event']} {r[param]:.5g}" for r in rs if r["event"])
-            lam = [float(p.u[-1]) for p in br.points]
-            typer.echo(f"  branch from {br.start.kind} at {label} {br.start.lam:g}: {len(br.points)} points, "
-                       f"{label} {min(lam):.4g}..{max(lam):.4g}; ends: {br.end}" + (f"\n    events: {ev}" if ev else ""))
-
-        res = B.continue_branches(prob, starts=starts, echo=echo)
+    res = api.branches(cfg, mu=None if mu is None else _floats(mu, "--mu"), omega=omega, start=start, stop=stop,
+                       method=method, starts=starts, echo=echo)
+    for r in res.results:
         other = {}
-        for s in res.starts:
-            if not s.outcome.startswith(("branch", "on a branch")):
-                other.setdefault(s.outcome, []).append(f"{s.lam:.4g}")
+        for s_ in r.starts:
+            if not s_.outcome.startswith(("branch", "on a branch")):
+                other.setdefault(s_.outcome, []).append(f"{s_.lam:.4g}")
+        name = "Omega" if r.problem.param == "omega" else "mu"
         for why, where in other.items():
-            typer.echo(f"  {len(where)} start(s) at {label} {', '.join(dict.fromkeys(where))}: {why}")
-        results.append(res)
-    tab, meta = B.table(results, cfg)
-    write(tab, meta, output)
-    typer.echo(f"wrote {output}: {len(tab)} points on {len(meta['branches'])} branch(es) in "
-               f"{sum(r.seconds for r in results):.1f} s")
+            typer.echo(f"  {len(where)} start(s) at {name} {', '.join(dict.fromkeys(where))}: {why}")
+    res.write(output)
+    typer.echo(f"wrote {output}: {len(res.table)} points on {len(res.meta['branches'])} branch(es) in "
+               f"{res.meta['continuation']['seconds']:.1f} s")
 
 
 @app.command()
@@ -999,8 +936,7 @@ def diagnose(
 
     Example: rubsweep diagnose rec.parquet --config configs/paper_rig.toml --json report.json --plots diag/ --corrected-config rig_fitted.toml
     """
-    from .diagnose import diagnose as run_diagnosis
-    from .diagnose.report import corrected_config_text
+    from . import api
     from .io import atomic_write_text
 
     cfg = _load_config(config)
@@ -1011,7 +947,8 @@ def diagnose(
         raise InputError("exists and is not a folder", plots)
     candidates = _effect_names(effects)
     run = _read_recording(recording_file, channels)
-    rep = run_diagnosis(run, cfg, jobs=jobs, candidates=candidates, progress=lambda e: typer.echo(f"  fitted {e}", err=True))
+    rep = api.diagnose(run, cfg, jobs=jobs, effects=candidates, progress=lambda e: typer.echo(f"  fitted {e}", err=True))
+    rep.source = str(recording_file)
     pub = rep.to_dict()
     v = pub["verdict"]
     typer.echo(f"{recording_file}: verdict {v['effect']}" + (f" ({v['model']})" if len(v["effects"]) > 1 else ""))
@@ -1056,21 +993,16 @@ def diagnose(
         atomic_write_text(json.dumps(pub, indent=2), json_out)
         typer.echo(f"wrote {json_out}")
     if html_out is not None:
-        from .report_html import render
-
-        atomic_write_text(render(rep, recording_file.name), html_out)
+        atomic_write_text(rep.html(), html_out)
         typer.echo(f"wrote {html_out}")
     if corrected is not None:
         if rep.corrected is None:
             typer.echo(f"not written: {corrected}: the verdict ({v['effect']}) does not reach the noise: no calibrated model is adequate", err=True)
         else:
-            atomic_write_text(corrected_config_text(rep, cfg, str(recording_file)), corrected)
+            atomic_write_text(rep.corrected_config(), corrected)
             typer.echo(f"wrote {corrected}: the calibrated rig with the verdict's effects (rubsweep map {corrected})")
     if plots is not None:
-        from . import plot
-
-        plots.mkdir(parents=True, exist_ok=True)
-        for pth in plot.diagnosis_figures(rep.figures, plots, title=f"{recording_file.name}: verdict {v['effect']}"):
+        for pth in rep.figures(plots, title=f"{recording_file.name}: verdict {v['effect']}"):
             typer.echo(f"wrote {pth}")
 
 
@@ -1087,17 +1019,14 @@ def ingest(
 
     Example: rubsweep ingest rig_run.tdms --channels channels.toml -o rec.parquet
     """
-    import pyarrow as pa
-
-    from .ingest import ingest as do_ingest
-    from .io import versions, write
+    from .api import ingest as do_ingest
 
     _check_output(output)
-    ing = do_ingest(raw_file, channels)
-    for line in ing.report:
+    run = do_ingest(raw_file, channels)
+    for line in run.meta["ingest_report"]:
         typer.echo(line)
-    write(pa.table(ing.columns), dict(ing.meta, versions=versions()), output)
-    typer.echo(f"wrote {output}: {len(ing.columns['t'])} samples")
+    run.write(output)
+    typer.echo(f"wrote {output}: {len(run.t)} samples")
 
 
 def main() -> None:  # pragma: no cover - entry point

@@ -184,6 +184,18 @@ class RunData:
     def units(self) -> str:
         return self.meta.get("units", "SI")
 
+    def columns(self) -> dict[str, np.ndarray]:
+        """The file's columns: t, x, y, then speed, keyphasor and the extra ones it has."""
+        cols = {"t": self.t, "x": self.x, "y": self.y}
+        for name, v in (("speed", self.speed), ("keyphasor", self.keyphasor), *self.extra.items()):
+            if v is not None:
+                cols[name] = v
+        return cols
+
+    def write(self, path: str | Path) -> None:
+        """The run or recording as a Parquet (or CSV) file, written atomically, with its metadata."""
+        write(pa.table(self.columns()), dict(self.meta, versions=versions()), path)
+
 
 def _column(table: pa.Table, name: str, path: str, required: bool) -> np.ndarray | None:
     if name not in table.column_names:

@@ -56,7 +56,7 @@ def render(report, source: str) -> str:
     v = d["verdict"]
     e = html.escape
     with tempfile.TemporaryDirectory() as tmp:
-        figs = plot.diagnosis_figures(report.figures, Path(tmp), title="") if report.figures is not None else []
+        figs = plot.diagnosis_figures(report.figure_data, Path(tmp), title="") if report.figure_data is not None else []
         images = {p.stem: _png(p) for p in figs}
     ok = v["adequate"]
     out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>rubsweep diagnosis: {e(source)}</title>",

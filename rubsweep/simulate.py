@@ -93,6 +93,16 @@ class Run:
     steady_start: float  # tau where the record window (the steady state) starts
     result: Classification
     features: dict = field(default_factory=dict)
+    model: Model | None = field(default=None, repr=False)  # the model it ran (set by rubsweep.simulate)
+    config: object = field(default=None, repr=False)  # and its config, for the file's metadata
+
+    def write(self, path) -> None:
+        """The run as a Parquet (or CSV) file of docs/interfaces.md, with its model in the metadata."""
+        from .io import run_table, write
+
+        table, meta = run_table(self, self.model or Model(mu=self.mu),
+                                self.config.to_dict() if self.config is not None else None)
+        write(table, meta, path)
 
     @property
     def steps(self) -> int:
@@ -130,7 +140,7 @@ def simulate(
     return Run(
         omega=float(omega), mu=float(m.mu), ic=int(ic), ic_kind=ic_kind(ic) if y0 is not None else "given",
         y0=y0, status=status_name, periods=int(periods), plan=plan, samples=samples,
-        steady_start=steady_start, result=result, features=feats,
+        steady_start=steady_start, result=result, features=feats, model=m,
     )
 
 

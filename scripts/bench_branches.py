@@ -27,7 +27,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from rubsweep import branches as B  # noqa: E402
+from rubsweep import periodic as B  # noqa: E402
 from rubsweep import config, theory  # noqa: E402
 from rubsweep.simulate import simulate  # noqa: E402
 

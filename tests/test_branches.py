@@ -8,7 +8,7 @@ import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
-from rubsweep import branches as B
+from rubsweep import periodic as B
 from rubsweep import integrate as K
 from rubsweep import theory
 from rubsweep.cli import app

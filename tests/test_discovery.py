@@ -311,7 +311,7 @@ def test_a_hardening_support_is_discovered(tmp_path, candidates):
     assert t["parameters"]["k3_N_per_m3"] == pytest.approx(1.3e12, rel=0.15)
     assert "hardens" in t["formula"] and "k3" in t["formula"]
     assert d["discovery"]["reconstructed"] and d["discovery"]["residual_force"]["terms"][0]["term"] == "support_cubic"
-    assert rep.figures.residual_force["support_cubic"]["x"]
+    assert rep.figure_data.residual_force["support_cubic"]["x"]
     from rubsweep.diagnose.report import corrected_config_text
 
     f = tmp_path / "fitted.toml"

@@ -332,7 +332,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         seconds_by_fit=costs.seconds_by_fit,
         cost_by_stage=costs.by_stage,
         cost_by_fit=costs.by_fit,
-        figures=_figures(d, nominal, chosen, verdict["model"], discovery, verdict.get("separation", [])),
+        figure_data=_figures(d, nominal, chosen, verdict["model"], discovery, verdict.get("separation", [])),
         corrected=_corrected(d, chosen) if adequate else None,
         discovery=discovery.to_dict() if discovery is not None else None,
         compared=d.sim.compared.to_dict(),

@@ -38,6 +38,17 @@ class Figures:
     separation: list = field(default_factory=list)  # verdict.separation: where equally good models part
 
 
+class Verdict(dict):
+    """The verdict: the JSON's dict, with its keys as attributes too (``verdict.effect``,
+    ``verdict.adequate``, ``verdict.parameters``, ``verdict.reduced_chi2``, ...)."""
+
+    def __getattr__(self, name):
+        try:
+            return self[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+
 @dataclass
 class Report:
     """A diagnosis: the mismatch of the nominal model, the candidates, the verdict and context."""
@@ -53,12 +64,65 @@ class Report:
     noise_m: float
     seconds: float
     seconds_by_fit: dict
-    figures: Figures | None = field(default=None, repr=False)
+    figure_data: Figures | None = field(default=None, repr=False)
     corrected: dict | None = field(default=None, repr=False)  # the calibrated rig and the verdict's effects
     discovery: dict | None = None  # the search outside the catalogue (when no catalogue model reaches the noise)
     compared: dict | None = None  # what of the recording is compared: decimation, seconds kept, dwells trimmed
     cost_by_stage: dict = field(default_factory=dict)  # stage -> seconds, evaluations, kernel_steps (diagnose.costs)
     cost_by_fit: dict = field(default_factory=dict)  # fit -> the same
+    config: object = field(default=None, repr=False)  # the Config it was diagnosed with (set by rubsweep.diagnose)
+    source: str = ""  # the recording's file
+
+    def __post_init__(self):
+        if not isinstance(self.verdict, Verdict):
+            self.verdict = Verdict(self.verdict)
+
+    def corrected_config(self) -> str | None:
+        """The calibrated rig with the verdict's effects, as config TOML (``--corrected-config``);
+        None where no calibrated model reaches the noise."""
+        if self.corrected is None or self.config is None:
+            return None
+        return corrected_config_text(self, self.config, self.source or "the recording")
+
+    def figures(self, outdir=None, title: str | None = None) -> list:
+        """The diagnosis figures (features per plateau, orbits, residual force): written as PNG
+        files into ``outdir`` (their paths), or without it matplotlib Figures."""
+        from pathlib import Path
+        import tempfile
+
+        from .. import plot
+
+        if self.figure_data is None:
+            return []
+        title = f"{Path(self.source).name}: verdict {self.verdict['effect']}" if title is None else title
+        if outdir is not None:
+            Path(outdir).mkdir(parents=True, exist_ok=True)
+            return plot.diagnosis_figures(self.figure_data, Path(outdir), title=title)
+        import matplotlib.image as mpimg
+        import matplotlib.pyplot as plt
+
+        out = []
+        with tempfile.TemporaryDirectory() as tmp:
+            for f in plot.diagnosis_figures(self.figure_data, Path(tmp), title=title):
+                img = mpimg.imread(f)
+                fig = plt.figure(figsize=(img.shape[1] / 100, img.shape[0] / 100), dpi=100)
+                fig.figimage(img)
+                out.append(fig)
+        return out
+
+    def html(self) -> str:
+        """The report page of ``--html``: one self-contained HTML document."""
+        from ..report_html import render
+        from pathlib import Path
+
+        return render(self, Path(self.source).name if self.source else "recording")
+
+    def _repr_html_(self) -> str:
+        """Jupyter: the same page, in a frame of its own so that its styles stay in it."""
+        import html
+
+        return (f'<iframe srcdoc="{html.escape(self.html(), quote=True)}" style="width:100%;height:900px;'
+                'border:1px solid #ccc"></iframe>')
 
     def to_dict(self) -> dict:
         """The report as JSON-able data; infinities (a candidate that could not be fitted) become

@@ -1,0 +1,349 @@
+"""rubsweep as a library: what every ``rubsweep`` command calls, for notebooks and scripts.
+
+    import rubsweep as rs
+    cfg = rs.load_config("configs/paper.toml")
+    m = rs.run_map(cfg, jobs=2)                      # a RegimeMap: m.table, m.to_pandas(), m.plot(), m.write(path)
+    run = rs.simulate(cfg, omega=0.7, mu=0.12, ic="rest")
+    rs.classify(run).regime                          # 'full_annular'
+    rep = rs.diagnose("rec.parquet", "configs/paper_rig.toml", jobs=2)
+    rep.verdict.effect, rep.corrected_config()       # a Report shows itself in Jupyter
+
+Dimensionless quantities are those of Eq. (4) (lengths in units of the unbalance eccentricity e,
+speeds Omega = omega / omega0); a recording is SI (m, s, rad/s). Bad input raises
+:class:`rubsweep.errors.InputError` naming the file and the key, as the CLI prints it.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from . import config as _config
+from .config import Config
+from .errors import InputError
+from .io import RunData
+
+__all__ = ["load_config", "run_map", "RegimeMap", "simulate", "classify", "boundaries", "branches", "Branches",
+           "read", "ingest", "diagnose", "InputError"]
+
+
+def load_config(source: str | Path | Config) -> Config:
+    """A validated config from a TOML file's path, or from TOML text itself (a string holding a
+    newline or a ``[table]``), or a Config passed through."""
+    if isinstance(source, Config):
+        return source
+    text = str(source)
+    if isinstance(source, str) and ("\n" in text or text.lstrip().startswith("[")) and not Path(text).exists():
+        import tomllib
+
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"not valid TOML: {exc}", "<toml text>") from None
+        return _config.from_dict(data, path="<toml text>")
+    return _config.load(source)
+
+
+def _pandas(table):
+    try:
+        return table.to_pandas()
+    except ImportError:
+        raise ImportError("to_pandas() needs pandas: pip install pandas") from None
+
+
+@dataclass
+class RegimeMap:
+    """A regime map: one row per (Omega, mu, start) run (``docs/interfaces.md``, "Map"), the
+    config that made it and the file's metadata."""
+
+    table: Any  # pyarrow.Table
+    config: Config
+    meta: dict = field(default_factory=dict)
+    path: Path | None = None
+    summary: Any = field(default=None, repr=False)  # of run_map: runs, computed now, seconds, regimes, faults
+
+    def to_pandas(self):
+        return _pandas(self.table)
+
+    def cells(self) -> dict[tuple[float, float], set[str]]:
+        """{(Omega, mu): the set of regimes found there from its starts}."""
+        from .compare import regime_sets
+
+        return regime_sets(self.table)
+
+    def write(self, path: str | Path) -> Path:
+        """The map as Parquet (or CSV by suffix), written atomically, with its metadata."""
+        from .io import write
+
+        write(self.table, self.meta, path)
+        return Path(path)
+
+    def plot(self, path: str | Path | None = None, boundaries=None):
+        """The map with the theory's boundaries and coexistence regions: a matplotlib Figure, or,
+        with ``path``, the file written (PNG, SVG by suffix)."""
+        import matplotlib.pyplot as plt
+
+        from . import plot, theory
+        from .boundaries import CURVES, Window, boundaries_table, curve
+
+        cells = self.cells()
+        om_hi = max(k[0] for k in cells)
+        mu_hi = max(max(k[1] for k in cells), 1e-3)
+        bt = boundaries if boundaries is not None else boundaries_table(self.config.model, Window(0.0, om_hi, 0.0, mu_hi), dw=False)
+        curves = {n: curve(bt, n)[:2] for n in CURVES if len(curve(bt, n)[0])}
+        reg = theory.coexistence_regions(self.config.model, om_hi, mu_hi)
+        fig, ax = plt.subplots(figsize=(10, 6.2))
+        plot.regime_map(cells, curves, {"0": (*reg["0"], "#e41a1c"), "1": (*reg["1"], "#377eb8")}, [], ax=ax,
+                        title=f"regime map: {len(self.table)} runs, {len(cells)} cells")
+        if path is None:
+            return fig
+        fig.savefig(path, dpi=150, bbox_inches="tight")
+        plt.close(fig)
+        return Path(path)
+
+    def __repr__(self) -> str:
+        counts: dict[str, int] = {}
+        for r in self.table.column("regime").to_pylist():
+            counts[r] = counts.get(r, 0) + 1
+        return f"RegimeMap({len(self.table)} runs: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + ")"
+
+
+def run_map(config, jobs: int = 2, progress: bool | Callable = True, *, output: str | Path | None = None,
+            resume: bool = False, backend: str = "loky", scheduler: str | None = None) -> RegimeMap:
+    """Sweep the config's Omega-mu grid from several starts per cell (``rubsweep map``).
+
+    ``output``: the map's file; finished chunks are saved beside it as they come, so an
+    interrupted sweep resumes (``resume=True``) without redoing them. Without it the map is made
+    in a temporary folder and returned only. ``progress``: a bar on a terminal, or a function
+    ``(done, total)``."""
+    from .sweep import run_map as _run
+
+    cfg = load_config(config)
+    tmp = None
+    if output is None:
+        tmp = tempfile.TemporaryDirectory()
+        output = Path(tmp.name) / "map.parquet"
+    update, stop = (progress, lambda: None) if callable(progress) else _progress(not progress)
+    try:
+        summary = _run(cfg, Path(output), jobs=jobs, resume=resume, progress=update, backend=backend, scheduler=scheduler)
+    finally:
+        stop()
+    m = read(output)
+    m.summary = summary
+    if tmp is not None:
+        m.path = None
+        tmp.cleanup()
+    return m
+
+
+def _progress(quiet: bool):
+    from .progress import bar
+
+    return bar(quiet)
+
+
+def simulate(config, omega: float, mu: float | None = None, *, ic: int | str = "rest", seed: int = 0,
+             transient: bool = True):
+    """One run at (Omega, mu) to its steady state, classified (``rubsweep simulate``): a
+    :class:`rubsweep.simulate.Run` with ``.result`` (regime, contact state), ``.features``,
+    ``.samples`` and ``.write(path)``. ``ic``: a start's name (rest, backward, synchronous, ...) or number."""
+    import math
+
+    from .config import MAX
+    from .initial import IC_KINDS
+    from .simulate import simulate as _sim
+
+    cfg = load_config(config)
+    if not math.isfinite(omega) or not 0 < omega <= MAX["omega"]:
+        raise InputError(f"must be > 0 and <= {MAX['omega']:g} (got {omega})", key="--omega")
+    if mu is not None and (not math.isfinite(mu) or not 0 <= mu <= MAX["mu"]):
+        raise InputError(f"must be >= 0 and <= {MAX['mu']:g} (got {mu})", key="--mu")
+    if isinstance(ic, str):
+        if ic.isdigit():
+            ic = int(ic)
+        elif ic in IC_KINDS:
+            ic = IC_KINDS.index(ic)
+        else:
+            raise InputError(f"unknown start {ic!r}; use one of {', '.join(IC_KINDS)} or a number", key="--ic")
+    m = cfg.model if mu is None else cfg.model.with_mu(mu)
+    run = _sim(m, float(omega), cfg.solver, ic=int(ic), seed=seed, keep_transient=transient)
+    run.model, run.config = m, cfg
+    return run
+
+
+def classify(run, config=None):
+    """The regime of a run or recording (``rubsweep classify``): a simulated Run's own result, or
+    for a file or :class:`~rubsweep.io.RunData` its steady window classified (a recording whose
+    speed varies: window by window, a :class:`~rubsweep.speedrun.SpeedAnalysis`). ``config``: the
+    [rig] of an SI recording without one in its metadata."""
+    from .recording import classify_file, speed_varies
+    from .simulate import Run
+    from .speedrun import analyse
+
+    if isinstance(run, Run):
+        return run.result
+    cfg = load_config(config) if config is not None else None
+    data = read(run) if isinstance(run, (str, Path)) else run
+    if not isinstance(data, RunData):
+        raise InputError("not a run or recording", getattr(data, "path", None))
+    return analyse(data, cfg) if speed_varies(data) else classify_file(data, cfg)
+
+
+def boundaries(config, *, dw: bool = True, jobs: int = 1):
+    """The existence boundaries of the config's model in its [sweep] window (``rubsweep
+    boundaries``): a pyarrow Table of (curve, omega, mu[, uncertainty]) and its metadata."""
+    from .boundaries import DW_SCAN, DW_TOL, Window, boundaries_table
+    from .io import versions
+
+    cfg = load_config(config)
+    sw = cfg.sweep
+    w = Window(0.0, max(sw.omega) if sw else 1.3, 0.0, max(sw.mu) if sw else 0.4)
+    table = boundaries_table(cfg.model, w, dw=dw, solver=cfg.solver, jobs=jobs)
+    meta = {"kind": "boundaries", "config": cfg.to_dict(), "window": vars(w), "versions": versions(),
+            "dw": {"method": "scan of mu from rest, then bisection", "scan_points": DW_SCAN, "tolerance_mu": DW_TOL,
+                   "integration": "each run to its detected steady state, capped by [solver] max_periods / max_tau"}}
+    return table, meta
+
+
+@dataclass
+class Branches:
+    """Continued branches (``docs/interfaces.md``, "Branches"): the table, its metadata, and
+    the continuation results behind them."""
+
+    table: Any
+    meta: dict
+    results: list = field(default_factory=list, repr=False)
+
+    def to_pandas(self):
+        return _pandas(self.table)
+
+    def events(self) -> list[dict]:
+        """The located events, a dict each (event, branch, omega, mu, r_max, stable, detail)."""
+        d = self.table.to_pydict()
+        keys = ("event", "branch", "omega", "mu", "r_max", "stable", "detail")
+        return [{k: d[k][i] for k in keys} for i in range(len(d["event"])) if d["event"][i]]
+
+    def write(self, path: str | Path) -> Path:
+        from .io import write
+
+        write(self.table, self.meta, path)
+        return Path(path)
+
+    def __repr__(self) -> str:
+        ev = ", ".join(f"{e['event']} {e['omega']:.4g}" for e in self.events())
+        return f"Branches({len(self.meta.get('branches', []))} branch(es), {len(self.table)} points; {ev})"
+
+
+def branches(config, *, mu: float | Sequence[float] | None = None, omega: float | None = None,
+             start: float | None = None, stop: float | None = None, method: str = "auto", starts: int = 4,
+             echo: Callable | None = None) -> Branches:
+    """Every synchronous response continued in Omega at each ``mu`` (default the config's), or in
+    mu at ``omega``, stable or not, with its events (``rubsweep branches``). ``start``, ``stop``:
+    the window of the continued parameter (default Omega 0.05 .. the [sweep]'s top, or mu 0 .. 0.4).
+    ``echo(problem, branch)`` is told of each branch as it is finished."""
+    import math
+
+    from . import periodic as B
+    from .config import MAX
+
+    cfg = load_config(config)
+    if mu is not None and omega is not None:
+        raise InputError("give --mu (continue in Omega) or --omega (continue in mu), not both", key="--mu/--omega")
+    param = "mu" if omega is not None else "omega"
+    if omega is not None:
+        fixed = [float(omega)]
+    elif mu is None:
+        fixed = [cfg.model.mu]
+    else:
+        fixed = [float(v) for v in (mu if isinstance(mu, (list, tuple, np.ndarray)) else [mu])]
+    for v in fixed:
+        key, lim = ("--omega", MAX["omega"]) if param == "mu" else ("--mu", MAX["mu"])
+        if not math.isfinite(v) or not (0 < v if param == "mu" else 0 <= v) or v > lim:
+            raise InputError(f"must be {'> 0' if param == 'mu' else '>= 0'} and <= {lim:g} (got {v:g})", key=key)
+    sw = cfg.sweep
+    if param == "omega":
+        lo = 0.05 if start is None else start
+        hi = (max(sw.omega) if sw else 1.3) if stop is None else stop
+    else:
+        lo = 0.0 if start is None else start
+        hi = (max(sw.mu) if sw else 0.4) if stop is None else stop
+    for name, v in (("--from", lo), ("--to", hi)):
+        if not math.isfinite(v) or v < 0 or (param == "omega" and v <= 0) or v > MAX[param]:
+            raise InputError(f"must be {'> 0' if param == 'omega' else '>= 0'} and <= {MAX[param]:g} (got {v:g})", key=name)
+    if hi <= lo:
+        raise InputError(f"must be above --from ({lo:g} >= {hi:g})", key="--to")
+    results = []
+    for v in fixed:
+        m = cfg.model.with_mu(v) if param == "omega" else cfg.model
+        prob = B.formulation(m, param, v, (lo, hi), cfg.solver, method)
+        if echo:
+            echo(prob, None)
+        results.append(B.continue_branches(prob, starts=starts, echo=(lambda br, p=prob: echo(p, br)) if echo else None))
+    table, meta = B.table(results, cfg)
+    return Branches(table, meta, results)
+
+
+def read(path: str | Path):
+    """A file rubsweep wrote or reads, by what its metadata says it is: a map (:class:`RegimeMap`),
+    branches (:class:`Branches`), boundaries (a pyarrow Table), or a run or recording
+    (:class:`~rubsweep.io.RunData`; CSV too)."""
+    from .io import read_run, read_table
+
+    p = Path(path)
+    if not p.exists():
+        raise InputError("no such file", p)
+    if p.suffix.lower() in (".parquet", ".pq"):
+        table, meta = read_table(p)
+        kind = meta.get("kind")
+        if kind == "map":
+            return RegimeMap(table, _config.from_dict(meta["config"]), meta, p)
+        if kind == "branches":
+            return Branches(table, meta)
+        if kind == "boundaries":
+            return table
+    return read_run(p)
+
+
+def ingest(raw_path: str | Path, channels: str | Path) -> RunData:
+    """A rig's raw file (CSV/TSV, NI TDMS, MATLAB v5/v7.3, vendor text) made a recording with its
+    channel description (``rubsweep ingest``): SI displacements at the stator plane, speed,
+    keyphasor; what the conversion did is in ``.meta["ingest_report"]``."""
+    from .ingest import as_run, ingest as _ingest
+
+    ing = _ingest(raw_path, channels)
+    run = as_run(ing, str(raw_path))
+    run.meta.setdefault("ingest_report", list(ing.report))
+    return run
+
+
+def diagnose(recording, config, *, jobs: int = 2, effects: Sequence[str] | None = None,
+             channels: str | Path | None = None, progress: Callable | None = None):
+    """Calibrate the rig on a recording, then name the physics its model leaves out (``rubsweep
+    diagnose``): a :class:`rubsweep.diagnose.report.Report` with ``.verdict`` (``.effect``,
+    ``.adequate``, ``.parameters``, ...), ``.to_dict()`` (the JSON of docs/interfaces.md),
+    ``.corrected_config()``, ``.figures()`` and an HTML view in Jupyter. ``recording``: a path (a
+    rig's raw file with ``channels``) or a RunData; ``effects``: the catalogue effects to try (default all)."""
+    from .diagnose import CANDIDATES
+    from .diagnose import diagnose as _diagnose
+
+    cfg = load_config(config)
+    if isinstance(recording, RunData):
+        run, source = recording, recording.path
+    elif channels is not None:
+        run, source = ingest(recording, channels), str(recording)
+    else:
+        run, source = read(recording), str(recording)
+        if not isinstance(run, RunData):
+            raise InputError("not a recording", recording)
+    names = tuple(effects) if effects is not None else CANDIDATES
+    bad = [n for n in names if n not in CANDIDATES]
+    if bad or not names:
+        raise InputError(f"{', '.join(bad) or 'nothing'} is not an effect of the catalogue ({', '.join(CANDIDATES)})",
+                         key="--effects")
+    rep = _diagnose(run, cfg, jobs=jobs, candidates=names, progress=progress)
+    rep.config, rep.source = cfg, source
+    return rep
