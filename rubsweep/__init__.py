@@ -7,7 +7,9 @@ As a library (every CLI command is a thin layer over these)::
     regime_map = rs.run_map(cfg, jobs=2)
     report = rs.diagnose("rec.parquet", "configs/paper_rig.toml")
 
-See :mod:`rubsweep.api`.
+See :mod:`rubsweep.api`. The names ``simulate``, ``classify``, ``boundaries``, ``diagnose`` and
+``ingest`` are the API's functions; the modules of those names are reached with ``from
+rubsweep.diagnose import report`` (not ``import rubsweep.diagnose.report``).
 """
 
 __version__ = "0.1.0"

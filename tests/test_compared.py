@@ -127,7 +127,7 @@ def test_the_model_through_the_compared_record_is_the_model_through_the_whole(lo
     idx = np.flatnonzero(np.isin(long_dwells.x, d.sim.run.x))
     miss = np.hypot(x - xw[idx], y - yw[idx]) / d.noise
     assert float(np.max(miss)) < 0.15
-    import rubsweep.diagnose.forward as forward
+    from rubsweep.diagnose import forward
 
     real = forward.carry
     try:
