@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 
 from .errors import InputError
 
-# relative 1-sigma of each [rig] value without [rig.uncertainty] (docs/guide.md: "Calibration")
+# relative 1-sigma of each [rig] value without [rig.uncertainty] (docs/diagnosis.md: "Calibration")
 DEFAULT_UNCERTAINTY = {
     "eccentricity_m": 0.30,
     "zeta": 0.50,

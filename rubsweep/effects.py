@@ -15,7 +15,7 @@ rest of rubsweep needs to know about it:
 
 Adding an effect: one class here (registered with ``@register``), its kernel term in
 ``layout.TERMS`` / ``integrate.py`` if it is dynamic and needs a new one, and its row in the
-guide's table (docs/guide.md). The config reader, ``synth-recording``, the diagnosis, the blind study and the
+guide's table (docs/diagnosis.md). The config reader, ``synth-recording``, the diagnosis, the blind study and the
 tests loop over :data:`CATALOGUE`.
 
 The diagnosis hands the fitting methods a context ``ctx`` with named attributes (``rig``, ``mu0``,
