@@ -953,6 +953,8 @@ def diagnose(
     v = pub["verdict"]
     typer.echo(f"{recording_file}: verdict {v['effect']}" + (f" ({v['model']})" if len(v["effects"]) > 1 else ""))
     typer.echo(f"  {v['sentence']}")
+    from . import units as U
+
     typer.echo(f"  adequate: {v['adequate']} (chi^2 {v['chi2']:.4g} against {v['dof']:.4g} that noise alone leaves; reduced "
                f"{v['reduced_chi2']:.3g}); cost nominal {v['cost_before']:.4g} -> {v['cost_after']:.4g}; probe noise "
                f"{pub['noise_m'] * 1e6:.2f} um; {pub['seconds']:.1f} s")
@@ -964,8 +966,7 @@ def diagnose(
     if v.get("equally_good"):
         typer.echo(f"  also adequate, without strong evidence against them: {', '.join(v['equally_good'])}")
     for t in v.get("terms", []):
-        typer.echo(f"  term {t['term']} ({t['family']}): " + ", ".join(
-            f"{k} = {val:.4g} +- {t['parameter_sigma'].get(k, float('nan')):.2g}" for k, val in t["parameters"].items()))
+        typer.echo(f"  term {t['term']} ({t['family']}): " + U.parameters(t["parameters"], t["parameter_sigma"]))
     if pub.get("discovery") is not None:
         from .diagnose.discovery import summary
 
@@ -975,18 +976,19 @@ def diagnose(
         sig = "" if c.get("sigma") is None else f" +- {c['sigma']:.3g}"
         pr = "free" if c.get("prior_rel") is None else f"{100 * c['prior_rel']:.0f}%"
         det = "" if c.get("determined", True) else "  (not determined by this recording)"
-        typer.echo(f"    {key:20s} {c['nominal']:12.5g} -> {c['fitted']:12.5g}{sig:12s} prior {pr}{det}")
+        f, unit = U.scale(key)
+        sig = "" if c.get("sigma") is None else f" +- {c['sigma'] * f:.3g}"
+        typer.echo(f"    {key:20s} {c['nominal'] * f:12.5g} -> {c['fitted'] * f:12.5g}{sig:12s} {unit:5s} prior {pr}{det}")
     worst = sorted(v["cost_by_feature"].items(), key=lambda kv: -kv[1]["before"])[:5]
     typer.echo("  cost by feature (before -> after): " + "; ".join(f"{k} {c['before']:.3g} -> {c['after']:.3g}" for k, c in worst))
     typer.echo("  largest mismatches of the calibrated nominal model:")
     for mm in pub["mismatch"][:8]:
-        typer.echo(f"    {mm['speed_rad_s'][0]:7.1f}..{mm['speed_rad_s'][1]:7.1f} rad/s  {mm['feature']:18s} recorded {mm['recorded']:+.4g}"
-                   f"  simulated {mm['simulated']:+.4g}  z = {mm['z']:+.1f}")
+        typer.echo(f"    {U.speed_range(*mm['speed_rad_s']):34s} {mm['feature']:18s} recorded "
+                   f"{U.feature_value(mm['feature'], mm['recorded']):>12s}  simulated "
+                   f"{U.feature_value(mm['feature'], mm['simulated']):>12s}  z = {mm['z']:+.1f}")
     typer.echo("  candidates (BIC gain over the calibrated nominal model; reduced chi^2):")
     for c in pub["candidates"]:
-        sg = c.get("parameter_sigma") or {}
-        ps = ", ".join(f"{k} = {val:.4g}" + (f" +- {sg[k]:.2g}" if sg.get(k) is not None else "")
-                       for k, val in c["parameters"].items())
+        ps = U.parameters(c["parameters"], c.get("parameter_sigma") or {})
         err = f"  [{c['error']}]" if c.get("error") else ""
         typer.echo(f"    {c['effect']:36s} {c['bic_gain']:12.1f} {c['reduced_chi2']:8.3g}   {ps}{err}")
     if json_out is not None:

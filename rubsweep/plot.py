@@ -317,17 +317,20 @@ def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
     cols = 4
     rows = int(np.ceil(n / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(14, 2.6 * rows), squeeze=False)
+    from .units import feature_unit
+
     for j, name in enumerate(names):
         ax = axes[j // cols][j % cols]
-        ax.plot(speeds, rec[:, j], "ko", ms=4, label="recorded")
-        ax.plot(speeds, nominal[:, j], "s--", color="#ff7f00", ms=3, lw=1, label="nominal model")
-        ax.plot(speeds, corrected[:, j], "^-", color="#1f4e9c", ms=3, lw=1, label=f"with {effect}")
-        ax.set_title(name, fontsize=9)
+        u = 1e6 if feature_unit(name) == "m" else 1.0  # lengths in micrometres
+        ax.plot(speeds, rec[:, j] * u, "ko", ms=4, label="recorded")
+        ax.plot(speeds, nominal[:, j] * u, "s--", color="#ff7f00", ms=3, lw=1, label="nominal model")
+        ax.plot(speeds, corrected[:, j] * u, "^-", color="#1f4e9c", ms=3, lw=1, label=f"with {effect}")
+        ax.set_title(name + (" (um)" if u != 1.0 else ""), fontsize=9)
         ax.tick_params(labelsize=7)
     for j in range(n, rows * cols):
         axes[j // cols][j % cols].axis("off")
     axes[0][0].legend(fontsize=7)
-    fig.suptitle((title + "\n" if title else "") + "features per plateau against speed (rad/s); lengths in m", fontsize=10)
+    fig.suptitle((title + "\n" if title else "") + "features per plateau against speed (rad/s); lengths in um", fontsize=10)
     fig.tight_layout()
     written += _save(fig, [outdir / "features.png"])
     if fig_data.orbits:

@@ -9,6 +9,8 @@ import html
 import tempfile
 from pathlib import Path
 
+from .units import feature_value, parameters, quantity, scale, speed_range
+
 STYLE = """
 body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1150px;
        color: #1b1b1b; line-height: 1.4; }
@@ -42,8 +44,11 @@ def _parameter_table(kind: str, rows, e) -> list[str]:
     out = [f"<table><tr><th class='l'>{kind}</th><th class='l'>parameter</th><th>value</th><th>1-sigma</th></tr>"]
     for name, item in rows:
         for k, val in item["parameters"].items():
-            out.append(f"<tr><td class='l'>{e(name)}</td><td class='l'>{e(k)}</td><td>{_f(val)}</td>"
-                       f"<td>{_f(item['parameter_sigma'].get(k))}</td></tr>")
+            f, unit = scale(k)
+            sg = item["parameter_sigma"].get(k)
+            out.append(f"<tr><td class='l'>{e(name)}</td><td class='l'>{e(quantity(k, val)[0])}</td>"
+                       f"<td>{_f(val * f if isinstance(val, (int, float)) else val)} {e(unit)}</td>"
+                       f"<td>{_f(None if sg is None else sg * f)}</td></tr>")
     out.append("</table>")
     return out
 
@@ -78,8 +83,8 @@ def render(report, source: str) -> str:
         u = v.get("unexplained") or v["remaining"]
         out.append("<h2>Where the mismatch remains</h2><table><tr><th class='l'>feature</th><th>chi&sup2;</th><th>share</th></tr>")
         out += [f"<tr><td class='l'>{e(f['feature'])}</td><td>{f['chi2']:.4g}</td><td>{100 * f['share']:.0f}%</td></tr>" for f in u["features"]]
-        out.append("</table><table><tr><th class='l'>speeds (rad/s)</th><th>chi&sup2;</th><th>share</th></tr>")
-        out += [f"<tr><td class='l'>{s['speed_rad_s'][0]:.0f} &ndash; {s['speed_rad_s'][1]:.0f}</td><td>{s['chi2']:.4g}</td>"
+        out.append("</table><table><tr><th class='l'>speeds</th><th>chi&sup2;</th><th>share</th></tr>")
+        out += [f"<tr><td class='l'>{speed_range(*s['speed_rad_s'])}</td><td>{s['chi2']:.4g}</td>"
                 f"<td>{100 * s['share']:.0f}%</td></tr>" for s in u["speed_ranges"]]
         out.append(f"</table><p>The best model ({e(u['best_model'])}) removed {100 * u['removed']:.0f}% of the nominal model's excess chi&sup2;.</p>")
     if v.get("terms"):
@@ -104,14 +109,17 @@ def render(report, source: str) -> str:
         prior = "free" if c.get("prior_rel") is None else f"{100 * c['prior_rel']:.0f}%"
         change = "" if c.get("change") is None else f"{100 * c['change']:+.1f}%"
         note = "differs from the config" if named else ("" if c.get("determined", True) else "not determined by this recording")
-        out.append(f"<tr class='{'named' if named else ''}'><td class='l'>{e(key)}</td><td>{_f(c['nominal'])}</td>"
-                   f"<td>{_f(c['fitted'])}</td><td>{_f(c.get('sigma'))}</td><td>{prior}</td><td>{change}</td>"
+        f, unit = scale(key)
+        sg = c.get("sigma")
+        out.append(f"<tr class='{'named' if named else ''}'><td class='l'>{e(key)}</td><td>{_f(c['nominal'] * f)} {unit}</td>"
+                   f"<td>{_f(c['fitted'] * f)} {unit}</td><td>{_f(None if sg is None else sg * f)}</td><td>{prior}</td><td>{change}</td>"
                    f"<td class='l'>{e(note)}</td></tr>")
     out.append("</table>")
-    out.append("<h2>Largest mismatches of the calibrated nominal model</h2><table><tr><th class='l'>speeds (rad/s)</th>"
+    out.append("<h2>Largest mismatches of the calibrated nominal model</h2><table><tr><th class='l'>speeds</th>"
                "<th class='l'>feature</th><th>recorded</th><th>simulated</th><th>z</th></tr>")
-    out += [f"<tr><td class='l'>{m['speed_rad_s'][0]:.1f} &ndash; {m['speed_rad_s'][1]:.1f}</td><td class='l'>{e(m['feature'])}</td>"
-            f"<td>{m['recorded']:+.4g}</td><td>{m['simulated']:+.4g}</td><td>{m['z']:+.1f}</td></tr>" for m in d["mismatch"]]
+    out += [f"<tr><td class='l'>{speed_range(*m['speed_rad_s'])}</td><td class='l'>{e(m['feature'])}</td>"
+            f"<td>{feature_value(m['feature'], m['recorded'])}</td><td>{feature_value(m['feature'], m['simulated'])}</td>"
+            f"<td>{m['z']:+.1f}</td></tr>" for m in d["mismatch"]]
     if not d["mismatch"]:
         out.append("<tr><td class='l' colspan='5'>none above 3 sigma</td></tr>")
     out.append("</table>")
@@ -119,7 +127,7 @@ def render(report, source: str) -> str:
                "over the calibrated nominal model (strong evidence above 6).</p><table><tr><th class='l'>model</th><th>BIC gain</th>"
                "<th>cost</th><th>reduced chi&sup2;</th><th>adequate</th><th class='l'>parameters</th></tr>")
     for c in d["candidates"]:
-        ps = ", ".join(f"{k} = {val:.4g}" for k, val in c["parameters"].items() if isinstance(val, (int, float)))
+        ps = parameters({k: val for k, val in c["parameters"].items() if isinstance(val, (int, float))})
         err = f" <span class='small'>[{e(c['error'])}]</span>" if c.get("error") else ""
         out.append(f"<tr><td class='l'>{e(c['effect'])}</td><td>{_f(c['bic_gain'], '{:.1f}')}</td><td>{_f(c['cost_after'])}</td>"
                    f"<td>{_f(c['reduced_chi2'], '{:.3g}')}</td><td>{_f(c['adequate'])}</td><td class='l'>{e(ps)}{err}</td></tr>")

@@ -99,14 +99,18 @@ def small_recording(path: Path) -> Path:
 
 def test_diagnose_is_rubsweep_diagnose(tmp_path):
     rec = small_recording(tmp_path / "rec.parquet")
-    cli("diagnose", rec, "--config", RIG_CFG, "--effects", "side_load", "--jobs", 1, "--json", tmp_path / "r.json",
-        "--corrected-config", tmp_path / "fixed.toml")
+    out = cli("diagnose", rec, "--config", RIG_CFG, "--effects", "side_load", "--jobs", 1, "--json", tmp_path / "r.json",
+              "--corrected-config", tmp_path / "fixed.toml")
     rep = rs.diagnose(rec, RIG_CFG, jobs=1, effects=["side_load"])
     d = json.loads((tmp_path / "r.json").read_text())
     assert rep.verdict.effect == d["verdict"]["effect"] == "side_load"
     assert rep.verdict.parameters == d["verdict"]["parameters"]
     assert rep.verdict.parameters["force_N"] == pytest.approx(3.0, rel=0.05)
     assert rep.to_dict()["verdict"] == d["verdict"]
+    # a person reads um, rad/s with rpm and degrees; the JSON keeps SI with the unit in each key or entry
+    assert " um " in out and " rpm)" in out and "angle = -90" in out and " deg" in out
+    assert d["mismatch"] and all(m["unit"] in ("m", "1") for m in d["mismatch"])
+    assert "speed_rad_s" in d["mismatch"][0] and "force_N" in d["verdict"]["parameters"]
     fixed = rep.corrected_config()
     assert rs.load_config(fixed).effects == rs.load_config(tmp_path / "fixed.toml").effects
     page = rep._repr_html_()

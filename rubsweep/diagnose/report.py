@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .features import FEATURES
+from .features import FEATURES, LENGTHS
 
 
 @dataclass
@@ -161,7 +161,7 @@ def mismatch(rec: np.ndarray, sig: np.ndarray, z: np.ndarray, pls, speed: np.nda
         p = pls[k]
         lo_hi = [float(np.min(speed[p.i0:p.i1])), float(np.max(speed[p.i0:p.i1]))]
         out.append({"speed_rad_s": lo_hi, "feature": FEATURES[j], "recorded": float(rec[k, j]),
-                    "simulated": float(sim[k, j]), "z": float(z[k, j])})
+                    "simulated": float(sim[k, j]), "unit": "m" if j in LENGTHS else "1", "z": float(z[k, j])})
     return out
 
 
