@@ -10,7 +10,7 @@
 
 Dimensionless quantities are those of Eq. (4) (lengths in units of the unbalance eccentricity e,
 speeds Omega = omega / omega0); a recording is SI (m, s, rad/s). Bad input raises
-:class:`rubsweep.errors.InputError` naming the file and the key, as the CLI prints it.
+`InputError` naming the file and the key, as the CLI prints it.
 """
 
 from __future__ import annotations
@@ -32,8 +32,24 @@ __all__ = ["load_config", "run_map", "RegimeMap", "simulate", "classify", "bound
 
 
 def load_config(source: str | Path | Config) -> Config:
-    """A validated config from a TOML file's path, or from TOML text itself (a string holding a
-    newline or a ``[table]``), or a Config passed through."""
+    """A validated config (the keys of docs/interfaces.md).
+
+    Parameters
+    ----------
+    source : str, Path or Config
+        A TOML file's path, or TOML text itself (a string holding a newline or starting with a
+        ``[table]``), or a Config (returned as it is).
+
+    Returns
+    -------
+    Config
+        The model (with any ``[effects]`` switched on), sweep, rig and solver settings.
+
+    Raises
+    ------
+    InputError
+        Malformed TOML, an unknown key, a wrong type or value: the message names the file and the key.
+    """
     if isinstance(source, Config):
         return source
     text = str(source)
@@ -116,10 +132,30 @@ def run_map(config, jobs: int = 2, progress: bool | Callable = True, *, output: 
             resume: bool = False, backend: str = "loky", scheduler: str | None = None) -> RegimeMap:
     """Sweep the config's Omega-mu grid from several starts per cell (``rubsweep map``).
 
-    ``output``: the map's file; finished chunks are saved beside it as they come, so an
-    interrupted sweep resumes (``resume=True``) without redoing them. Without it the map is made
-    in a temporary folder and returned only. ``progress``: a bar on a terminal, or a function
-    ``(done, total)``."""
+    Parameters
+    ----------
+    config : str, Path or Config
+        A config with a ``[sweep]``.
+    jobs : int
+        Worker processes (joblib's loky, or dask workers).
+    progress : bool or callable
+        A bar on a terminal, or a function ``(done, total)`` called as runs finish.
+    output : str or Path, optional
+        The map's file. Finished chunks are saved beside it as they come, so an interrupted sweep
+        resumes (``resume=True``) without redoing them. Without it the map is made in a temporary
+        folder and only returned.
+    resume : bool
+        Continue an interrupted sweep from its parts folder (``rubsweep map --resume``).
+    backend : {"loky", "dask"}
+        Local processes, or a dask.distributed cluster.
+    scheduler : str, optional
+        The dask scheduler's address (default: a local cluster of ``jobs`` workers).
+
+    Returns
+    -------
+    RegimeMap
+        One row per (Omega, mu, start); a run's row depends only on (config, Omega, mu, start).
+    """
     from .sweep import run_map as _run
 
     cfg = load_config(config)
@@ -148,9 +184,28 @@ def _progress(quiet: bool):
 
 def simulate(config, omega: float, mu: float | None = None, *, ic: int | str = "rest", seed: int = 0,
              transient: bool = True):
-    """One run at (Omega, mu) to its steady state, classified (``rubsweep simulate``): a
-    :class:`rubsweep.simulate.Run` with ``.result`` (regime, contact state), ``.features``,
-    ``.samples`` and ``.write(path)``. ``ic``: a start's name (rest, backward, synchronous, ...) or number."""
+    """One run at (Omega, mu) to its steady state, classified (``rubsweep simulate``).
+
+    Parameters
+    ----------
+    config : str, Path or Config
+    omega : float
+        Rotor speed Omega = omega / omega0 (dimensionless, > 0).
+    mu : float, optional
+        Friction coefficient (default: the config's).
+    ic : int or str
+        A start's name (``rest``, ``backward``, ``synchronous``, ``linear``, ``static``, ...) or number.
+    seed : int
+        Seed of the random starts.
+    transient : bool
+        Keep the transient's samples (else only the steady window's).
+
+    Returns
+    -------
+    rubsweep.simulate.Run
+        ``.result`` (regime, contact state, detail), ``.features``, ``.samples`` (tau, X, Y, X', Y',
+        contact, stick; lengths in units of e) and ``.write(path)``.
+    """
     import math
 
     from .config import MAX
@@ -176,10 +231,21 @@ def simulate(config, omega: float, mu: float | None = None, *, ic: int | str = "
 
 
 def classify(run, config=None):
-    """The regime of a run or recording (``rubsweep classify``): a simulated Run's own result, or
-    for a file or :class:`~rubsweep.io.RunData` its steady window classified (a recording whose
-    speed varies: window by window, a :class:`~rubsweep.speedrun.SpeedAnalysis`). ``config``: the
-    [rig] of an SI recording without one in its metadata."""
+    """The regime of a run or recording (``rubsweep classify``).
+
+    Parameters
+    ----------
+    run : Run, RunData, str or Path
+        A simulated run, a run or recording read, or its file.
+    config : str, Path or Config, optional
+        The ``[rig]`` of an SI recording whose metadata has none (clearance, contact radius).
+
+    Returns
+    -------
+    Classification, FileClassification or SpeedAnalysis
+        A simulated run's own result; a file's steady window classified (``.result.regime``,
+        ``.to_dict()``); for a recording whose speed varies, window by window with its jumps.
+    """
     from .recording import classify_file, speed_varies
     from .simulate import Run
     from .speedrun import analyse
@@ -194,8 +260,22 @@ def classify(run, config=None):
 
 
 def boundaries(config, *, dw: bool = True, jobs: int = 1):
-    """The existence boundaries of the config's model in its [sweep] window (``rubsweep
-    boundaries``): a pyarrow Table of (curve, omega, mu[, uncertainty]) and its metadata."""
+    """The existence boundaries of the config's model in its [sweep] window (``rubsweep boundaries``).
+
+    Parameters
+    ----------
+    config : str, Path or Config
+    dw : bool
+        Also the numerical DW curve (simulations; seconds).
+    jobs : int
+        Worker processes for DW.
+
+    Returns
+    -------
+    (pyarrow.Table, dict)
+        One row per point: curve (omega_l, omega_u, saddle_node, hopf, df, dw), omega, mu
+        [, uncertainty]; and the file's metadata.
+    """
     from .boundaries import DW_SCAN, DW_TOL, Window, boundaries_table
     from .io import versions
 
@@ -241,10 +321,31 @@ class Branches:
 def branches(config, *, mu: float | Sequence[float] | None = None, omega: float | None = None,
              start: float | None = None, stop: float | None = None, method: str = "auto", starts: int = 4,
              echo: Callable | None = None) -> Branches:
-    """Every synchronous response continued in Omega at each ``mu`` (default the config's), or in
-    mu at ``omega``, stable or not, with its events (``rubsweep branches``). ``start``, ``stop``:
-    the window of the continued parameter (default Omega 0.05 .. the [sweep]'s top, or mu 0 .. 0.4).
-    ``echo(problem, branch)`` is told of each branch as it is finished."""
+    """Every synchronous response, stable or not, continued with its events (``rubsweep branches``).
+
+    Parameters
+    ----------
+    config : str, Path or Config
+        Any rig the kernel simulates, e.g. a diagnosis's corrected config.
+    mu : float or sequence of float, optional
+        Continue in Omega at this friction (or each of several); default the config's.
+    omega : float, optional
+        Continue in mu at this speed instead.
+    start, stop : float, optional
+        The window of the continued parameter (default Omega 0.05 .. the [sweep]'s top, or mu 0 .. 0.4).
+    method : {"auto", "frame", "shooting"}
+        The turning frame (isotropic rigs only), shooting on the once-per-revolution map, or auto.
+    starts : int
+        Parameters across the window where simulated steady states start more branches.
+    echo : callable, optional
+        ``echo(problem, branch)``: told as each continuation begins (branch None) and each branch ends.
+
+    Returns
+    -------
+    Branches
+        A row per point (docs/interfaces.md, "Branches"): radius, 1X, stability, Floquet
+        multiplier, event (fold, hopf / neimark_sacker, period_doubling, contact_onset, contact_loss).
+    """
     import math
 
     from . import periodic as B
@@ -288,9 +389,18 @@ def branches(config, *, mu: float | Sequence[float] | None = None, omega: float 
 
 
 def read(path: str | Path):
-    """A file rubsweep wrote or reads, by what its metadata says it is: a map (:class:`RegimeMap`),
-    branches (:class:`Branches`), boundaries (a pyarrow Table), or a run or recording
-    (:class:`~rubsweep.io.RunData`; CSV too)."""
+    """A file rubsweep wrote or reads, by what its metadata says it is.
+
+    Parameters
+    ----------
+    path : str or Path
+        Parquet (or CSV for a run or recording).
+
+    Returns
+    -------
+    RegimeMap, Branches, pyarrow.Table or RunData
+        A map, continued branches, boundaries, or a run or recording (t, x, y[, speed, keyphasor]).
+    """
     from .io import read_run, read_table
 
     p = Path(path)
@@ -309,9 +419,23 @@ def read(path: str | Path):
 
 
 def ingest(raw_path: str | Path, channels: str | Path) -> RunData:
-    """A rig's raw file (CSV/TSV, NI TDMS, MATLAB v5/v7.3, vendor text) made a recording with its
-    channel description (``rubsweep ingest``): SI displacements at the stator plane, speed,
-    keyphasor; what the conversion did is in ``.meta["ingest_report"]``."""
+    """A rig's raw file made a recording (``rubsweep ingest``).
+
+    Parameters
+    ----------
+    raw_path : str or Path
+        CSV/TSV, NI TDMS, MATLAB v5 or v7.3, or a vendor text export (TDMS and v7.3 need
+        ``pip install 'rubsweep[rig-files]'``).
+    channels : str or Path
+        The channel description (TOML): columns, probe units, sensitivity, angles, gap; rotation;
+        keyphasor; speed; slow roll.
+
+    Returns
+    -------
+    RunData
+        SI displacements at the stator plane (m), speed (rad/s), keyphasor, shaft angle; what the
+        conversion did, step by step, in ``.meta["ingest_report"]``; ``.write(path)``.
+    """
     from .ingest import as_run, ingest as _ingest
 
     ing = _ingest(raw_path, channels)
@@ -322,11 +446,31 @@ def ingest(raw_path: str | Path, channels: str | Path) -> RunData:
 
 def diagnose(recording, config, *, jobs: int = 2, effects: Sequence[str] | None = None,
              channels: str | Path | None = None, progress: Callable | None = None):
-    """Calibrate the rig on a recording, then name the physics its model leaves out (``rubsweep
-    diagnose``): a :class:`rubsweep.diagnose.report.Report` with ``.verdict`` (``.effect``,
-    ``.adequate``, ``.parameters``, ...), ``.to_dict()`` (the JSON of docs/interfaces.md),
-    ``.corrected_config()``, ``.figures()`` and an HTML view in Jupyter. ``recording``: a path (a
-    rig's raw file with ``channels``) or a RunData; ``effects``: the catalogue effects to try (default all)."""
+    """Calibrate the rig on a recording, then name the physics its model leaves out (``rubsweep diagnose``).
+
+    Parameters
+    ----------
+    recording : str, Path or RunData
+        An SI recording (t, x, y, speed, keyphasor), or a rig's raw file with ``channels``.
+    config : str, Path or Config
+        The rig's config with a ``[rig]`` (and optional ``[rig.uncertainty]``).
+    jobs : int
+        Processes that fit the candidates side by side.
+    effects : sequence of str, optional
+        The catalogue effects to try (default all); fewer fits, sooner.
+    channels : str or Path, optional
+        The channel description of a raw file.
+    progress : callable, optional
+        Called with each fitted model's name.
+
+    Returns
+    -------
+    Report
+        ``.verdict`` (``.effect``: a catalogue effect, ``none``, ``discovered`` or ``unexplained``;
+        ``.adequate``, ``.parameters``, ``.reduced_chi2``, ...), ``.to_dict()`` (the JSON of
+        docs/interfaces.md), ``.corrected_config()``, ``.figures()``, ``.html()``; in Jupyter it
+        shows itself as the ``--html`` page.
+    """
     from .diagnose import CANDIDATES
     from .diagnose import diagnose as _diagnose
 

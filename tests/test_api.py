@@ -55,8 +55,8 @@ def test_load_config_from_a_path_or_toml_text():
 
 
 def test_run_map_is_rubsweep_map(tmp_path):
-    cli("map", SMOKE, "-o", tmp_path / "m.parquet", "--jobs", "2", "-q")
-    m = rs.run_map(SMOKE, jobs=2, progress=False)
+    cli("map", SMOKE, "-o", tmp_path / "m.parquet", "--jobs", "1", "-q")
+    m = rs.run_map(SMOKE, jobs=1, progress=False)
     same_tables(m.table, pq.read_table(tmp_path / "m.parquet"))
     assert isinstance(rs.read(tmp_path / "m.parquet"), rs.RegimeMap)
     assert sum(len(v) for v in m.cells().values()) >= len(m.cells())
