@@ -28,7 +28,8 @@ from .errors import InputError
 from .io import RunData
 
 __all__ = ["load_config", "run_map", "RegimeMap", "simulate", "classify", "boundaries", "branches", "Branches",
-           "read", "ingest", "diagnose", "InputError"]
+           "read", "ingest", "diagnose", "compare", "sweep_speed", "synth_recording", "identify_stiffness",
+           "identify_friction", "InputError"]
 
 
 def load_config(source: str | Path | Config) -> Config:
@@ -491,3 +492,187 @@ def diagnose(recording, config, *, jobs: int = 2, effects: Sequence[str] | None 
     rep = _diagnose(run, cfg, jobs=jobs, candidates=names, progress=progress)
     rep.config, rep.source = cfg, source
     return rep
+
+
+def compare(regime_map, boundaries=None):
+    """A simulated map against the theory, cell by cell (``rubsweep compare``).
+
+    Parameters
+    ----------
+    regime_map : RegimeMap, str or Path
+        A map (or its file).
+    boundaries : pyarrow.Table, optional
+        A boundaries table whose DW curve to reuse (else DW is computed at the map's Omega).
+
+    Returns
+    -------
+    rubsweep.compare.Comparison
+        ``.to_dict()``: cells, agreeing, agreement (share) and the cells that differ with both regime sets.
+    """
+    from .compare import compare as _cmp
+
+    m = read(regime_map) if isinstance(regime_map, (str, Path)) else regime_map
+    if not isinstance(m, RegimeMap):
+        raise InputError("not a map from `rubsweep map`", getattr(m, "path", None))
+    return _cmp(m.table, m.config.model, m.config.solver, boundaries)
+
+
+def sweep_speed(config, *, start: float | None = None, stop: float | None = None, rate: float = 1e-4,
+                mu: float | None = None, ic: int | str = "rest", back: bool = False, profile: str | Path | None = None):
+    """A run-up or coast-down with the state carried (``rubsweep sweep-speed``).
+
+    Parameters
+    ----------
+    config : str, Path or Config
+    start, stop : float
+        The ramp's first and last speed Omega (or give ``profile``).
+    rate : float
+        |dOmega/dtau| of the ramp.
+    mu : float, optional
+        Friction (default: the config's).
+    ic : int or str
+        The start at the first speed (``rest``, ``backward``, ``synchronous``, ... or a number).
+    back : bool
+        Then the profile backwards from the final state and shaft angle (a hysteresis loop).
+    profile : str or Path, optional
+        A CSV of t and speed instead of a ramp (SI with a [rig]).
+
+    Returns
+    -------
+    list of rubsweep.speedrun.SpeedRun
+        The way there (and back): samples with speed and shaft angle; ``.table(model, config,
+        direction)`` for a file.
+    """
+    import math
+
+    from .config import MAX
+    from .initial import IC_KINDS
+    from .speedrun import profile_runs, ramp, read_profile
+
+    cfg = load_config(config)
+    if mu is not None and (not math.isfinite(mu) or not 0 <= mu <= MAX["mu"]):
+        raise InputError(f"must be >= 0 and <= {MAX['mu']:g} (got {mu})", key="--mu")
+    m = cfg.model if mu is None else cfg.model.with_mu(mu)
+    if profile is not None:
+        prof_tau, prof_om = read_profile(profile, cfg.rig.omega0 if cfg.rig is not None else 1.0)
+    else:
+        if start is None or stop is None:
+            raise InputError("give --from and --to (or --profile)", key="--from/--to")
+        for name, v in (("--from", start), ("--to", stop)):
+            if not math.isfinite(v) or not 0 <= v <= MAX["omega"]:
+                raise InputError(f"must be >= 0 and <= {MAX['omega']:g} (got {v})", key=name)
+        prof_tau, prof_om = ramp(start, stop, rate)
+    if isinstance(ic, str):
+        if ic.isdigit():
+            ic = int(ic)
+        elif ic in IC_KINDS:
+            ic = IC_KINDS.index(ic)
+        else:
+            raise InputError(f"unknown start {ic!r}; use one of {', '.join(IC_KINDS)} or a number", key="--ic")
+    runs = profile_runs(m, prof_tau, prof_om, cfg.solver, ic=int(ic), back=back)
+    for r in runs:
+        r.model, r.config = m, cfg
+    return runs
+
+
+def synth_recording(config, *, effect: str | None = None, params: dict | None = None, mu: float | None = None,
+                    noise_m: float = 1e-6, fs_hz: float = 10_000.0, seed: int = 0, profile: str | Path | None = None):
+    """A synthetic SI recording of the config's rig, with an optional hidden effect (``rubsweep synth-recording``).
+
+    Parameters
+    ----------
+    config : str, Path or Config
+        A config with a ``[rig]``.
+    effect : str, optional
+        A catalogue effect (or a library term with a kernel slot) to hide in it.
+    params : dict, optional
+        Its SI parameters (``{"force_N": 3, "angle_deg": -90}``).
+    mu : float, optional
+        Friction (default: the rig's).
+    noise_m, fs_hz, seed
+        Probe noise (m RMS), sampling rate (Hz), noise seed.
+    profile : str or Path, optional
+        A CSV of t (s) and speed (rad/s) instead of the stepped test plan.
+
+    Returns
+    -------
+    (RunData, dict)
+        The recording (t, x, y m; speed rad/s; keyphasor), which does not say how noisy it is;
+        and the truth (effect, parameters, mu, noise, seed, rig), to keep apart from it.
+    """
+    import math
+
+    from .catalogue import check
+    from .io import versions
+    from .speedrun import read_profile
+    from .synth import recording, stepped_plan
+
+    cfg = load_config(config)
+    if cfg.rig is None:
+        raise InputError("needs a [rig] (SI parameters) to make a recording", cfg.path)
+    params = dict(params or {})
+    if effect is not None:
+        params = check(effect, params)
+    elif params:
+        raise InputError("parameters given without --effect", key="--param")
+    if not (math.isfinite(noise_m) and noise_m >= 0):
+        raise InputError(f"must be >= 0 (got {noise_m})", key="--noise")
+    if not (math.isfinite(fs_hz) and fs_hz > 0):
+        raise InputError(f"must be > 0 (got {fs_hz})", key="--fs")
+    m = cfg.rig.model(mu if mu is not None else (cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu))
+    prof = read_profile(profile, cfg.rig.omega0) if profile is not None else stepped_plan(cfg.rig)
+    cols, meta = recording(m, cfg.rig, *prof, solver=cfg.solver, seed=seed, noise_m=noise_m, fs_hz=fs_hz,
+                           effect=effect, params=params)
+    meta.pop("noise_m", None)  # the recording does not say how noisy it is: diagnose estimates it
+    run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta=dict(meta, versions=versions()), path="",
+                  speed=cols["speed"], keyphasor=cols["keyphasor"])
+    truth = {"effect": effect or "none", "parameters": params, "mu": m.mu, "noise_m": noise_m, "seed": seed,
+             "rig": cfg.to_dict().get("rig")}
+    return run, truth
+
+
+def identify_stiffness(rig_file: str | Path):
+    """Section 4 of the paper, Eqs. 5-13: equivalent mass, eccentricity, shaft, bearing and stator
+    stiffness from a rig's description (``rubsweep identify stiffness``).
+
+    Parameters
+    ----------
+    rig_file : str or Path
+        TOML with [table1] (geometry, masses), [identification] (measured omega_s0, omega_b0; cs or
+        zeta) and optionally [table2] to compare with.
+
+    Returns
+    -------
+    rubsweep.identify.StiffnessResult
+        ``.values`` (name, value, unit, source, reference, difference), ``.notes``, ``.rig``, and
+        ``.config_text``: a config for ``rubsweep map``.
+    """
+    from .identify import identify_stiffness as _ident, read_rig_description, rig_toml
+
+    t1, ident, ref = read_rig_description(rig_file)
+    res = _ident(t1, ident, ref)
+    res.config_text = rig_toml(res, str(rig_file))
+    return res
+
+
+def identify_friction(recording, config=None):
+    """Section 4 of the paper, Eqs. 14-18: the friction coefficient from a recorded orbit, with a
+    95% interval and mu against sliding speed (``rubsweep identify friction``).
+
+    Parameters
+    ----------
+    recording : RunData, str or Path
+        A recording (SI) or a simulated run.
+    config : str, Path or Config, optional
+        The rig's ``[rig]`` (needed for SI recordings without one in the metadata).
+
+    Returns
+    -------
+    rubsweep.identify.FrictionResult
+        ``.mu``, ``.ci``, ``.samples``, ``.curve`` (mu against |vrel|), ``.notes``, ``.to_dict()``.
+    """
+    from .identify import identify_friction as _fric
+    from .io import read_run
+
+    run = read_run(recording) if isinstance(recording, (str, Path)) else recording
+    return _fric(run, load_config(config) if config is not None else None)

@@ -406,10 +406,10 @@ def compare(
 
     Example: rubsweep compare paper_map.parquet
     """
-    from .compare import compare as cmp
+    from . import api
 
     table, cfg = _map_input(map_file)
-    res = cmp(table, cfg.model, cfg.solver, _boundaries_input(boundaries_file))
+    res = api.compare(api.RegimeMap(table, cfg), _boundaries_input(boundaries_file))
     if as_json:
         typer.echo(json.dumps(res.to_dict(), indent=2))
         return
@@ -618,33 +618,18 @@ def sweep_speed(
 
     Example: rubsweep sweep-speed configs/paper.toml --mu 0.05 --from 0.05 --to 1.3 --rate 1e-4 --back -o runup.parquet --plot runup.png
     """
-    import math
-
-    from .config import MAX
+    from . import api
     from .io import read_run, write
-    from .speedrun import analyse, profile_runs, ramp, read_profile
+    from .speedrun import analyse
 
     cfg = _load_config(config)
     if si and cfg.rig is None:
         raise InputError("--si needs a [rig] in the config", config)
-    if mu is not None and (not math.isfinite(mu) or not 0 <= mu <= MAX["mu"]):
-        raise InputError(f"must be >= 0 and <= {MAX['mu']:g} (got {mu})", key="--mu")
-    m = cfg.model if mu is None else cfg.model.with_mu(mu)
-    if profile is not None:
-        w0 = cfg.rig.omega0 if cfg.rig is not None else 1.0
-        prof_tau, prof_om = read_profile(profile, w0)
-    else:
-        if start is None or stop is None:
-            raise InputError("give --from and --to (or --profile)", key="--from/--to")
-        for name, v in (("--from", start), ("--to", stop)):
-            if not math.isfinite(v) or not 0 <= v <= MAX["omega"]:
-                raise InputError(f"must be >= 0 and <= {MAX['omega']:g} (got {v})", key=name)
-        prof_tau, prof_om = ramp(start, stop, rate)
-    index = _start_index(ic)
     outs = [output] + ([output.with_name(output.stem + "_back" + output.suffix)] if back else [])
     for o in outs + ([plot_out] if plot_out else []):
         _check_output(o)
-    runs = profile_runs(m, prof_tau, prof_om, cfg.solver, ic=index, back=back)
+    runs = api.sweep_speed(cfg, start=start, stop=stop, rate=rate, mu=mu, ic=ic, back=back, profile=profile)
+    m = runs[0].model
     analyses = []
     for o, r, direction in zip(outs, runs, ("forward", "back")):
         table, meta = r.table(m, cfg, direction, si=si)
@@ -795,12 +780,11 @@ def identify_stiffness_cmd(
 
     Example: rubsweep identify stiffness ../shared/paper/reference.toml -o rig_identified.toml
     """
-    from .identify import identify_stiffness, read_rig_description, rig_toml
+    from .api import identify_stiffness
 
     if output is not None:
         _check_output(output)
-    t1, ident, ref = read_rig_description(rig_file)
-    res = identify_stiffness(t1, ident, ref)
+    res = identify_stiffness(rig_file)
     if as_json:
         typer.echo(json.dumps({"values": [{"name": v.name, "value": v.value, "unit": v.unit, "source": v.source,
                                            "reference": v.reference, "difference": v.difference} for v in res.values],
@@ -816,7 +800,7 @@ def identify_stiffness_cmd(
     if output is not None:
         from .io import atomic_write_text
 
-        atomic_write_text(rig_toml(res, str(rig_file)), output)
+        atomic_write_text(res.config_text, output)
         if not as_json:
             typer.echo(f"wrote {output}")
 
@@ -832,11 +816,9 @@ def identify_friction_cmd(
 
     Example: rubsweep identify friction recording.parquet --config rig.toml
     """
-    from .identify import identify_friction
-    from .io import read_run
+    from .api import identify_friction
 
-    cfg = _load_config(config) if config is not None else None
-    res = identify_friction(read_run(recording_file), cfg)
+    res = identify_friction(recording_file, _load_config(config) if config is not None else None)
     if as_json:
         typer.echo(json.dumps(res.to_dict(), indent=2))
         return
@@ -869,38 +851,20 @@ def synth_recording(
 
     Example: rubsweep synth-recording configs/paper_rig.toml --effect side_load --param force_N=3 --param angle_deg=-90 -o rec.parquet
     """
-    import math
-
-    import pyarrow as pa
-
+    from . import api
     from . import effects as E
-    from .io import write, atomic_write_text, versions
-    from .speedrun import read_profile
-    from .catalogue import check
-    from .synth import stepped_plan, recording
+    from .io import atomic_write_text
 
     cfg = _load_config(config)
     if cfg.rig is None:
         raise InputError("needs a [rig] (SI parameters) to make a recording", config)
-    params = E.parse_params(param)
-    if effect is not None:
-        params = check(effect, params)
-    elif params:
-        raise InputError("parameters given without --effect", key="--param")
-    if not (math.isfinite(noise) and noise >= 0):
-        raise InputError(f"must be >= 0 (got {noise})", key="--noise")
-    if not (math.isfinite(fs) and fs > 0):
-        raise InputError(f"must be > 0 (got {fs})", key="--fs")
     _check_output(output)
     truth_path = output.with_name(output.stem + ".truth.json")
-    m = cfg.rig.model(mu if mu is not None else (cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu))
-    prof = read_profile(profile, cfg.rig.omega0) if profile is not None else stepped_plan(cfg.rig)
-    cols, meta = recording(m, cfg.rig, *prof, solver=cfg.solver, seed=seed, noise_m=noise, fs_hz=fs,
-                           effect=effect, params=params)
-    meta.pop("noise_m", None)  # the recording does not say how noisy it is: diagnose estimates it
-    write(pa.table(cols), dict(meta, versions=versions()), output)
-    atomic_write_text(json.dumps({"effect": effect or "none", "parameters": params, "mu": m.mu, "noise_m": noise,
-                                  "seed": seed, "rig": cfg.to_dict().get("rig")}, indent=2), truth_path)
+    run, truth = api.synth_recording(cfg, effect=effect, params=E.parse_params(param), mu=mu, noise_m=noise, fs_hz=fs,
+                                     seed=seed, profile=profile)
+    run.write(output)
+    atomic_write_text(json.dumps(truth, indent=2), truth_path)
+    cols = {"t": run.t}
     typer.echo(f"wrote {output} ({len(cols['t'])} samples at {fs:g} Hz) and the truth to {truth_path}")
 
 

@@ -52,6 +52,7 @@ class StiffnessResult:
     values: list[Value] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     rig: dict = field(default_factory=dict)
+    config_text: str = ""  # a config (TOML) for `rubsweep map`, set by rubsweep.identify_stiffness
 
     def get(self, name: str) -> float:
         return next(v.value for v in self.values if v.name == name)

@@ -51,6 +51,8 @@ class SpeedRun:
     mu: float
     y_end: np.ndarray = field(default_factory=lambda: np.zeros(4))
     theta_end: float = 0.0
+    model: Model | None = field(default=None, repr=False)  # what ran (set by rubsweep.sweep_speed)
+    config: object = field(default=None, repr=False)
 
     def table(self, m: Model, cfg, direction: str, *, si: bool = False):
         """The run as a table (spec "Run / recording") and its metadata; SI units with the rig's

@@ -220,13 +220,16 @@ def param_error(k: str, truth: dict, fitted: dict) -> float:
     return abs(fitted[k] / v - 1) if v else abs(fitted[k])
 
 
-def report(results: list[dict], seed: int, wall: float, jobs: int, fit_jobs: int = 1) -> None:
+def report(results: list[dict], seed: int, wall: float, jobs: int, fit_jobs: int = 1, markdown: bool = False) -> None:
     print(f"blind study: {len(results)} recordings (seed {seed}), {wall:.0f} s on {jobs} jobs; "
           f"{sum(r['source'] == 'rigsim' for r in results)} by the independent simulator")
     by = defaultdict(list)
     for r in results:
         by[r["class"]].append(r)
-    print(f"{'class':22s} {'right':>9s}  verdicts")
+    if markdown:  # the table for the docs, as the study prints it: never edited by hand
+        print("\n| class | right | verdicts | median s |\n|---|---|---|---|")
+    else:
+        print(f"{'class':22s} {'right':>9s}  verdicts")
     for klass in CLASSES:
         rs = by.get(klass)
         if not rs:
@@ -234,7 +237,11 @@ def report(results: list[dict], seed: int, wall: float, jobs: int, fit_jobs: int
         counted = [r for r in rs if r["counted"]]
         right = sum(r["right"] for r in counted)
         verdicts = Counter("+".join(sorted(r["named"])) or r["verdict"] for r in rs)
-        print(f"{klass:22s} {right:3d} of {len(counted):2d}  " + ", ".join(f"{k} {n}" for k, n in verdicts.most_common()))
+        said = ", ".join(f"{k} {n}" for k, n in verdicts.most_common())
+        if markdown:
+            print(f"| {klass} | {right} of {len(counted)} | {said} | {np.median([r['seconds'] for r in rs]):.1f} |")
+        else:
+            print(f"{klass:22s} {right:3d} of {len(counted):2d}  " + said)
     counted = [r for r in results if r["counted"]]
     print(f"all classes: {sum(r['right'] for r in counted)} of {len(counted)} right "
           f"({100 * sum(r['right'] for r in counted) / max(len(counted), 1):.0f}%)")
@@ -294,9 +301,17 @@ def main() -> None:
     ap.add_argument("--fit-jobs", type=int, default=1,
                     help="processes of each diagnosis (its --jobs): --jobs 1 --fit-jobs 2 times each as a user runs it")
     ap.add_argument("--json", default="", help="write every case's result here")
+    ap.add_argument("--markdown", action="store_true", help="print the class table as Markdown, for the docs")
+    ap.add_argument("--from-json", default="", help="print the report of a study's --json file again (no run)")
     ap.add_argument("--hold-s", type=float, default=0.0,
                     help="hold every dwell of the stepped plan this long (1.4: a 12 s test; default 0.5 s and 2 s at the top)")
     args = ap.parse_args()
+    if args.from_json:
+        saved = json.loads(Path(args.from_json).read_text())
+        results = saved["results"] if isinstance(saved, dict) else saved
+        report(results, args.seed, saved.get("wall", 0.0) if isinstance(saved, dict) else 0.0, args.jobs,
+               args.fit_jobs, args.markdown)
+        return
     rng = np.random.default_rng(args.seed)
     classes = args.classes.split(",") if args.classes else list(CLASSES)
     schedule = [c for _ in range(args.per_class) for c in CLASSES]
@@ -305,7 +320,7 @@ def main() -> None:
     for c in cases:
         c["hold_s"] = args.hold_s
     results, wall = run_all(cases, run_case, args)
-    report(results, args.seed, wall, args.jobs, args.fit_jobs)
+    report(results, args.seed, wall, args.jobs, args.fit_jobs, args.markdown)
 
 
 def run_all(cases: list[dict], run_case, args) -> tuple[list[dict], float]:

@@ -54,9 +54,9 @@ diag = nb([
     ("code", "import rubsweep as rs\n\nrecording = rs.ingest('data/rig_run.csv', 'data/channels.toml')\n"
              "for line in recording.meta['ingest_report']:\n    print(line)"),
     ("code", f"rig = rs.load_config('''\n{rig}''')\nrig.rig"),
-    ("md", "Calibrate the rig on the recording, then fit the candidates (here two that move the orbit's "
-           "centre, to keep the notebook quick; leave out `effects` for the whole catalogue)."),
-    ("code", "report = rs.diagnose(recording, rig, jobs=1, effects=['side_load', 'stator_offset'])\n"
+    ("md", "Calibrate the rig on the recording, then fit the candidates (here one, to keep the notebook quick; "
+           "leave out `effects` for the whole catalogue: it takes a minute or two)."),
+    ("code", "report = rs.diagnose(recording, rig, jobs=1, effects=['side_load'])\n"
              "report.verdict.effect, report.verdict.parameters, report.verdict.adequate"),
     ("md", "The report shows itself: the same page as `rubsweep diagnose --html`."),
     ("code", "report"),

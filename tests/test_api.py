@@ -136,3 +136,27 @@ def test_ingest_is_rubsweep_ingest(tmp_path):
     run.write(tmp_path / "api.parquet")
     same_tables(pq.read_table(tmp_path / "api.parquet"), pq.read_table(tmp_path / "cli.parquet"))
     assert run.meta["ingest_report"]
+
+
+def test_compare_sweep_speed_synth_and_identify_are_their_commands(tmp_path):
+    cli("map", SMOKE, "-o", tmp_path / "m.parquet", "--jobs", "1", "-q")
+    d = json.loads(cli("compare", tmp_path / "m.parquet", "--json"))
+    assert rs.compare(tmp_path / "m.parquet").to_dict() == d
+    cli("sweep-speed", PAPER, "--mu", 0.05, "--from", 0.4, "--to", 0.5, "--rate", 1e-3, "-o", tmp_path / "s.parquet")
+    (run,) = rs.sweep_speed(PAPER, mu=0.05, start=0.4, stop=0.5, rate=1e-3)
+    table, _ = run.table(run.model, run.config, "forward")
+    same_tables(table, pq.read_table(tmp_path / "s.parquet"))
+    cli("synth-recording", RIG_CFG, "--effect", "side_load", "--param", "force_N=3", "--param", "angle_deg=-90",
+        "--fs", 2000, "-o", tmp_path / "rec.parquet")
+    rec, truth = rs.synth_recording(RIG_CFG, effect="side_load", params={"force_N": 3, "angle_deg": -90}, fs_hz=2000)
+    rec.write(tmp_path / "api_rec.parquet")
+    a, b = pq.read_table(tmp_path / "api_rec.parquet"), pq.read_table(tmp_path / "rec.parquet")
+    same_tables(a, b)
+    assert truth == json.loads((tmp_path / "rec.truth.json").read_text())
+    ref = ROOT.parent / "shared" / "paper" / "reference.toml"
+    if ref.exists():
+        d = json.loads(cli("identify", "stiffness", ref, "--json"))
+        res = rs.identify_stiffness(ref)
+        assert [v.value for v in res.values] == [v["value"] for v in d["values"]] and "[rig]" in res.config_text
+    d = json.loads(cli("identify", "friction", tmp_path / "rec.parquet", "--config", RIG_CFG, "--json"))
+    assert rs.identify_friction(tmp_path / "rec.parquet", RIG_CFG).to_dict() == d
