@@ -24,9 +24,9 @@ from . import ingest as _ingest_package  # noqa: E402,F401
 from . import simulate as _simulate_module  # noqa: E402,F401
 from .api import (  # noqa: E402
     Branches, InputError, RegimeMap, boundaries, branches, classify, compare, diagnose, identify_friction,
-    identify_stiffness, ingest, load_config, read, run_map, simulate, sweep_speed, synth_recording,
+    identify_stiffness, info, ingest, load_config, read, run_map, simulate, sweep_speed, synth_recording,
 )
 
 __all__ = ["load_config", "run_map", "RegimeMap", "simulate", "classify", "boundaries", "branches", "Branches",
-           "read", "ingest", "diagnose", "compare", "sweep_speed", "synth_recording", "identify_stiffness",
+           "read", "info", "ingest", "diagnose", "compare", "sweep_speed", "synth_recording", "identify_stiffness",
            "identify_friction", "InputError", "__version__"]

@@ -28,7 +28,7 @@ from .errors import InputError
 from .io import RunData
 
 __all__ = ["load_config", "run_map", "RegimeMap", "simulate", "classify", "boundaries", "branches", "Branches",
-           "read", "ingest", "diagnose", "compare", "sweep_speed", "synth_recording", "identify_stiffness",
+           "read", "info", "ingest", "diagnose", "compare", "sweep_speed", "synth_recording", "identify_stiffness",
            "identify_friction", "InputError"]
 
 
@@ -99,28 +99,54 @@ class RegimeMap:
         write(self.table, self.meta, path)
         return Path(path)
 
-    def plot(self, path: str | Path | None = None, boundaries=None):
-        """The map with the theory's boundaries and coexistence regions: a matplotlib Figure, or,
-        with ``path``, the file written (PNG, SVG by suffix)."""
-        import matplotlib.pyplot as plt
-
-        from . import plot, theory
+    def layers(self, boundaries=None):
+        """What a figure of the map draws: its cells' regime sets, the boundary curves (from a
+        boundaries table, else the closed forms without DW) and the theory's coexistence regions."""
+        from . import theory
         from .boundaries import CURVES, Window, boundaries_table, curve
 
         cells = self.cells()
         om_hi = max(k[0] for k in cells)
         mu_hi = max(max(k[1] for k in cells), 1e-3)
-        bt = boundaries if boundaries is not None else boundaries_table(self.config.model, Window(0.0, om_hi, 0.0, mu_hi), dw=False)
-        curves = {n: curve(bt, n)[:2] for n in CURVES if len(curve(bt, n)[0])}
+        bt = boundaries if boundaries is not None else boundaries_table(self.config.model, Window(0.0, om_hi, 0.0, mu_hi),
+                                                                          dw=False)
+        curves = {}
+        for name in CURVES:
+            o, u, _ = curve(bt, name)
+            if len(o):
+                curves[name] = (o, u)
         reg = theory.coexistence_regions(self.config.model, om_hi, mu_hi)
-        fig, ax = plt.subplots(figsize=(10, 6.2))
-        plot.regime_map(cells, curves, {"0": (*reg["0"], "#e41a1c"), "1": (*reg["1"], "#377eb8")}, [], ax=ax,
-                        title=f"regime map: {len(self.table)} runs, {len(cells)} cells")
+        return cells, curves, {"0": (*reg["0"], "#e41a1c"), "1": (*reg["1"], "#377eb8")}
+
+    def plot(self, path=None, boundaries=None, observations: list[dict] | None = None):
+        """The map with the theory's boundaries and coexistence regions (``rubsweep plot map``).
+
+        Parameters
+        ----------
+        path : str, Path or list of them, optional
+            The file(s) to write (PNG, SVG by suffix); without it a matplotlib Figure.
+        boundaries : pyarrow.Table, optional
+            A boundaries table (with DW) to draw instead of the closed forms alone.
+        observations : list of dict, optional
+            Points to overlay (omega, mu, regime, label), e.g. the paper's (``rubsweep.observations``).
+        """
+        import matplotlib.pyplot as plt
+
+        from . import plot
+
+        cells, curves, regions = self.layers(boundaries)
+        m = self.config.model
+        title = (f"regime map: zeta = {m.zeta:.4g}, beta = {m.beta:.4g}, R0 = {m.R0:.4g}, Rd = {m.Rd:.4g}; "
+                 f"{len(self.table)} runs, {len(cells)} cells")
+        if self.config.effects:  # a corrected config: the effects the map carries (the curves are the nominal theory's)
+            title += "\nwith " + "; ".join(f"{e} ({', '.join(f'{k} = {v:.3g}' for k, v in p.items())})"
+                                          for e, p in self.config.effects.items())
         if path is None:
+            fig, ax = plt.subplots(figsize=(10, 6.2))
+            plot.regime_map(cells, curves, regions, [], observations=observations, title=title, ax=ax)
             return fig
-        fig.savefig(path, dpi=150, bbox_inches="tight")
-        plt.close(fig)
-        return Path(path)
+        paths = [path] if isinstance(path, (str, Path)) else list(path)
+        return plot.regime_map(cells, curves, regions, paths, observations=observations, title=title)
 
     def __repr__(self) -> str:
         counts: dict[str, int] = {}
@@ -314,6 +340,84 @@ class Branches:
         write(self.table, self.meta, path)
         return Path(path)
 
+    def plot(self, path=None, regime_map=None, others: Sequence["Branches"] = (), labels: Sequence[str] = (),
+             title: str = ""):
+        """Largest radius against the continued parameter, stable solid, unstable dashed, events
+        marked (``rubsweep plot branches``).
+
+        Parameters
+        ----------
+        path : str, Path or list of them, optional
+            The file(s) to write; without it a matplotlib Figure.
+        regime_map : RegimeMap, optional
+            A map to draw below, with the events traced over mu (continue at several mu for curves).
+        others : sequence of Branches
+            More continuations drawn with these (e.g. a rig before and after its diagnosis).
+        labels : sequence of str
+            A name per continuation (this one first), for the legend.
+        title : str
+            What the figure's title starts with (e.g. the files' names).
+        """
+        import tempfile as _tmp
+
+        import matplotlib.image as mpimg
+        import matplotlib.pyplot as plt
+
+        from . import plot
+
+        sets = [self, *others]
+        data, methods, omega0 = [], [], set()
+        cols: dict[str, list] = {}
+        param = self.meta.get("continuation", {}).get("parameter", "omega")
+        cfg = None
+        for k, b in enumerate(sets):
+            c = b.table.to_pydict()
+            cont = b.meta.get("continuation", {})
+            other = "mu" if param == "omega" else "omega"
+            cfg_k = _config.from_dict(b.meta["config"]) if "config" in b.meta else None
+            cfg = cfg or cfg_k
+            methods.append(cont.get("method", ""))
+            omega0.add(round(cfg_k.rig.omega0, 6) if cfg_k is not None and cfg_k.rig is not None else None)
+            for br in dict.fromkeys(c["branch"]):
+                idx = [i for i, v in enumerate(c["branch"]) if v == br]
+                name = f"{labels[k]}: " if k < len(labels) and labels[k] else ""
+                data.append({"label": f"{name}branch {br} ({'mu' if other == 'mu' else 'Omega'} = {c[other][idx[0]]:.4g})",
+                             "lam": [c[param][i] for i in idx], "r_max": [c["r_max"][i] for i in idx],
+                             "stable": [c["stable"][i] for i in idx],
+                             "events": [(c["event"][i], c[param][i], c["r_max"][i]) for i in idx if c["event"][i]]})
+            for key, v in c.items():
+                cols.setdefault(key, []).extend(v)
+        panel = None
+        if regime_map is not None:
+            cells, curves, regions = regime_map.layers()
+            if param == "omega":
+                for name in plot.EVENT_STYLE:
+                    pts = sorted((cols["mu"][i], cols["omega"][i]) for i in range(len(cols["event"])) if cols["event"][i] == name)
+                    if pts:
+                        o, u = np.array([q[1] for q in pts]), np.array([q[0] for q in pts])
+                        if len(set(u)) < len(u):  # several at one mu: not one curve, the points alone
+                            o, u = np.c_[o, np.full(len(o), np.nan)].ravel(), np.c_[u, np.full(len(u), np.nan)].ravel()
+                        curves["branch " + name] = (o, u)
+            panel = dict(cells=cells, curves=curves, regions=regions,
+                         title=(f"{regime_map.path.name}: " if regime_map.path else "")
+                         + "the map, the theory's boundaries, and the continuation's events")
+        w0s = sorted(omega0, key=lambda v: v is None)
+        # one speed axis in rad/s where every continuation has a rig and their omega0 agree within 0.5%
+        w0 = w0s[0] if param == "omega" and None not in omega0 and max(w0s) < 1.005 * min(w0s) else None
+        title = (f"{title}: " if title else "") + f"{len(data)} branch(es), {', '.join(dict.fromkeys(methods))}"
+        if cfg is not None and cfg.effects and len(sets) == 1:
+            title += "; with " + ", ".join(cfg.effects)
+        kw = dict(param=param, clearance=cfg.model.R0 if cfg else None, map_panel=panel, omega0=w0)
+        if path is not None:
+            paths = [path] if isinstance(path, (str, Path)) else list(path)
+            return plot.branches_figure(data, paths, title=title, **kw)
+        with _tmp.TemporaryDirectory() as d:
+            (f,) = plot.branches_figure(data, [Path(d) / "b.png"], title=title, **kw)
+            img = mpimg.imread(f)
+        fig = plt.figure(figsize=(img.shape[1] / 100, img.shape[0] / 100), dpi=100)
+        fig.figimage(img)
+        return fig
+
     def __repr__(self) -> str:
         ev = ", ".join(f"{e['event']} {e['omega']:.4g}" for e in self.events())
         return f"Branches({len(self.meta.get('branches', []))} branch(es), {len(self.table)} points; {ev})"
@@ -417,6 +521,23 @@ def read(path: str | Path):
         if kind == "boundaries":
             return table
     return read_run(p)
+
+
+def info(path: str | Path) -> dict:
+    """What made a rubsweep file (``rubsweep info``): its metadata (config, seed, solver settings,
+    versions), with its number of rows and its columns as ``rows`` and ``columns``.
+
+    Raises
+    ------
+    InputError
+        A missing file, one that is not Parquet or CSV, or one without rubsweep metadata.
+    """
+    from .io import read_table
+
+    table, meta = read_table(path)
+    if not meta:
+        raise InputError("has no rubsweep metadata", path)
+    return {"rows": len(table), "columns": list(table.column_names), **meta}
 
 
 def ingest(raw_path: str | Path, channels: str | Path) -> RunData:

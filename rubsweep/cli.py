@@ -265,12 +265,11 @@ def info(file: Path = typer.Argument(..., help="A map, run or boundaries Parquet
 
     Example: rubsweep info paper_map.parquet
     """
-    from .io import read_table
+    from .api import info as file_info
 
-    table, meta = read_table(file)
-    if not meta:
-        raise InputError("has no rubsweep metadata", file)
-    typer.echo(f"{file}: {len(table)} rows, columns: {', '.join(table.column_names)}")
+    meta = file_info(file)
+    rows, columns = meta.pop("rows"), meta.pop("columns")
+    typer.echo(f"{file}: {rows} rows, columns: {', '.join(columns)}")
     typer.echo(json.dumps(meta, indent=2))
 
 
@@ -427,30 +426,6 @@ plot_app = typer.Typer(help="Figures: regime maps with boundaries, and runs (orb
 app.add_typer(plot_app, name="plot")
 
 
-def _map_layers(map_file: Path, boundaries_file: Optional[Path] = None):
-    """What a regime map figure draws: the map's table and config, its cells' regime sets, the
-    boundary curves (from a boundaries file, else the closed forms without DW) and the theory's
-    coexistence regions."""
-    from . import theory
-    from .boundaries import CURVES, Window, boundaries_table, curve
-    from .compare import regime_sets
-
-    table, cfg = _map_input(map_file)
-    cells = regime_sets(table)
-    om_hi = max(k[0] for k in cells)
-    mu_hi = max(max(k[1] for k in cells), 1e-3)
-    bt = _boundaries_input(boundaries_file)
-    if bt is None:
-        bt = boundaries_table(cfg.model, Window(0.0, om_hi, 0.0, mu_hi), dw=False)
-    curves = {}
-    for name in CURVES:
-        o, u, _ = curve(bt, name)
-        if len(o):
-            curves[name] = (o, u)
-    reg = theory.coexistence_regions(cfg.model, om_hi, mu_hi)
-    return table, cfg, cells, curves, {"0": (*reg["0"], "#e41a1c"), "1": (*reg["1"], "#377eb8")}
-
-
 @plot_app.command("map")
 @guarded
 def plot_map(
@@ -464,21 +439,16 @@ def plot_map(
 
     Example: rubsweep plot map paper_map.parquet --boundaries curves.parquet -o map.png -o map.svg
     """
-    from . import plot
+    from . import api
+    from .observations import read_observations
 
     for o in output:
         _check_output(o)
-    table, cfg, cells, curves, regions = _map_layers(map_file, boundaries_file)
-    from .observations import read_observations
+    table, cfg = _map_input(map_file)
 
     obs = read_observations(observations, omega0) if observations else None
-    m = cfg.model
-    title = (f"regime map: zeta = {m.zeta:.4g}, beta = {m.beta:.4g}, R0 = {m.R0:.4g}, Rd = {m.Rd:.4g}; "
-             f"{len(table)} runs, {len(cells)} cells")
-    if cfg.effects:  # a corrected config: say which effects the map carries (the curves are the nominal theory's)
-        title += "\nwith " + "; ".join(f"{e} ({', '.join(f'{k} = {v:.3g}' for k, v in p.items())})"
-                                      for e, p in cfg.effects.items())
-    for p in plot.regime_map(cells, curves, regions, output, observations=obs, title=title):
+    for p in api.RegimeMap(table, cfg, path=map_file).plot(output, boundaries=_boundaries_input(boundaries_file),
+                                                             observations=obs):
         typer.echo(f"wrote {p}")
 
 
@@ -489,7 +459,7 @@ def _branches_input(path: Path):
     missing = [c for c in ("branch", "omega", "mu", "r_max", "stable", "event") if c not in table.column_names]
     if missing or meta.get("kind") != "branches":
         raise InputError(f"not a branches file from `rubsweep branches` (missing {', '.join(missing) or 'its metadata'})", path)
-    return table.to_pydict(), meta
+    return table, meta
 
 
 @plot_app.command("branches")
@@ -507,57 +477,21 @@ def plot_branches(
 
     Example: rubsweep plot branches branches.parquet --map paper_map.parquet -o branches.png
     """
-    import numpy as np
-
-    from . import plot
-    from .config import from_dict
+    from . import api
 
     for o in output:
         _check_output(o)
-    data = []
-    cols = {}
-    methods, omega0 = [], set()
+    sets = []
     for f in branches_file:
-        c, meta = _branches_input(f)
-        cont = meta.get("continuation", {})
-        param = cont.get("parameter", "omega")
-        other = "mu" if param == "omega" else "omega"
-        cfg = from_dict(meta["config"]) if "config" in meta else None
-        methods.append(cont.get("method", ""))
-        omega0.add(round(cfg.rig.omega0, 6) if cfg is not None and cfg.rig is not None else None)
-        ids = list(dict.fromkeys(c["branch"]))
-        for b in ids:
-            idx = [i for i, v in enumerate(c["branch"]) if v == b]
-            fixed = c[other][idx[0]]
-            name = f"{f.stem}: " if len(branches_file) > 1 else ""
-            data.append({"label": f"{name}branch {b} ({'mu' if other == 'mu' else 'Omega'} = {fixed:.4g})",
-                         "lam": [c[param][i] for i in idx], "r_max": [c["r_max"][i] for i in idx],
-                         "stable": [c["stable"][i] for i in idx],
-                         "events": [(c["event"][i], c[param][i], c["r_max"][i]) for i in idx if c["event"][i]]})
-        for k, v in c.items():
-            cols.setdefault(k, []).extend(v)
-    panel = None
+        table, meta = _branches_input(f)
+        sets.append(api.Branches(table, meta))
+    regime_map = None
     if map_file is not None:
-        _, _, cells, curves, regions = _map_layers(map_file)
-        if param == "omega":
-            for name in plot.EVENT_STYLE:
-                pts = sorted((cols["mu"][i], cols["omega"][i]) for i in range(len(cols["event"])) if cols["event"][i] == name)
-                if pts:
-                    o, u = np.array([p[1] for p in pts]), np.array([p[0] for p in pts])
-                    if len(set(u)) < len(u):  # several at one mu: not one curve, the points alone
-                        o, u = np.c_[o, np.full(len(o), np.nan)].ravel(), np.c_[u, np.full(len(u), np.nan)].ravel()
-                    curves["branch " + name] = (o, u)
-        panel = dict(cells=cells, curves=curves, regions=regions,
-                     title=f"{map_file.name}: the map, the theory's boundaries, and the continuation's events")
-    m = cfg.model if cfg else None
-    title = f"{', '.join(f.name for f in branches_file)}: {len(data)} branch(es), {', '.join(dict.fromkeys(methods))}"
-    if cfg and cfg.effects and len(branches_file) == 1:
-        title += "; with " + ", ".join(cfg.effects)
-    w0s = sorted(omega0, key=lambda v: v is None)
-    # one speed axis in rad/s where every file has a rig and their omega0 agree within 0.5%
-    w0 = w0s[0] if param == "omega" and None not in omega0 and max(w0s) < 1.005 * min(w0s) else None
-    for p in plot.branches_figure(data, output, param=param, clearance=m.R0 if m else None, title=title, map_panel=panel,
-                                  omega0=w0):
+        table, cfg = _map_input(map_file)
+        regime_map = api.RegimeMap(table, cfg, path=map_file)
+    labels = [f.stem for f in branches_file] if len(branches_file) > 1 else []
+    for p in sets[0].plot(output, regime_map=regime_map, others=sets[1:], labels=labels,
+                          title=", ".join(f.name for f in branches_file)):
         typer.echo(f"wrote {p}")
 
 

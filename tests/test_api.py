@@ -86,6 +86,10 @@ def test_boundaries_and_branches_are_their_commands(tmp_path):
     same_tables(br.table, pq.read_table(tmp_path / "br.parquet"))
     back = rs.read(tmp_path / "br.parquet")
     assert isinstance(back, rs.Branches) and [e["event"] for e in back.events()] == [e["event"] for e in br.events()]
+    meta = rs.info(tmp_path / "br.parquet")
+    assert meta["kind"] == "branches" and meta["rows"] == br.table.num_rows and "r_max" in meta["columns"]
+    assert "kind" in cli("info", tmp_path / "br.parquet")
+    assert br.plot(tmp_path / "br.png")[0].stat().st_size > 10_000 and br.plot().get_size_inches()[0] > 5
 
 
 def small_recording(path: Path) -> Path:
