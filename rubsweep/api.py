@@ -236,7 +236,7 @@ def simulate(config, omega: float, mu: float | None = None, *, ic: int | str = "
     import math
 
     from .config import MAX
-    from .initial import IC_KINDS
+    from .initial import start_index
     from .simulate import simulate as _sim
 
     cfg = load_config(config)
@@ -244,13 +244,7 @@ def simulate(config, omega: float, mu: float | None = None, *, ic: int | str = "
         raise InputError(f"must be > 0 and <= {MAX['omega']:g} (got {omega})", key="--omega")
     if mu is not None and (not math.isfinite(mu) or not 0 <= mu <= MAX["mu"]):
         raise InputError(f"must be >= 0 and <= {MAX['mu']:g} (got {mu})", key="--mu")
-    if isinstance(ic, str):
-        if ic.isdigit():
-            ic = int(ic)
-        elif ic in IC_KINDS:
-            ic = IC_KINDS.index(ic)
-        else:
-            raise InputError(f"unknown start {ic!r}; use one of {', '.join(IC_KINDS)} or a number", key="--ic")
+    ic = start_index(ic)
     m = cfg.model if mu is None else cfg.model.with_mu(mu)
     run = _sim(m, float(omega), cfg.solver, ic=int(ic), seed=seed, keep_transient=transient)
     run.model, run.config = m, cfg
@@ -667,7 +661,7 @@ def sweep_speed(config, *, start: float | None = None, stop: float | None = None
     import math
 
     from .config import MAX
-    from .initial import IC_KINDS
+    from .initial import start_index
     from .speedrun import profile_runs, ramp, read_profile
 
     cfg = load_config(config)
@@ -683,13 +677,7 @@ def sweep_speed(config, *, start: float | None = None, stop: float | None = None
             if not math.isfinite(v) or not 0 <= v <= MAX["omega"]:
                 raise InputError(f"must be >= 0 and <= {MAX['omega']:g} (got {v})", key=name)
         prof_tau, prof_om = ramp(start, stop, rate)
-    if isinstance(ic, str):
-        if ic.isdigit():
-            ic = int(ic)
-        elif ic in IC_KINDS:
-            ic = IC_KINDS.index(ic)
-        else:
-            raise InputError(f"unknown start {ic!r}; use one of {', '.join(IC_KINDS)} or a number", key="--ic")
+    ic = start_index(ic)
     runs = profile_runs(m, prof_tau, prof_om, cfg.solver, ic=int(ic), back=back)
     for r in runs:
         r.model, r.config = m, cfg

@@ -82,17 +82,6 @@ def _load_config(path: Path):
     return cfg
 
 
-def _start_index(ic: str) -> int:
-    """--ic: a start's name or number."""
-    from .initial import IC_KINDS
-
-    if ic.isdigit():
-        return int(ic)
-    if ic in IC_KINDS:
-        return IC_KINDS.index(ic)
-    raise InputError(f"unknown start {ic!r}; use one of {', '.join(IC_KINDS)} or a number", key="--ic")
-
-
 def _check_output(path: Path) -> None:
     if path.exists() and path.is_dir():
         raise InputError("is a directory, expected an output file name", path)

@@ -22,6 +22,19 @@ SYNC_NUDGE = complex(1.001, 0.001)
 IC_KINDS = ("rest", "backward", "synchronous", "linear", "static", "synchronous_perturbed", "backward_saddle")
 
 
+def start_index(ic: int | str) -> int:
+    """A start given by its name (``rest``, ``backward``, ``synchronous``, ...) or number (``--ic``)."""
+    from .errors import InputError
+
+    if isinstance(ic, int):
+        return ic
+    if ic.isdigit():
+        return int(ic)
+    if ic in IC_KINDS:
+        return IC_KINDS.index(ic)
+    raise InputError(f"unknown start {ic!r}; use one of {', '.join(IC_KINDS)} or a number", key="--ic")
+
+
 def ic_kind(index: int) -> str:
     """Name of the start with this index in a cell."""
     return IC_KINDS[index] if index < len(IC_KINDS) else "random"
