@@ -27,6 +27,8 @@ nav:
       - Architecture: ARCHITECTURE.md
       - Interfaces: interfaces.md
 validation:
+  omitted_files: warn
+  absolute_links: warn
   links:
     anchors: warn
     unrecognized_links: warn
