@@ -124,7 +124,7 @@ def correct(prob: Problem, u_pred: np.ndarray, t: np.ndarray, u_ref: np.ndarray,
             return None, "singular Jacobian", it
         u_new = u + du
         G_new = prob.residual(u_new)
-        if np.all(np.isfinite(G_new)):
+        if np.all(np.isfinite(G_new)) and float(du @ du) > 0.0:
             since += 1
             if since >= FRESH_AFTER:
                 J, since = prob.jacobian(u_new, G_new), 0
