@@ -124,7 +124,8 @@ class RegimeMap:
         Parameters
         ----------
         path : str, Path or list of them, optional
-            The file(s) to write (PNG, SVG by suffix); without it a matplotlib Figure.
+            The file (its path is returned) or files (a list) to write, PNG or SVG by suffix;
+            without it a matplotlib Figure.
         boundaries : pyarrow.Table, optional
             A boundaries table (with DW) to draw instead of the closed forms alone.
         observations : list of dict, optional
@@ -145,8 +146,9 @@ class RegimeMap:
             fig, ax = plt.subplots(figsize=(10, 6.2))
             plot.regime_map(cells, curves, regions, [], observations=observations, title=title, ax=ax)
             return fig
-        paths = [path] if isinstance(path, (str, Path)) else list(path)
-        return plot.regime_map(cells, curves, regions, paths, observations=observations, title=title)
+        if isinstance(path, (str, Path)):
+            return plot.regime_map(cells, curves, regions, [path], observations=observations, title=title)[0]
+        return plot.regime_map(cells, curves, regions, list(path), observations=observations, title=title)
 
     def __repr__(self) -> str:
         counts: dict[str, int] = {}
@@ -342,7 +344,7 @@ class Branches:
         Parameters
         ----------
         path : str, Path or list of them, optional
-            The file(s) to write; without it a matplotlib Figure.
+            The file (its path is returned) or files (a list) to write; without it a matplotlib Figure.
         regime_map : RegimeMap, optional
             A map to draw below, with the events traced over mu (continue at several mu for curves).
         others : sequence of Branches
@@ -402,9 +404,10 @@ class Branches:
         if cfg is not None and cfg.effects and len(sets) == 1:
             title += "; with " + ", ".join(cfg.effects)
         kw = dict(param=param, clearance=cfg.model.R0 if cfg else None, map_panel=panel, omega0=w0)
+        if isinstance(path, (str, Path)):
+            return plot.branches_figure(data, [path], title=title, **kw)[0]
         if path is not None:
-            paths = [path] if isinstance(path, (str, Path)) else list(path)
-            return plot.branches_figure(data, paths, title=title, **kw)
+            return plot.branches_figure(data, list(path), title=title, **kw)
         with _tmp.TemporaryDirectory() as d:
             (f,) = plot.branches_figure(data, [Path(d) / "b.png"], title=title, **kw)
             img = mpimg.imread(f)

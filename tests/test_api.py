@@ -89,7 +89,7 @@ def test_boundaries_and_branches_are_their_commands(tmp_path):
     meta = rs.info(tmp_path / "br.parquet")
     assert meta["kind"] == "branches" and meta["rows"] == br.table.num_rows and "r_max" in meta["columns"]
     assert "kind" in cli("info", tmp_path / "br.parquet")
-    assert br.plot(tmp_path / "br.png")[0].stat().st_size > 10_000 and br.plot().get_size_inches()[0] > 5
+    assert br.plot(tmp_path / "br.png").stat().st_size > 10_000 and br.plot().get_size_inches()[0] > 5
 
 
 def small_recording(path: Path) -> Path:
