@@ -189,7 +189,7 @@ def run_case(case: dict, jobs: int = 1) -> dict:
            "calibration": rep["calibration"], "fitted": {e["effect"]: e["parameters"] for e in v["effects"]},
            "sigma": {e["effect"]: e["parameter_sigma"] for e in v["effects"]}, "seconds": seconds,
            "candidates": [{k: c.get(k) for k in ("effect", "bic_gain", "reduced_chi2", "error")} for c in rep["candidates"]],
-           "nominal": rep["nominal"]}
+           "nominal": rep["nominal"], "cost_by_stage": rep["cost_by_stage"], "seconds_by_fit": rep["seconds_by_fit"]}
     truth_rig = case["rig"]
     out["truth_rig"] = {k: getattr(truth_rig, k) for k in PARAMETERS + ("mu",)}
     if case["class"] in ("none", "parameter"):
