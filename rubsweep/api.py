@@ -65,6 +65,22 @@ def load_config(source: str | Path | Config) -> Config:
     return _config.load(source)
 
 
+def _within(v: float, quantity: str, key: str, positive: bool = False) -> None:
+    """A speed Omega or a friction mu given by the user: finite, >= 0 (> 0 if ``positive``) and at most
+    config.MAX's bound; else the one-line error naming the option."""
+    import math
+
+    from .config import MAX
+
+    if not math.isfinite(v) or (v <= 0 if positive else v < 0) or v > MAX[quantity]:
+        raise InputError(f"must be {'> 0' if positive else '>= 0'} and <= {MAX[quantity]:g} (got {v:g})", key=key)
+
+
+def _outputs(path) -> list | None:
+    """The files a figure goes to: one path, several, or None (the Figure itself, open)."""
+    return None if path is None else ([path] if isinstance(path, (str, Path)) else list(path))
+
+
 def _pandas(table):
     try:
         return table.to_pandas()
@@ -131,8 +147,6 @@ class RegimeMap:
         observations : list of dict, optional
             Points to overlay (omega, mu, regime, label), e.g. the paper's (``rubsweep.observations``).
         """
-        import matplotlib.pyplot as plt
-
         from . import plot
 
         cells, curves, regions = self.layers(boundaries)
@@ -142,13 +156,8 @@ class RegimeMap:
         if self.config.effects:  # a corrected config: the effects the map carries (the curves are the nominal theory's)
             title += "\nwith " + "; ".join(f"{e} ({', '.join(f'{k} = {v:.3g}' for k, v in p.items())})"
                                           for e, p in self.config.effects.items())
-        if path is None:
-            fig, ax = plt.subplots(figsize=(10, 6.2))
-            plot.regime_map(cells, curves, regions, [], observations=observations, title=title, ax=ax)
-            return fig
-        if isinstance(path, (str, Path)):
-            return plot.regime_map(cells, curves, regions, [path], observations=observations, title=title)[0]
-        return plot.regime_map(cells, curves, regions, list(path), observations=observations, title=title)
+        out = plot.regime_map(cells, curves, regions, _outputs(path), observations=observations, title=title)
+        return out[0] if path is None or isinstance(path, (str, Path)) else out
 
     def __repr__(self) -> str:
         counts: dict[str, int] = {}
@@ -235,17 +244,14 @@ def simulate(config, omega: float, mu: float | None = None, *, ic: int | str = "
         ``.result`` (regime, contact state, detail), ``.features``, ``.samples`` (tau, X, Y, X', Y',
         contact, stick; lengths in units of e) and ``.write(path)``.
     """
-    import math
 
-    from .config import MAX
     from .initial import start_index
     from .simulate import simulate as _sim
 
     cfg = load_config(config)
-    if not math.isfinite(omega) or not 0 < omega <= MAX["omega"]:
-        raise InputError(f"must be > 0 and <= {MAX['omega']:g} (got {omega})", key="--omega")
-    if mu is not None and (not math.isfinite(mu) or not 0 <= mu <= MAX["mu"]):
-        raise InputError(f"must be >= 0 and <= {MAX['mu']:g} (got {mu})", key="--mu")
+    _within(omega, "omega", "--omega", positive=True)
+    if mu is not None:
+        _within(mu, "mu", "--mu")
     ic = start_index(ic)
     m = cfg.model if mu is None else cfg.model.with_mu(mu)
     run = _sim(m, float(omega), cfg.solver, ic=int(ic), seed=seed, keep_transient=transient)
@@ -354,11 +360,6 @@ class Branches:
         title : str
             What the figure's title starts with (e.g. the files' names).
         """
-        import tempfile as _tmp
-
-        import matplotlib.image as mpimg
-        import matplotlib.pyplot as plt
-
         from . import plot
 
         sets = [self, *others]
@@ -404,16 +405,8 @@ class Branches:
         if cfg is not None and cfg.effects and len(sets) == 1:
             title += "; with " + ", ".join(cfg.effects)
         kw = dict(param=param, clearance=cfg.model.R0 if cfg else None, map_panel=panel, omega0=w0)
-        if isinstance(path, (str, Path)):
-            return plot.branches_figure(data, [path], title=title, **kw)[0]
-        if path is not None:
-            return plot.branches_figure(data, list(path), title=title, **kw)
-        with _tmp.TemporaryDirectory() as d:
-            (f,) = plot.branches_figure(data, [Path(d) / "b.png"], title=title, **kw)
-            img = mpimg.imread(f)
-        fig = plt.figure(figsize=(img.shape[1] / 100, img.shape[0] / 100), dpi=100)
-        fig.figimage(img)
-        return fig
+        out = plot.branches_figure(data, _outputs(path), title=title, **kw)
+        return out[0] if path is None or isinstance(path, (str, Path)) else out
 
     def __repr__(self) -> str:
         ev = ", ".join(f"{e['event']} {e['omega']:.4g}" for e in self.events())
@@ -448,10 +441,8 @@ def branches(config, *, mu: float | Sequence[float] | None = None, omega: float 
         A row per point (docs/interfaces.md, "Branches"): radius, 1X, stability, Floquet
         multiplier, event (fold, hopf / neimark_sacker, period_doubling, contact_onset, contact_loss).
     """
-    import math
 
     from . import periodic as B
-    from .config import MAX
 
     cfg = load_config(config)
     if mu is not None and omega is not None:
@@ -463,10 +454,8 @@ def branches(config, *, mu: float | Sequence[float] | None = None, omega: float 
         fixed = [cfg.model.mu]
     else:
         fixed = [float(v) for v in (mu if isinstance(mu, (list, tuple, np.ndarray)) else [mu])]
-    for v in fixed:
-        key, lim = ("--omega", MAX["omega"]) if param == "mu" else ("--mu", MAX["mu"])
-        if not math.isfinite(v) or not (0 < v if param == "mu" else 0 <= v) or v > lim:
-            raise InputError(f"must be {'> 0' if param == 'mu' else '>= 0'} and <= {lim:g} (got {v:g})", key=key)
+    for v in fixed:  # the speed a continuation in mu holds, or the friction one in Omega holds
+        _within(v, "omega", "--omega", positive=True) if param == "mu" else _within(v, "mu", "--mu")
     sw = cfg.sweep
     if param == "omega":
         lo = 0.05 if start is None else start
@@ -475,8 +464,7 @@ def branches(config, *, mu: float | Sequence[float] | None = None, omega: float 
         lo = 0.0 if start is None else start
         hi = (max(sw.mu) if sw else 0.4) if stop is None else stop
     for name, v in (("--from", lo), ("--to", hi)):
-        if not math.isfinite(v) or v < 0 or (param == "omega" and v <= 0) or v > MAX[param]:
-            raise InputError(f"must be {'> 0' if param == 'omega' else '>= 0'} and <= {MAX[param]:g} (got {v:g})", key=name)
+        _within(v, param, name, positive=param == "omega")
     if hi <= lo:
         raise InputError(f"must be above --from ({lo:g} >= {hi:g})", key="--to")
     results = []
@@ -590,9 +578,10 @@ def diagnose(recording, config, *, jobs: int = 2, effects: Sequence[str] | None 
         docs/interfaces.md), ``.corrected_config()``, ``.figures()``, ``.html()``; in Jupyter it
         shows itself as the ``--html`` page.
     """
-    from .diagnose import CANDIDATES
+    from .catalogue import candidates
     from .diagnose import diagnose as _diagnose
 
+    names = candidates(effects)  # before anything is read
     cfg = load_config(config)
     if isinstance(recording, RunData):
         run, source = recording, recording.path
@@ -602,11 +591,6 @@ def diagnose(recording, config, *, jobs: int = 2, effects: Sequence[str] | None 
         run, source = read(recording), str(recording)
         if not isinstance(run, RunData):
             raise InputError("not a recording", recording)
-    names = tuple(effects) if effects is not None else CANDIDATES
-    bad = [n for n in names if n not in CANDIDATES]
-    if bad or not names:
-        raise InputError(f"{', '.join(bad) or 'nothing'} is not an effect of the catalogue ({', '.join(CANDIDATES)})",
-                         key="--effects")
     rep = _diagnose(run, cfg, jobs=jobs, candidates=names, progress=progress)
     rep.config, rep.source = cfg, source
     return rep
@@ -661,15 +645,13 @@ def sweep_speed(config, *, start: float | None = None, stop: float | None = None
         The way there (and back): samples with speed and shaft angle; ``.table(model, config,
         direction)`` for a file.
     """
-    import math
 
-    from .config import MAX
     from .initial import start_index
     from .speedrun import profile_runs, ramp, read_profile
 
     cfg = load_config(config)
-    if mu is not None and (not math.isfinite(mu) or not 0 <= mu <= MAX["mu"]):
-        raise InputError(f"must be >= 0 and <= {MAX['mu']:g} (got {mu})", key="--mu")
+    if mu is not None:
+        _within(mu, "mu", "--mu")
     m = cfg.model if mu is None else cfg.model.with_mu(mu)
     if profile is not None:
         prof_tau, prof_om = read_profile(profile, cfg.rig.omega0 if cfg.rig is not None else 1.0)
@@ -677,8 +659,7 @@ def sweep_speed(config, *, start: float | None = None, stop: float | None = None
         if start is None or stop is None:
             raise InputError("give --from and --to (or --profile)", key="--from/--to")
         for name, v in (("--from", start), ("--to", stop)):
-            if not math.isfinite(v) or not 0 <= v <= MAX["omega"]:
-                raise InputError(f"must be >= 0 and <= {MAX['omega']:g} (got {v})", key=name)
+            _within(v, "omega", name)
         prof_tau, prof_om = ramp(start, stop, rate)
     ic = start_index(ic)
     runs = profile_runs(m, prof_tau, prof_om, cfg.solver, ic=int(ic), back=back)

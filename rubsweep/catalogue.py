@@ -50,3 +50,16 @@ def check(name: str, params: dict, where: str | None = None) -> dict:
             raise InputError(f"{name}.{p.name} must be >= {p.minimum:g} (got {v:g})", key=where or "--param")
     eff.check(out)
     return out
+
+
+def candidates(names) -> tuple[str, ...]:
+    """The catalogue effects a diagnosis tries (``--effects``): these names (None: the whole
+    catalogue), each checked to be one."""
+    if names is None:
+        return tuple(CATALOGUE)
+    names = tuple(names)
+    bad = [n for n in names if n not in CATALOGUE]
+    if bad or not names:
+        raise InputError(f"{', '.join(bad) or 'nothing'} is not an effect of the catalogue ({', '.join(CATALOGUE)})",
+                         key="--effects")
+    return names

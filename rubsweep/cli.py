@@ -184,10 +184,9 @@ def simulate(
     _check_output(output)
     run = sim(_load_config(config), omega, mu, ic=ic, seed=seed, transient=transient)
     run.write(output)
-    table = run.samples
     r = run.result
     typer.echo(
-        f"wrote {output}: {len(table)} samples, {run.periods} transient periods ({run.status}); "
+        f"wrote {output}: {len(run.samples)} samples, {run.periods} transient periods ({run.status}); "
         f"regime {r.regime} ({r.contact_state}): {r.detail}"
     )
 
@@ -787,22 +786,15 @@ def synth_recording(
                                      seed=seed, profile=profile)
     run.write(output)
     atomic_write_text(json.dumps(truth, indent=2), truth_path)
-    cols = {"t": run.t}
-    typer.echo(f"wrote {output} ({len(cols['t'])} samples at {fs:g} Hz) and the truth to {truth_path}")
+    typer.echo(f"wrote {output} ({len(run.t)} samples at {fs:g} Hz) and the truth to {truth_path}")
 
 
 def _effect_names(text: str | None) -> tuple[str, ...]:
-    """The candidates of ``--effects`` (comma-separated catalogue names; None: the whole catalogue)."""
-    from .effects import CATALOGUE
+    """The candidates of ``--effects`` (comma-separated catalogue names; None: the whole catalogue),
+    checked before the recording is read."""
+    from .catalogue import candidates
 
-    if text is None:
-        return tuple(CATALOGUE)
-    names = tuple(n.strip() for n in text.split(",") if n.strip())
-    bad = [n for n in names if n not in CATALOGUE]
-    if bad or not names:
-        raise InputError(f"{', '.join(bad) or 'nothing'} is not an effect of the catalogue ({', '.join(CATALOGUE)})",
-                         key="--effects")
-    return names
+    return candidates(None if text is None else [n.strip() for n in text.split(",") if n.strip()])
 
 
 @app.command()

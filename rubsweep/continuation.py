@@ -56,13 +56,15 @@ class Problem(Protocol):
 @dataclass
 class Point:
     """A point of a branch: the scaled unknowns, the Jacobian there, the unit tangent, the test
-    functions, and (for an event's point) the event's name."""
+    functions, (for an event's point) the event's name, and what the problem's ``describe`` says
+    of it (the orbit's radii, 1X, overlap), computed once, when the point is made."""
 
     u: np.ndarray
     J: np.ndarray
     tangent: np.ndarray
     tests: dict
     event: str = ""
+    info: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -153,7 +155,7 @@ def first_point(prob: Problem, u0: np.ndarray, direction: float) -> Point | str:
                 return f"the start's {exc}"
             if t[-1] * direction < 0 or (t[-1] == 0 and direction < 0):
                 t = -t
-            return Point(u, J, t, prob.tests(u, J))
+            return _made(prob, u, J, t)
         try:
             dy = np.linalg.solve(J[:, :n], -G)
         except np.linalg.LinAlgError:
@@ -164,9 +166,14 @@ def first_point(prob: Problem, u0: np.ndarray, direction: float) -> Point | str:
     return "Newton did not converge at the start"
 
 
+def _made(prob: Problem, u: np.ndarray, J: np.ndarray, t: np.ndarray) -> Point:
+    describe = getattr(prob, "describe", None)
+    return Point(u, J, t, prob.tests(u, J), info=describe(u) if describe else {})
+
+
 def _point(prob: Problem, u: np.ndarray, G: np.ndarray, previous: np.ndarray) -> Point:
     J = prob.jacobian(u, G)
-    return Point(u, J, tangent(J, previous), prob.tests(u, J))
+    return _made(prob, u, J, tangent(J, previous))
 
 
 def _fold_test(p: Point) -> float:

@@ -431,7 +431,7 @@ def rows(res: Result) -> list[dict]:
         rs = []
         for k, p in enumerate(br.points):
             om, mu = prob.speed_friction(float(p.u[-1]))
-            d = prob.describe(p.u)
+            d = p.info or prob.describe(p.u)
             mult = prob.multipliers(p.u, p.J)
             top = mult[int(np.argmax(np.abs(mult)))]
             y = prob.state(p.u)

@@ -55,7 +55,11 @@ def _wedge(k: int, n: int) -> MPath:
     return MPath(verts, codes)
 
 
-def _save(fig, outputs) -> list[Path]:
+def _save(fig, outputs) -> list:
+    """Write ``fig`` to every output (format by suffix) and close it; with ``outputs`` None, the
+    figure itself, open (a notebook shows it)."""
+    if outputs is None:
+        return [fig]
     written = []
     for out in outputs:
         out = Path(out)
@@ -306,10 +310,14 @@ def _speed_path(ax, z: np.ndarray, speed: np.ndarray, clearance: float | None, u
     ax.figure.colorbar(sc, ax=ax, label=unit, shrink=0.8)
 
 
-def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
+def diagnosis_figures(fig_data, outdir: Path | None, *, title: str = "") -> list:
     """Features against speed (recorded, nominal, corrected) and the orbits at the worst plateaus
-    (a :class:`rubsweep.diagnose.report.Figures`)."""
-    outdir = Path(outdir)
+    (a :class:`rubsweep.diagnose.report.Figures`): PNG files in ``outdir``, or with None the
+    matplotlib Figures themselves."""
+
+    def out(name):
+        return None if outdir is None else [Path(outdir) / name]
+
     written = []
     names, speeds, effect = fig_data.names, fig_data.speeds, fig_data.effect
     rec, nominal, corrected = fig_data.recorded, fig_data.nominal, fig_data.corrected
@@ -332,7 +340,7 @@ def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
     axes[0][0].legend(fontsize=7)
     fig.suptitle((title + "\n" if title else "") + "features per plateau against speed (rad/s); lengths in um", fontsize=10)
     fig.tight_layout()
-    written += _save(fig, [outdir / "features.png"])
+    written += _save(fig, out("features.png"))
     if fig_data.orbits:
         orbits = fig_data.orbits
         fig, axes = plt.subplots(1, len(orbits), figsize=(4.2 * len(orbits), 4.2), squeeze=False)
@@ -350,7 +358,7 @@ def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
         axes[0][0].legend(fontsize=7)
         fig.suptitle("orbits at the worst-fitting plateaus of the nominal model", fontsize=10)
         fig.tight_layout()
-        written += _save(fig, [outdir / "orbits.png"])
+        written += _save(fig, out("orbits.png"))
     if fig_data.residual_force:
         curves = fig_data.residual_force
         fig, axes = plt.subplots(1, len(curves), figsize=(5.2 * len(curves), 4.0), squeeze=False)
@@ -369,13 +377,13 @@ def diagnosis_figures(fig_data, outdir: Path, *, title: str = "") -> list[Path]:
         fig.suptitle(f"the force the model is short of (binned means), before and after {what}; each term regressed alone",
                      fontsize=10)
         fig.tight_layout()
-        written += _save(fig, [outdir / "residual_force.png"])
+        written += _save(fig, out("residual_force.png"))
     if fig_data.separation:
-        written += separation_figure(fig_data.separation, outdir / "separation.png")
+        written += separation_figure(fig_data.separation, None if outdir is None else Path(outdir) / "separation.png")
     return written
 
 
-def separation_figure(separation: list[dict], out: Path) -> list[Path]:
+def separation_figure(separation: list[dict], out: Path | None) -> list:
     """For each pair of equally good models: the feature that parts them along the proposed test,
     both models' values per plateau (up solid, down dashed), the noise's 3 sigma about the first,
     and the plateau that separates them most."""
@@ -402,7 +410,7 @@ def separation_figure(separation: list[dict], out: Path) -> list[Path]:
     fig.suptitle("which test separates equally good models: the proposed stepped test, up and down\n"
                  "(band: 3 sigma of the recording's noise about the first model)", fontsize=10)
     fig.tight_layout()
-    return _save(fig, [out])
+    return _save(fig, None if out is None else [out])
 
 
 def recording_figures(v, outdir: Path, *, title: str = "") -> list[Path]:

@@ -88,7 +88,6 @@ class Report:
         """The diagnosis figures (features per plateau, orbits, residual force): written as PNG
         files into ``outdir`` (their paths), or without it matplotlib Figures."""
         from pathlib import Path
-        import tempfile
 
         from .. import plot
 
@@ -97,18 +96,7 @@ class Report:
         title = f"{Path(self.source).name}: verdict {self.verdict['effect']}" if title is None else title
         if outdir is not None:
             Path(outdir).mkdir(parents=True, exist_ok=True)
-            return plot.diagnosis_figures(self.figure_data, Path(outdir), title=title)
-        import matplotlib.image as mpimg
-        import matplotlib.pyplot as plt
-
-        out = []
-        with tempfile.TemporaryDirectory() as tmp:
-            for f in plot.diagnosis_figures(self.figure_data, Path(tmp), title=title):
-                img = mpimg.imread(f)
-                fig = plt.figure(figsize=(img.shape[1] / 100, img.shape[0] / 100), dpi=100)
-                fig.figimage(img)
-                out.append(fig)
-        return out
+        return plot.diagnosis_figures(self.figure_data, None if outdir is None else Path(outdir), title=title)
 
     def html(self) -> str:
         """The report page of ``--html``: one self-contained HTML document."""
