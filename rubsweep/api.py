@@ -552,7 +552,8 @@ def ingest(raw_path: str | Path, channels: str | Path) -> RunData:
 
 
 def diagnose(recording, config, *, jobs: int = 2, effects: Sequence[str] | None = None,
-             channels: str | Path | None = None, progress: Callable | None = None):
+             channels: str | Path | None = None, progress: Callable | None = None, stage: Callable | None = None,
+             thorough: bool = False):
     """Calibrate the rig on a recording, then name the physics its model leaves out (``rubsweep diagnose``).
 
     Parameters
@@ -569,6 +570,10 @@ def diagnose(recording, config, *, jobs: int = 2, effects: Sequence[str] | None 
         The channel description of a raw file.
     progress : callable, optional
         Called with each fitted model's name.
+    stage : callable, optional
+        Called with a line at each stage (what it does next, and about how long it takes).
+    thorough : bool
+        Fit every candidate in full, not only those the screen says can still win.
 
     Returns
     -------
@@ -591,7 +596,7 @@ def diagnose(recording, config, *, jobs: int = 2, effects: Sequence[str] | None 
         run, source = read(recording), str(recording)
         if not isinstance(run, RunData):
             raise InputError("not a recording", recording)
-    rep = _diagnose(run, cfg, jobs=jobs, candidates=names, progress=progress)
+    rep = _diagnose(run, cfg, jobs=jobs, candidates=names, progress=progress, stage=stage, thorough=thorough)
     rep.config, rep.source = cfg, source
     return rep
 

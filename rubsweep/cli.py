@@ -810,6 +810,8 @@ def diagnose(
     channels: Optional[Path] = typer.Option(None, "--channels", help=CHANNELS_HELP),
     effects: Optional[str] = typer.Option(None, "--effects", help="Only these catalogue effects are candidates, comma-separated "
                                           "(default: all; e.g. side_load,stator_offset for a rigid, unclipped rig): fewer fits, sooner."),
+    thorough: bool = typer.Option(False, "--thorough", help="Fit every candidate in full, not only those the screen says can "
+                                  "still win (some times slower; the screen is reported either way)."),
 ):
     """Calibrate the rig, locate where the model and a recording differ, name the missing physics, fit it, show the fit improve.
 
@@ -826,7 +828,8 @@ def diagnose(
         raise InputError("exists and is not a folder", plots)
     candidates = _effect_names(effects)
     run = _read_recording(recording_file, channels)
-    rep = api.diagnose(run, cfg, jobs=jobs, effects=candidates, progress=lambda e: typer.echo(f"  fitted {e}", err=True))
+    rep = api.diagnose(run, cfg, jobs=jobs, effects=candidates, progress=lambda e: typer.echo(f"  fitted {e}", err=True),
+                       stage=lambda line: typer.echo(f"  {line}", err=True), thorough=thorough)
     rep.source = str(recording_file)
     pub = rep.to_dict()
     v = pub["verdict"]
@@ -842,6 +845,12 @@ def diagnose(
         typer.echo(f"  compared: {cmp_['compared_s']:.3g} s of the recording's {cmp_['recorded_s']:.3g} s at "
                    f"{cmp_['sample_rate_hz'] / 1e3:.3g} kHz (every {cmp_['decimation']} sample(s); "
                    f"{len(cmp_['trimmed'])} settled dwell(s) cut by whole revolutions)")
+    singles = [s for s in pub.get("screen", []) if "+" not in s["effect"]]
+    if singles:
+        out = [s for s in singles if not s["fitted"]]
+        typer.echo(f"  screened {len(singles)} candidates: fitted in full {', '.join(s['effect'] for s in singles if s['fitted'])}"
+                   + (f"; not {', '.join(s['effect'] for s in out)} (each promised at most "
+                      f"{max(s['predicted_gain'] for s in out):.3g} chi^2; --thorough fits them too)" if out else ""))
     if v.get("equally_good"):
         typer.echo(f"  also adequate, without strong evidence against them: {', '.join(v['equally_good'])}")
     for t in v.get("terms", []):

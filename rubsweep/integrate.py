@@ -42,7 +42,7 @@ from numba import njit
 
 from .layout import (  # noqa: F401  (the constants are part of this module's interface)
     B_CONTACT, B_PVX, B_PVY, B_PX, B_PY, B_RMAX, B_RMEAN, B_RMIN, B_STICK, B_WHIRL, C_CONTACT, C_OMEGA, C_STICK,
-    C_TAU, C_THETA, C_VX, C_VY, C_X, C_Y, N_BLOCK, N_COLS, N_COLS_PROFILE, N_PARAMS, N_SETTINGS, P_BETA, P_BETA_Y,
+    C_TAU, C_THETA, C_VX, C_VY, C_X, C_Y, N_BLOCK, N_COLS, N_COLS_PROFILE, N_PARAMS, N_SETTINGS, S_SAMPLE_DT, P_BETA, P_BETA_Y,
     P_B1C, P_B1S, P_BC, P_BK, P_BS, P_C3, P_CC, P_CM, P_FX, P_FY, P_INV_MR, P_K2C, P_K2S, P_K3, P_KM, P_MU, P_MU1,
     P_MU2, P_MU_S, P_PW, P_OMEGA, P_R0, P_RD, P_SX, P_SY, P_V_S, P_ZETA, S_ETA, S_H,
     S_KEEP_TRANSIENT, S_MAX_PERIODS, S_MIN_PERIODS, S_R_DIVERGE, S_RECORD_PERIODS, S_SAMPLE_EVERY,
@@ -324,6 +324,23 @@ def _store(row, tau, z, contact, sticking):
 
 
 @njit(cache=True, inline="always")
+def _store_between(row, tau, u, h, z0, z1, contact, sticking):
+    """One sample at ``tau``, a share ``u`` (0 <= u < 1) into a step of length h from z0 to z1:
+    the cubic Hermite interpolant of the position through both ends' positions and velocities,
+    and its derivative (of the same order as RK4's own local error, h^4)."""
+    u2, u3 = u * u, u * u * u
+    h00, h10, h01, h11 = 2.0 * u3 - 3.0 * u2 + 1.0, (u3 - 2.0 * u2 + u) * h, 3.0 * u2 - 2.0 * u3, (u3 - u2) * h
+    d00, d10, d01, d11 = (6.0 * u2 - 6.0 * u) / h, 3.0 * u2 - 4.0 * u + 1.0, (6.0 * u - 6.0 * u2) / h, 3.0 * u2 - 2.0 * u
+    row[C_TAU] = tau
+    row[C_X] = h00 * z0.x + h10 * z0.vx + h01 * z1.x + h11 * z1.vx
+    row[C_Y] = h00 * z0.y + h10 * z0.vy + h01 * z1.y + h11 * z1.vy
+    row[C_VX] = d00 * z0.x + d10 * z0.vx + d01 * z1.x + d11 * z1.vx
+    row[C_VY] = d00 * z0.y + d10 * z0.vy + d01 * z1.y + d11 * z1.vy
+    row[C_CONTACT] = 1.0 if contact else 0.0
+    row[C_STICK] = 1.0 if (contact and sticking) else 0.0
+
+
+@njit(cache=True, inline="always")
 def _finite(z):
     return math.isfinite(z.x) and math.isfinite(z.y) and math.isfinite(z.vx) and math.isfinite(z.vy)
 
@@ -536,8 +553,11 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     theta = theta0 + int Omega dtau, or, where ``prof_theta`` gives it at every breakpoint of the
     profile (a recording's keyphasor angle at its samples), that angle, linear between breakpoints
     and shifted to start at ``theta0``: a speed column's small errors then cannot drift the phase.
-    An empty ``prof_theta`` integrates the speed. Uses S_H, S_SAMPLE_EVERY, S_ETA and S_R_DIVERGE of
-    ``s``. ``theta0`` is the shaft angle at the start (to continue a run). ``y0``: the rotor's
+    An empty ``prof_theta`` integrates the speed. Uses S_H, S_SAMPLE_EVERY, S_SAMPLE_DT, S_ETA and
+    S_R_DIVERGE of ``s``: samples every S_SAMPLE_EVERY steps, or with S_SAMPLE_DT > 0 at that
+    spacing from the start, between the steps (dense output: the cubic Hermite interpolant of
+    the position through the step's end states, its derivative for the velocity), so that the
+    step is what the physics needs whatever the sample rate. ``theta0`` is the shaft angle at the start (to continue a run). ``y0``: the rotor's
     (X, Y, X', Y'), or with a mounted stator's (U, V, U', V') after it (else the stator starts at
     rest). Returns ``(status, samples, y_end, theta_end)``, ``y_end`` all eight states; samples
     have N_COLS_PROFILE columns (tau, X, Y, X', Y', contact,
@@ -553,7 +573,13 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     r_div = s[S_R_DIVERGE]
     inv_tc = 1.0 / (2.0 * h)
     n_steps = int(math.ceil((prof_tau[-1] - prof_tau[0]) / h))
-    samples = np.empty((n_steps // every + 2, N_COLS_PROFILE))
+    dense_dt = s[S_SAMPLE_DT]
+    dense = dense_dt > 0.0
+    if dense:
+        samples = np.empty((int(n_steps * h / dense_dt) + 2, N_COLS_PROFILE))
+    else:
+        samples = np.empty((n_steps // every + 2, N_COLS_PROFILE))
+    t_next = prof_tau[0]
     if len(y0) >= 8:  # a mounted stator's state carried on (a continued run, a shooting map)
         z = State(y0[0], y0[1], y0[2], y0[3], y0[4], y0[5], y0[6], y0[7])
     else:
@@ -600,7 +626,14 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
         else:
             z0, z, r, contact, sticking, vrel_prev = _step(
                 q, State(z.x, z.y, z.vx, z.vy, 0.0, 0.0, 0.0, 0.0), f, w, sticking, vrel_prev, eta, h, inv_tc, True)
-        if i % every == 0:
+        if dense:
+            while t_next < tau + h and n_s < samples.shape[0]:
+                _store_between(samples[n_s], t_next, (t_next - tau) / h, h, z0, z, contact, sticking)
+                samples[n_s, C_OMEGA] = om0 + slope * (t_next - tau)
+                samples[n_s, C_THETA] = (theta + (t_next - tau) / h * d_e) % (2.0 * math.pi)
+                n_s += 1
+                t_next = prof_tau[0] + n_s * dense_dt
+        elif i % every == 0:
             _store(samples[n_s], tau, z0, contact, sticking)
             samples[n_s, C_OMEGA] = om0
             samples[n_s, C_THETA] = theta % (2.0 * math.pi)

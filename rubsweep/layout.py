@@ -124,8 +124,9 @@ def pack(model, omega: float) -> np.ndarray:
     S_R_DIVERGE,  # radius treated as divergence
     S_KEEP_TRANSIENT,  # 1: store samples from tau = 0, else only the record window
     S_BLOCK_TAU,  # forcing period (block length), tau units
-) = range(13)
-N_SETTINGS = 13
+    S_SAMPLE_DT,  # > 0: the profile kernel samples at this spacing (tau), between its steps (dense output)
+) = range(14)
+N_SETTINGS = 14
 
 ETA = 1e-9  # the stick-candidate band of |vrel|, relative to 1 + |Omega| Rd
 
@@ -137,9 +138,11 @@ def divergence_radius(model, omega: float) -> float:
 
 def settings(h: float, sample_every: int, r_diverge: float, *, steps_per_period: int = 0, min_periods: int = 0,
              max_periods: int = 0, window: int = 0, record_periods: int = 0, tol_periodic: float = 0.0,
-             tol_window: float = 0.0, keep_transient: bool = False, block_tau: float = 0.0) -> np.ndarray:
+             tol_window: float = 0.0, keep_transient: bool = False, block_tau: float = 0.0,
+             sample_dt: float = 0.0) -> np.ndarray:
     """The settings vector of the kernels. The profile kernel reads only the step, the sample
-    spacing, S_ETA and the divergence radius; the steady kernel reads all of it."""
+    spacing (steps, or ``sample_dt`` in tau for samples between the steps), S_ETA and the
+    divergence radius; the steady kernel reads all of it."""
     s = np.zeros(N_SETTINGS)
     s[S_H] = h
     s[S_STEPS_PER_PERIOD] = steps_per_period
@@ -154,6 +157,7 @@ def settings(h: float, sample_every: int, r_diverge: float, *, steps_per_period:
     s[S_R_DIVERGE] = r_diverge
     s[S_KEEP_TRANSIENT] = 1.0 if keep_transient else 0.0
     s[S_BLOCK_TAU] = block_tau
+    s[S_SAMPLE_DT] = sample_dt
     return s
 
 

@@ -176,7 +176,7 @@ def run_case(case: dict, jobs: int = 1) -> dict:
     run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta={"units": "SI"}, path="<blind>", speed=cols["speed"],
                   keyphasor=cols["keyphasor"])
     t0 = time.perf_counter()
-    rep = diagnose(run, cfg, jobs=jobs).to_dict()
+    rep = diagnose(run, cfg, jobs=jobs, thorough=case.get("thorough", False)).to_dict()
     seconds = time.perf_counter() - t0
     d = Diagnosis(run, cfg)
     vis = visibility(d, case["rig"], effects)
@@ -188,7 +188,8 @@ def run_case(case: dict, jobs: int = 1) -> dict:
            "adequate": v["adequate"], "reduced_chi2": v["reduced_chi2"], "calibration_named": v["calibration"],
            "calibration": rep["calibration"], "fitted": {e["effect"]: e["parameters"] for e in v["effects"]},
            "sigma": {e["effect"]: e["parameter_sigma"] for e in v["effects"]}, "seconds": seconds,
-           "candidates": [{k: c.get(k) for k in ("effect", "bic_gain", "reduced_chi2", "error")} for c in rep["candidates"]],
+           "candidates": [{k: c.get(k) for k in ("effect", "bic_gain", "reduced_chi2", "error", "cost_after")} for c in rep["candidates"]],
+           "screen": rep["screen"],
            "nominal": rep["nominal"], "cost_by_stage": rep["cost_by_stage"], "seconds_by_fit": rep["seconds_by_fit"]}
     truth_rig = case["rig"]
     out["truth_rig"] = {k: getattr(truth_rig, k) for k in PARAMETERS + ("mu",)}
@@ -303,6 +304,8 @@ def main() -> None:
     ap.add_argument("--json", default="", help="write every case's result here")
     ap.add_argument("--markdown", action="store_true", help="print the class table as Markdown, for the docs")
     ap.add_argument("--from-json", default="", help="print the report of a study's --json file again (no run)")
+    ap.add_argument("--thorough", action="store_true",
+                    help="fit every candidate in full (diagnose(thorough=True)): what the screen would have dropped")
     ap.add_argument("--hold-s", type=float, default=0.0,
                     help="hold every dwell of the stepped plan this long (1.4: a 12 s test; default 0.5 s and 2 s at the top)")
     args = ap.parse_args()
@@ -319,6 +322,7 @@ def main() -> None:
     cases = [c for c in cases if c["class"] in classes]
     for c in cases:
         c["hold_s"] = args.hold_s
+        c["thorough"] = args.thorough
     results, wall = run_all(cases, run_case, args)
     report(results, args.seed, wall, args.jobs, args.fit_jobs, args.markdown)
 

@@ -137,7 +137,7 @@ def run_case(case: dict, jobs: int = 1) -> dict:
            "samples": len(cols["t"]), "record_s": made}
     t0 = time.perf_counter()
     try:
-        rep = diagnose(run, cfg, jobs=jobs).to_dict()
+        rep = diagnose(run, cfg, jobs=jobs, thorough=case.get("thorough", False)).to_dict()
     except InputError as exc:  # refused, in one line: not a wrong verdict, and said so
         out.update(verdict="refused", named=[], right=False, counted=True, refused=str(exc), seconds=time.perf_counter() - t0,
                    reduced_chi2=math.nan, adequate=False)
@@ -154,7 +154,9 @@ def run_case(case: dict, jobs: int = 1) -> dict:
     visible = sorted(e for e, s in vis.items() if s > 3)
     out.update(verdict=v["effect"], named=named, adequate=v["adequate"], reduced_chi2=v["reduced_chi2"],
                calibration_named=list(v["calibration"]), visibility=vis, compared=rep["compared"],
-               fitted={e["effect"]: e["parameters"] for e in v["effects"]})
+               fitted={e["effect"]: e["parameters"] for e in v["effects"]}, screen=rep["screen"],
+               candidates=[{k: c.get(k) for k in ("effect", "bic_gain", "cost_after", "error")} for c in rep["candidates"]],
+               nominal_cost=rep["nominal"]["cost"], cost_by_stage=rep["cost_by_stage"])
     if case["class"] in ("none", "parameter"):
         right = v["effect"] == "none"
         if case["class"] == "parameter":
@@ -228,10 +230,13 @@ def main() -> None:
     ap.add_argument("--fit-jobs", type=int, default=1, help="processes of each diagnosis (its --jobs)")
     ap.add_argument("--cases", default="", help="comma-separated case numbers to run (of the same draw)")
     ap.add_argument("--json", default="")
+    ap.add_argument("--thorough", action="store_true", help="fit every candidate in full: what the screen would have dropped")
     ap.add_argument("--markdown", action="store_true")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     cases = [draw_case(rng, k, c) for k, c in enumerate(c for _ in range(args.per_class) for c in CLASSES)]
+    for c in cases:
+        c["thorough"] = args.thorough
     results, wall = B.run_all(cases, run_case, args)
     print(report(results, args.seed, wall, args.markdown))
 

@@ -72,6 +72,12 @@ def test_concealed_effect_is_named(effect, params, tol):
             elif abs(truth) > 0:
                 assert v["parameters"][k] == pytest.approx(truth, rel=tol, abs=0.05 * max(abs(p) for p in params.values() if p))
     assert rep["mismatch"] and all(abs(m["z"]) >= 3 for m in rep["mismatch"])
+    # the screen (diagnose.screen) saw every candidate and fitted the effect in full, not all of them;
+    # its achieved gain is a simulated model's, which the full fit of the same model reaches
+    screened = {s["effect"]: s for s in rep["screen"] if "+" not in s["effect"]}
+    assert set(screened) == set(CATALOGUE)
+    assert screened[effect]["fitted"] and not all(s["fitted"] for s in screened.values())
+    assert v["cost_before"] - v["cost_after"] >= 0.9 * screened[effect]["achieved_gain"]
 
 
 def test_noise_estimate_ignores_fast_whirl_and_saturation():

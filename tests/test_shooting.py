@@ -104,3 +104,55 @@ def test_past_the_hopf_point_a_small_transient_is_carried_as_it_grows():
     assert np.max(np.abs(carried[:2] - exact[:2])) < 1e-4 * PAPER.R0
     _, how, _ = carry(P, _state(theory.full_annular_amplitude(PAPER, om, R) * 1.05, om, P.theta0), 600, PAPER.R0)
     assert how == "integrated"
+
+
+# -- dense output: samples between the kernel's steps --------------------------------------
+
+
+def _profile(m: Model, om: float, y0, h: float, span: float, sample_dt: float = 0.0, every: int = 1):
+    from rubsweep import integrate as K
+    from rubsweep.layout import settings
+
+    s = settings(h, every, divergence_radius(m, om), sample_dt=sample_dt)
+    _, smp, _, _ = K.run_profile(pack(m, om), np.asarray(y0, float), s, np.array([0.0, span]), np.array([om, om]),
+                                 0.3, np.array([0.3, 0.3 + om * span]))
+    return smp
+
+
+def test_dense_samples_between_steps_follow_the_linear_response():
+    """Off contact the steady orbit is A e^{i theta} in closed form: samples taken at 0.37 of the
+    step, between the steps (cubic Hermite through both ends), sit on it to the accuracy of RK4
+    itself (1e-7 of the orbit, 1e-6 for velocities), and at their own times and angles."""
+    from rubsweep import integrate as K
+
+    om, h = 0.3, 0.05
+    A = theory.linear_response(PAPER, om)
+    smp = _profile(PAPER, om, _state(A, om, 0.3), h, 40.0, sample_dt=0.37 * h)
+    assert len(smp) >= int(40.0 / (0.37 * h))
+    t = smp[:, K.C_TAU]
+    assert np.allclose(np.diff(t), 0.37 * h, rtol=1e-9)
+    z = A * np.exp(1j * (0.3 + om * t))
+    assert np.max(np.abs(smp[:, K.C_X] + 1j * smp[:, K.C_Y] - z)) < 1e-7 * abs(A)
+    assert np.max(np.abs(smp[:, K.C_VX] + 1j * smp[:, K.C_VY] - 1j * om * z)) < 1e-6 * abs(A) * om
+    assert np.allclose(np.unwrap(smp[:, K.C_THETA]), 0.3 + om * t, atol=1e-9)
+
+
+def test_dense_samples_in_full_annular_rub_agree_with_finer_steps():
+    """In contact, from rest through the transient into rub: the dense samples of steps of h
+    agree with a run of h / 8 sampled at the same times within what the step of h itself leaves
+    (the stepped run of h, compared at its own steps), to a factor 3."""
+    from rubsweep import integrate as K
+
+    om, h = 0.6, 0.04
+    dt = 2.5 * h / 4  # 0.625 h: four samples every two and a half steps
+    y0 = np.zeros(4)
+    dense = _profile(PAPER, om, y0, h, 60.0, sample_dt=dt)
+    fine = _profile(PAPER, om, y0, h / 8, 60.0, every=5)  # h / 8 * 5 = dt
+    stepped = _profile(PAPER, om, y0, h, 60.0, every=1)
+    n = min(len(dense), len(fine))
+    assert np.max(np.hypot(fine[:n, K.C_X], fine[:n, K.C_Y])) > PAPER.R0  # it rubs
+    err_dense = np.max(np.abs(dense[:n, K.C_X] - fine[:n, K.C_X]))
+    fine_at_h = _profile(PAPER, om, y0, h / 8, 60.0, every=8)
+    m = min(len(stepped), len(fine_at_h))
+    err_step = np.max(np.abs(stepped[:m, K.C_X] - fine_at_h[:m, K.C_X]))
+    assert err_dense < 3 * err_step + 1e-9, (err_dense, err_step)

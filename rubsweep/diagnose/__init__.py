@@ -149,11 +149,39 @@ def _remaining(d: Diagnosis, fit: Fit, nominal: Fit) -> dict:
     }
 
 
-def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: int = 1, whole: bool = False) -> Report:
+def _screened(d, base, names, nominal, jobs, costs: Costs, stage: str):
+    """The screens of ``base`` with each effect of ``names`` (:mod:`.screen`), their costs added."""
+    from .screen import screen_all
+
+    t0 = time.perf_counter()
+    out = screen_all(d, base, list(names), nominal, jobs)
+    for s in out:
+        costs.add(f"{s.name} (screen)", s.seconds, s.evaluations, s.kernel_steps, stage=stage)
+        charge(d.sim, s.evaluations, s.kernel_steps)
+    costs.wall(stage, time.perf_counter() - t0)
+    return out
+
+
+def _eta(screens, names, jobs: int) -> float:
+    """Seconds the full fits of ``names`` should take on ``jobs`` processes: their screens'
+    seconds times what a full fit has cost over a screen (FIT_OVER_SCREEN)."""
+    from .screen import FIT_OVER_SCREEN
+
+    sec = {s.effects[-1]: s.seconds for s in screens}
+    return FIT_OVER_SCREEN * sum(sec.get(n, 0.0) for n in names) / max(min(jobs, len(names)), 1)
+
+
+def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: int = 1, whole: bool = False,
+             thorough: bool = False, stage=None) -> Report:
     """The diagnosis report of docs/interfaces.md (plus timings, the noise and ambiguities).
     ``jobs`` processes fit the candidates side by side (joblib). The part of the recording
     compared is decimated and its long dwells trimmed (:mod:`.compared`); ``whole`` compares
-    every sample (slower in proportion to the samples; the baseline of scripts/bench_diagnose.py)."""
+    every sample (slower in proportion to the samples; the baseline of scripts/bench_diagnose.py).
+    The candidates are screened first (:mod:`.screen`) and only those that can still win are
+    fitted in full; ``thorough`` fits every one (the screen is still reported). ``progress`` is
+    called with each fitted model's name, ``stage`` with a line on each stage (what it does next,
+    and how long that should take)."""
+    from .screen import SCREEN_MIN, survivors
     t0 = time.perf_counter()
     d = Diagnosis(run, cfg, whole=whole)
     costs = Costs()  # by stage and by fit (diagnose.costs)
@@ -163,9 +191,23 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         nominal = d.nominal(jobs)
     if progress:
         progress("none")
+    say = stage or (lambda line: None)
     n = d.n
+    screens = []
+    fitted = list(candidates)
+    if len(candidates) > SCREEN_MIN:
+        say(f"nominal model fitted ({time.perf_counter() - t0:.0f} s); screening {len(candidates)} candidates")
+        screens = _screened(d, nominal, candidates, nominal, jobs, costs, "screen")
+        kept = {s.effects[-1] for s in survivors(screens, nominal.cost)}
+        if thorough:
+            for s in screens:
+                s.fitted = True
+        else:
+            fitted = [e for e in candidates if e in kept]
+        say(f"screened ({costs.by_stage['screen']['wall_seconds']:.0f} s): fitting {', '.join(fitted)} in full "
+            f"(about {_eta(screens, fitted, jobs):.0f} s); the others cannot explain what they would need to")
     costs.stage = "singles"
-    singles = _fit_all(d, jobs, [((e,), []) for e in candidates], nominal, progress, costs)
+    singles = _fit_all(d, jobs, [((e,), []) for e in fitted], nominal, progress, costs)
     costs.stage = "refits"
     with costs.measure("none (refit)", "refits", d.sim):
         better = d.renominal(nominal, singles)  # where a model containing the nominal one found a better basin
@@ -188,6 +230,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         top = ranked[:PAIR_TOP]
         tasks = [((a.effects[0], b.effects[0]), [a, b]) for i, a in enumerate(top) for b in top[i + 1:]]
         costs.stage = "pairs"
+        say(f"{best1.name} alone leaves more than the noise: a second effect beside it")
         pairs = _fit_all(d, jobs, tasks, nominal, progress, costs)
         # forward selection: the best single with every other effect as well (a second effect
         # whose single fit ranks low, because alone it explains little of what the first one
@@ -198,8 +241,20 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         more = ranked[PAIR_TOP:]
         if any(p.adequate and not p.error for p in pairs):
             more = [b for b in more if _gain(nominal, b, n) > 0]
-        pairs += _fit_all(d, jobs, [((best1.effects[0], b.effects[0]), [best1, b]) for b in more], nominal, progress,
-                          costs)
+        tasks = [((best1.effects[0], b.effects[0]), [best1, b]) for b in more]
+        # the effects the screen left unfitted: screened again, as a second effect beside the best
+        # single, and fitted as a pair where they can still add to it
+        rest = [e for e in candidates if e not in fitted]
+        # (thorough: the effects fitted anyway are screened too, to measure what the screen would drop)
+        look = rest + ([b.effects[0] for b in more] if thorough else [])
+        if look and best1.solution is not None:
+            second = _screened(d, best1, look, nominal, jobs, costs, "pair screen")
+            keep = {s.effects[-1] for s in survivors(second, best1.cost, keep_min=1)}
+            for s in second:
+                s.fitted = thorough or s.effects[-1] in keep
+            screens += second
+            tasks += [((best1.effects[0], s.effects[-1]), [best1]) for s in second if s.fitted and s.effects[-1] in rest]
+        pairs += _fit_all(d, jobs, tasks, nominal, progress, costs)
         # reverse nesting: a pair contains each of its singles, so where a pair ended well below one
         # of them (its other effect near null, typically), that single is refitted from the pair's
         # point: the single's own fit had missed the basin
@@ -238,6 +293,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         from .discovery import discover
 
         costs.stage = "discovery"
+        say("no catalogue model reaches the noise: searching outside the catalogue (the residual force)")
         with costs.measure("discovery (search)", "discovery", d.sim):  # the regression, less the fits it runs
             discovery = discover(d, nominal, _fit_all, jobs, progress, costs)
         v = discovery.verified
@@ -336,7 +392,13 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         corrected=_corrected(d, chosen) if adequate else None,
         discovery=discovery.to_dict() if discovery is not None else None,
         compared=d.sim.compared.to_dict(),
+        screen=[s.to_dict(nominal.cost if len(s.effects) == 1 else _base_cost(s, singles)) for s in screens],
     )
+
+
+def _base_cost(s, singles: list[Fit]) -> float:
+    """The cost of the single a pair's screen extended."""
+    return next((f.cost for f in singles if f.effects == s.effects[:1]), math.nan)
 
 
 def _sentence(fit: Fit, words: list[str]) -> str:

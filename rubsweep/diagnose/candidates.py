@@ -266,7 +266,8 @@ class Diagnosis:
         self.long_n = {k: _samples(self.sim.theta_original, self.long[k][0]) for k in rows}
         self.rec[np.ix_(rows, AVERAGED)] = rec
         kept = [self.long[k][1] for k in rows]
-        self.long_features = lambda x, y: angle_means(x, y, self.sim.theta, kept)
+        cs = (self.features.cos, self.features.sin)  # of the compared samples' shaft angle, kept once
+        self.long_features = lambda x, y: angle_means(x, y, self.sim.theta, kept, cs)
         self.long_kept_s = np.array([n * 2.0 * math.pi / self.sim.pls[k].speed for k, (_, n) in zip(rows, kept)])
         # compared samples against recorded ones: the noise reference scales the kept part's noise by it
         n_kept = [_samples(self.sim.theta, w) for w in kept]
@@ -753,6 +754,17 @@ class Diagnosis:
                         if mu is not None:
                             s["mu"] = mu
                         starts.append(s)
+        elif len(parts) == 1 and len(effects) == 2 and sum(e.name in parts[0].effects for e in effects) == 1:
+            # a second effect beside a fitted single (one the screen left unfitted alone): the
+            # single's effect as fitted, the other across its own grid and estimate
+            p = parts[0]
+            (mine,) = [e for e in effects if e.name in p.effects]
+            (other,) = [e for e in effects if e.name not in p.effects]
+            fill = {k.split(".", 1)[1]: v for k, v in p.values.items() if k.startswith(mine.name + ".")}
+            est = other.estimate(ctx)
+            for b in (p.values, base, config_cal):
+                for g in ([est] if est is not None else []) + list(other.starts(ctx)):
+                    starts.append(start(b, {mine.name: fill, other.name: g}))
         elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
             for b in (base, config_cal):
                 starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))

@@ -47,6 +47,10 @@ from ..spectrum import full_spectrum, strongest_line
 from .features import FLOOR, QUASI_PERIODIC, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau
 
 COMPARE_PER_PERIOD = 40  # samples per period of the fastest motion the features read
+# samples closer than this share of the physics' step are interpolated between its steps (dense
+# output); further apart, each is a whole number of steps (a 10 kHz recording's 100 us samples, on
+# the paper rig's 100.8 us step: one step each, no interpolation, 0.8% more steps)
+DENSE_BELOW = 0.9
 TRIM_OVER = 1.5  # a dwell is trimmed where it is longer than this many times what it keeps
 TRIM_MIN_S = 0.2  # each kept half of a trimmed dwell lasts at least this long ...
 SETTLE_DECAYS = 5.0  # ... and this many decay times of the free rotor (e^-5: 0.7% of a transient left) ...
@@ -97,19 +101,23 @@ def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None 
     """The subsampling step that leaves at least COMPARE_PER_PERIOD samples per period of the
     faster of the coupled mode ``w_fast`` and the 2X line of ``top_speed`` (rad/s) at rate ``fs``
     (Hz). With the kernel's own step ``step_s`` (s: what the physics needs), the step among those
-    that gives the kernel the fewest steps per second (it takes a whole number of steps per
-    sample: 25.6 kHz kept every 3rd sample, 8.5 kHz, would take two steps of 59 us per sample,
-    17k a second; every 2nd, 12.8 kHz, one step of 78 us, 12.8k), and of those the smallest (the
-    most samples: a trimmed dwell keeps a number of samples, not of seconds)."""
+    that gives the kernel the fewest steps per second, and of those the largest (the fewest
+    samples to interpolate and reduce). Samples closer than the step are taken between the steps
+    (:mod:`.forward`'s dense output: 1 / step_s steps a second, whatever the rate); samples
+    further apart are a whole number of steps each (25.6 kHz kept every 3rd sample, 8.5 kHz,
+    would take two steps of 59 us per sample, 17k a second, where every 2nd, 12.8 kHz, takes the
+    physics' 100 us steps, 9.9k on the paper's rig)."""
     f = max(w_fast, 2.0 * top_speed) / (2.0 * math.pi)
     most = max(1, int(fs // (COMPARE_PER_PERIOD * f)))
     if step_s is None:
         return most
 
     def steps_per_s(k: int) -> float:
+        if k / fs < DENSE_BELOW * step_s:
+            return 1.0 / step_s
         return fs / k * math.ceil(k / (fs * step_s) - 1e-9)
 
-    return min(range(1, most + 1), key=lambda k: (steps_per_s(k), k))
+    return min(range(1, most + 1), key=lambda k: (round(steps_per_s(k), 6), -k))
 
 
 def kept_halves(rig, speed: float) -> tuple[float, float]:

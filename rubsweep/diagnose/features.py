@@ -257,42 +257,86 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
         o[SAT] = sat / max(i1 - st, 1)
 
 
+@njit(cache=True, inline="always")
+def _averaged_at(x, y, c, s, v):
+    """The AVERAGED products of one sample (x, y, shaft angle's cos c and sin s) into ``v``:
+    z e^-i theta, z e^i theta, z e^-2i theta, z e^2i theta (re, im), z, |z|."""
+    c2, s2 = c * c - s * s, 2.0 * c * s
+    v[0], v[1] = x * c + y * s, y * c - x * s
+    v[2], v[3] = x * c - y * s, y * c + x * s
+    v[4], v[5] = x * c2 + y * s2, y * c2 - x * s2
+    v[6], v[7] = x * c2 - y * s2, y * c2 + x * s2
+    v[8], v[9], v[10] = x, y, math.sqrt(x * x + y * y)
+
+
+@njit(cache=True)
+def _averaged(x, y, theta, out):
+    """Plain means of the AVERAGED products over the samples (as _segment_features takes them)."""
+    v = np.empty(11)
+    for j in range(11):
+        out[j] = 0.0
+    for i in range(len(x)):
+        _averaged_at(x[i], y[i], math.cos(theta[i]), math.sin(theta[i]), v)
+        for j in range(11):
+            out[j] += v[j]
+    for j in range(11):
+        out[j] /= max(len(x), 1)
+
+
 def averaged(x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """The AVERAGED features (fwd1, bwd1, fwd2, bwd2 as re, im; dc_x, dc_y, r_mean) of samples x, y
     (m) at shaft angles ``theta`` (rad), as :func:`_segment_features` gives them for a window."""
-    out = np.zeros((1, len(FEATURES)))
-    _segment_features(np.ascontiguousarray(x, float), np.ascontiguousarray(y, float), np.cos(theta), np.sin(theta),
-                      np.array([[0, len(x), 0]], dtype=np.int64), np.ones(1), np.inf, 0.0, np.inf, 1.0, out)
-    return out[0, AVERAGED]
+    out = np.empty(len(AVERAGED))
+    _averaged(np.ascontiguousarray(x, float), np.ascontiguousarray(y, float), np.ascontiguousarray(theta, float), out)
+    return out
 
 
-def angle_means(x: np.ndarray, y: np.ndarray, theta: np.ndarray, windows: list[tuple[int, int]]) -> np.ndarray:
+@njit(cache=True)
+def _angle_means(x, y, theta, cos, sin, first, revs, out):
+    """The trapezoid rule in the angle of :func:`angle_means`, window k from sample first[k] over
+    revs[k] whole revolutions."""
+    va, vb, ve = np.empty(11), np.empty(11), np.empty(11)
+    n = len(theta)
+    for k in range(len(first)):
+        a = first[k]
+        end = theta[a] + 2.0 * math.pi * revs[k]
+        b = np.searchsorted(theta, end, side="right")  # theta[b - 1] <= end < theta[b]
+        b = min(max(b, a + 2), n - 1)
+        frac = (end - theta[b - 1]) / (theta[b] - theta[b - 1])
+        for j in range(11):
+            out[k, j] = 0.0
+        _averaged_at(x[a], y[a], cos[a], sin[a], va)
+        for i in range(a, b - 1):
+            _averaged_at(x[i + 1], y[i + 1], cos[i + 1], sin[i + 1], vb)
+            d = theta[i + 1] - theta[i]
+            for j in range(11):
+                out[k, j] += 0.5 * (va[j] + vb[j]) * d
+                va[j] = vb[j]
+        # the last interval up to where the revolutions end, the value there linear between samples
+        _averaged_at(x[b], y[b], cos[b], sin[b], vb)
+        d = end - theta[b - 1]
+        for j in range(11):
+            ve[j] = va[j] + frac * (vb[j] - va[j])
+            out[k, j] += 0.5 * (va[j] + ve[j]) * d
+            out[k, j] /= end - theta[a]
+
+
+def angle_means(x: np.ndarray, y: np.ndarray, theta: np.ndarray, windows: list[tuple[int, int]],
+                cos_sin: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """The AVERAGED features of each window (a, revs) of samples x, y (m) at shaft angles ``theta``
     (rad, continuous): means over exactly ``revs`` revolutions from sample a, by the trapezoid rule
     in the angle, the last interval cut where the angle completes them. A plain mean over samples
     spans a whole number of revolutions only to within a sample, and the orbit's own forward 1X
     leaks that share of itself into every other average (up to half the model floor over tens of
     revolutions at 200 samples a revolution); over whole revolutions exactly, the trapezoid rule
-    leaves the square of it."""
+    leaves the square of it. ``cos_sin``: cos and sin of ``theta``, where the caller keeps them."""
     out = np.zeros((len(windows), len(AVERAGED)))
-    for k, (a, revs) in enumerate(windows):
-        end = theta[a] + 2.0 * math.pi * revs
-        b = int(np.searchsorted(theta, end, side="right"))  # theta[b - 1] <= end < theta[b]
-        b = min(max(b, a + 2), len(theta) - 1)
-        th = theta[a:b + 1]
-        z = x[a:b + 1] + 1j * y[a:b + 1]
-        e1 = np.exp(-1j * th)
-        cols = [z * e1, z * np.conj(e1), z * e1 * e1, z * np.conj(e1 * e1), z, np.abs(z)]
-        frac = (end - th[-2]) / (th[-1] - th[-2])
-        d = np.diff(th)
-        d[-1] = end - th[-2]  # the last interval up to where the revolutions end
-        vals = []
-        for c in cols:
-            c = c.copy()
-            c[-1] = c[-2] + frac * (c[-1] - c[-2])  # the value where they end, linear between samples
-            vals.append(np.sum(0.5 * (c[1:] + c[:-1]) * d) / (end - th[0]))
-        f1, b1, f2, b2, dc, r = vals
-        out[k] = [f1.real, f1.imag, b1.real, b1.imag, f2.real, f2.imag, b2.real, b2.imag, dc.real, dc.imag, r.real]
+    if windows:
+        theta = np.ascontiguousarray(theta, float)
+        c, s = cos_sin if cos_sin is not None else (np.cos(theta), np.sin(theta))
+        first = np.array([w[0] for w in windows], dtype=np.int64)
+        revs = np.array([w[1] for w in windows], dtype=np.int64)
+        _angle_means(np.ascontiguousarray(x, float), np.ascontiguousarray(y, float), theta, c, s, first, revs, out)
     return out
 
 

@@ -78,6 +78,10 @@ class Solution:
     sigma: dict[str, float]
     coord_sigma: dict[str, float]
     start_costs: list[float] = field(default_factory=list)  # the MAP cost at every start, in order
+    # d(residuals, prior rows) / d(coordinate / its scale) at the best point, columns in the
+    # problem's coordinate order (``names``): what a screen linearises about (diagnose.screen)
+    jac: np.ndarray | None = field(repr=False, default=None)
+    names: list[str] = field(default_factory=list)
 
     @property
     def cost(self) -> float:
@@ -133,6 +137,22 @@ def parameter_covariance(jac: np.ndarray, chi2: float, n: int, k: int | None = N
     return (V / w) @ V.T * max(1.0, chi2 / max(n - k, 1))
 
 
+def scaled(problem: Problem):
+    """The problem as least squares sees it: the residuals and prior rows of u = v / scale, and
+    the bounds and scales (each coordinate in its natural size)."""
+    coords = problem.coords
+    lo = np.array([c.lo for c in coords], float)
+    hi = np.array([c.hi for c in coords], float)
+    scale = np.array([c.scale for c in coords], float)
+    has_prior = any(c.prior is not None for c in coords)
+
+    def fun(u):
+        z = problem.residual(problem.values(u * scale))[0]
+        return np.concatenate([z, problem.prior_residual(u * scale)]) if has_prior else z
+
+    return fun, lo, hi, scale
+
+
 def fit(problem: Problem) -> Solution:
     """The cost at every start, then least squares from the n_polish best and the pinned ones; the
     reported values' 1-sigma from the fit's covariance (nuisance coordinates marginalised) through
@@ -144,16 +164,8 @@ def fit(problem: Problem) -> Solution:
     from scipy.optimize import least_squares
 
     coords = problem.coords
-    lo = np.array([c.lo for c in coords], float)
-    hi = np.array([c.hi for c in coords], float)
-    scale = np.array([c.scale for c in coords], float)
-
+    fun, lo, hi, scale = scaled(problem)
     has_prior = any(c.prior is not None for c in coords)
-
-    def fun(u):
-        z = problem.residual(problem.values(u * scale))[0]
-        return np.concatenate([z, problem.prior_residual(u * scale)]) if has_prior else z
-
     tried = []
     for start in problem.starts:
         x0 = np.array([start[n] for n in problem.names], float)
@@ -210,7 +222,7 @@ def fit(problem: Problem) -> Solution:
     sd = np.sqrt(np.maximum(np.diag(T @ cov @ T.T), 0.0))
     coord_sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
     return Solution(values, chi2, prior_chi2, z, sim, reported, dict(zip(reported, map(float, sd))),
-                    {coords[i].name: float(s) for i, s in zip(keep, coord_sd)}, start_costs)
+                    {coords[i].name: float(s) for i, s in zip(keep, coord_sd)}, start_costs, best.jac, problem.names)
 
 
 def profile_sigmas(problem: Problem, sol: Solution) -> dict[str, float]:
@@ -222,16 +234,9 @@ def profile_sigmas(problem: Problem, sol: Solution) -> dict[str, float]:
     from scipy.optimize import least_squares
 
     coords = problem.coords
-    lo = np.array([c.lo for c in coords], float)
-    hi = np.array([c.hi for c in coords], float)
-    scale = np.array([c.scale for c in coords], float)
-    has_prior = any(c.prior is not None for c in coords)
+    fun, lo, hi, scale = scaled(problem)
     keep = [i for i, c in enumerate(coords) if not c.nuisance]
     v = np.array([sol.values[n] for n in problem.names], float)
-
-    def fun(u):
-        z = problem.residual(problem.values(u * scale))[0]
-        return np.concatenate([z, problem.prior_residual(u * scale)]) if has_prior else z
 
     def flat(w):
         full = v.copy()

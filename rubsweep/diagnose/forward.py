@@ -15,7 +15,7 @@ from ..errors import InputError
 from ..layout import divergence_radius, pack, settings
 from ..shooting import Revolution, carry
 from ..speedrun import profile_step
-from .compared import compare
+from .compared import DENSE_BELOW, compare
 from .features import averaged, MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, noise_sigma, segments
 
 START_SAMPLES = 300  # samples of the start window (30 ms at 10 kHz: 1.5 periods of the free rotor)
@@ -109,9 +109,22 @@ class Simulator:
         prof_tau = self.t_rel[:end] * w0
         prof_om = self.speed[:end] / w0
         om_max = float(np.max(prof_om))
-        h, every = profile_step(m, om_max, self.cfg.solver, self.ts * w0)
+        dt = self.ts * w0
+        h, every = profile_step(m, om_max, self.cfg.solver)
+        dense = dt < DENSE_BELOW * h  # samples closer than the physics' step: sampled between the steps
+        if not dense:
+            h, every = profile_step(m, om_max, self.cfg.solver, dt)
         r_div = divergence_radius(m, om_max)
-        s = settings(h, every, r_div)
+
+        def steps(tau):
+            """The settings of a run over ``tau`` and its steps: densely sampled, a whole number of
+            the physics' steps over the run, so that it ends on its last sample's time."""
+            span = float(tau[-1] - tau[0])
+            if not dense:
+                return settings(h, every, r_div), int(math.ceil(span / h))
+            n = max(1, int(math.ceil(span / h - 1e-9)))
+            return settings(span / n * (1.0 + 1e-12), 1, r_div, sample_dt=dt), n
+
         p = pack(m, float(prof_om[0]))
         shift = theta0 - float(self.theta_prof[0])
         parts, a, y = [], 0, np.asarray(y0, float)
@@ -122,10 +135,12 @@ class Simulator:
             # of a revolution between the two kept samples on either side of the cut (its own angle, so
             # the unbalance does not jump), and the whole revolutions left out (shooting.carry)
             tau = prof_tau[a:j].copy()
-            tau[-1] -= 1e-6 * h  # the segment ends on sample j - 1's step, whatever the round-off of its length
+            if not dense:
+                tau[-1] -= 1e-6 * h  # the segment ends on sample j - 1's step, whatever the round-off of its length
+            s, n_steps = steps(tau)
             status, samples, y_end, _ = K.run_profile(p, y, s, tau, prof_om[a:j], float(self.theta_prof[a] + shift),
                                                       self.theta_prof[a:j])
-            self.kernel_steps += int(math.ceil((tau[-1] - tau[0]) / h))
+            self.kernel_steps += n_steps
             if status == K.STATUS_DIVERGED or len(samples) < j - 1 - a:
                 parts.append(samples)
                 return np.concatenate(parts)
@@ -141,9 +156,10 @@ class Simulator:
             self.kernel_steps += rev.steps
             self.carried[how] += 1
             a = j
+        s, n_steps = steps(prof_tau[a:])
         _, samples, _, _ = K.run_profile(p, y, s, prof_tau[a:], prof_om[a:], float(self.theta_prof[a] + shift),
                                          self.theta_prof[a:end])
-        self.kernel_steps += int(math.ceil((prof_tau[-1] - prof_tau[a]) / h))
+        self.kernel_steps += n_steps
         parts.append(samples)
         return np.concatenate(parts) if len(parts) > 1 else samples
 

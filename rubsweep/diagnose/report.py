@@ -72,6 +72,9 @@ class Report:
     cost_by_fit: dict = field(default_factory=dict)  # fit -> the same
     config: object = field(default=None, repr=False)  # the Config it was diagnosed with (set by rubsweep.diagnose)
     source: str = ""  # the recording's file
+    # the screen of the candidates before the full fits (diagnose.screen): each model's achieved and
+    # predicted gain over the model it extends, and whether it was fitted in full
+    screen: list = field(default_factory=list)
 
     def __post_init__(self):
         if not isinstance(self.verdict, Verdict):
@@ -119,7 +122,7 @@ class Report:
              "calibration": self.calibration, "nominal": self.nominal, "features": len(FEATURES),
              "segments": self.segments, "plateaus": self.plateaus, "residuals": self.residuals,
              "noise_m": self.noise_m, "seconds": self.seconds, "seconds_by_fit": self.seconds_by_fit,
-             "cost_by_stage": self.cost_by_stage, "cost_by_fit": self.cost_by_fit}
+             "cost_by_stage": self.cost_by_stage, "cost_by_fit": self.cost_by_fit, "screen": self.screen}
         if self.compared is not None:
             d["compared"] = self.compared
         if self.discovery is not None:

@@ -1,0 +1,193 @@
+"""Which candidates can still win, found before any is fitted in full.
+
+A full fit of a candidate costs some hundreds of simulations through the recording (its grid of
+starts on each stage of plateaus, least squares from the best ones, a Jacobian of a dozen
+simulations per iteration), and most candidates explain nothing of a given recording. The screen
+costs a few dozen simulations per candidate, the cost of one stage's starts:
+
+1. each start of the candidate's own grid (:meth:`~rubsweep.effects.Effect.starts`, with its
+   estimate read off the recording) is simulated once, added to the model it extends (the
+   nominal fit, or the best single for a second effect), at that model's calibration, mu and
+   phase, and at the calibration that model bent to imitate the effect set back;
+2. each start's cost is recalibrated to first order, without a simulation: the linearised refit
+   of the extended model's own coordinates (calibration, mu, phase, its effects) about its
+   optimum, from the Jacobian its fit ended with;
+3. from the best start so recalibrated, one Gauss-Newton step in every coordinate (the added
+   effect's own Jacobian columns by forward differences), simulated.
+
+Two costs come out. ``achieved`` is that of a model the screen simulated: a fit from there ends
+no higher, so the gain it gives is one the full fit reaches at least (to its basin). ``predicted``
+is what the linearised step promised: optimistic where the cost curves up, as it does away from
+the start. :func:`survivors` keeps for a full fit every candidate that can still win or come
+close: the SCREEN_MIN best by predicted gain, and every one whose achieved gain reaches SCREEN_SHARE
+of the best achieved one (and SCREEN_FLOOR).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..catalogue import lookup
+from .costs import counted
+from .fit import FD_STEP, scaled
+
+SCREEN_MIN = 2  # candidates always fitted in full: the best by the screen's predicted gain
+SCREEN_SHARE = 0.2  # ... and every one whose achieved gain reaches this share of the best achieved gain
+# what a full fit has cost over its screen (seconds), for the ETA a diagnosis shows
+FIT_OVER_SCREEN = 12.0
+SCREEN_FLOOR = 6.0  # ... and this much chi^2 (BIC_SIGNIFICANT: a smaller gain could never name the effect)
+
+
+@dataclass
+class Screened:
+    """A candidate as the screen saw it: the model (``effects``, the added one last), the cost
+    at the best point simulated, the cost the linearised step promised, and what it cost."""
+
+    effects: tuple[str, ...]
+    achieved: float
+    predicted: float
+    starts: int
+    evaluations: int = 0
+    kernel_steps: int = 0
+    seconds: float = 0.0
+    fitted: bool = False
+    error: str | None = None
+
+    @property
+    def name(self) -> str:
+        return "+".join(self.effects)
+
+    def gains(self, base_cost: float) -> tuple[float, float]:
+        """(achieved, predicted) drop of the cost from the model it extends (>= 0)."""
+        return max(base_cost - self.achieved, 0.0), max(base_cost - self.predicted, 0.0)
+
+    def to_dict(self, base_cost: float) -> dict:
+        a, p = self.gains(base_cost)
+        out = {"effect": self.name, "achieved_gain": a, "predicted_gain": p, "fitted": self.fitted,
+               "starts": self.starts, "evaluations": self.evaluations, "seconds": self.seconds}
+        if self.error:
+            out["error"] = self.error
+        return out
+
+
+def _starts(d, base, effect, ctx) -> list[dict]:
+    """The added effect's grid and estimate, at the base model's coordinates, and at them with the
+    calibration the base model bent to imitate the effect set back to the config's."""
+    own = [c.name for c in effect.coordinates(ctx)]
+    grid = list(effect.starts(ctx))
+    est = effect.estimate(ctx)
+    if est is not None:
+        grid = [tuple(est)] + grid
+    bases = [dict(base.values)]
+    reset = {f"cal.{k}": 0.0 for k in effect.imitated if base.values.get(f"cal.{k}", 0.0)}
+    if reset:
+        bases.append(dict(base.values, **reset))
+    out = []
+    for b in bases:
+        for g in grid:
+            s = dict(b)
+            if effect.owns_mu:
+                s.pop("mu", None)
+            s.update({f"{effect.name}.{c}": float(g[i]) for i, c in enumerate(own)})
+            out.append(s)
+    return out
+
+
+def screen(d, base, added: str, nominal) -> Screened:
+    """The screen of the model ``base`` (a Fit with its solution) with the effect ``added``."""
+    t0 = time.perf_counter()
+    names = tuple(base.effects) + (added,)
+    effects = tuple(lookup(n) for n in names)
+    ctx = d.context(nominal)
+    starts = _starts(d, base, lookup(added), ctx)
+    prob = d.problem(effects, ctx, starts)
+    fun, lo, hi, scale = scaled(prob)
+    sol = base.solution
+    cols = [sol.names.index(n) for n in prob.names if n in sol.names]
+    J0 = sol.jac[:, cols]
+    at = [i for i, n in enumerate(prob.names) if n in sol.names]  # J0's columns among the problem's coordinates
+    new = [i for i, n in enumerate(prob.names) if n not in sol.names]  # the added effect's own
+
+    def u_of(s):
+        return np.clip(np.array([s[n] for n in prob.names], float), lo, hi) / scale
+
+    def cost(r):
+        return float(r @ r) if np.all(np.isfinite(r)) else math.inf
+
+    best = (math.inf, None, None)
+    achieved = base.cost
+    for s in starts:
+        u = u_of(s)
+        r = fun(u)
+        raw = cost(r)
+        achieved = min(achieved, raw)
+        if not math.isfinite(raw):
+            continue
+        step, *_ = np.linalg.lstsq(J0, -r, rcond=None)
+        lin = cost(r + J0 @ step)
+        if lin < best[0]:
+            best = (lin, u, r)
+    predicted = min(best[0], achieved)
+    if best[1] is not None and new:
+        _, u, r = best
+        Je = []
+        for i in new:
+            w = u.copy()
+            h = FD_STEP if u[i] + FD_STEP <= hi[i] / scale[i] else -FD_STEP
+            w[i] += h
+            Je.append((fun(w) - r) / h)
+        J = np.column_stack([J0] + Je)
+        step, *_ = np.linalg.lstsq(J, -r, rcond=None)
+        if np.all(np.isfinite(step)):
+            predicted = min(predicted, cost(r + J @ step))
+            du = np.zeros(len(u))
+            du[at] = step[:len(at)]
+            du[new] = step[len(at):]
+            achieved = min(achieved, cost(fun(np.clip(u + du, lo / scale, hi / scale))))
+    return Screened(names, achieved, min(predicted, achieved), len(starts), seconds=time.perf_counter() - t0)
+
+
+def _screen(d, base, added, nominal) -> Screened:
+    """One screen (run on a worker), with its evaluations and kernel steps; a failure is reported."""
+    t0 = time.perf_counter()
+    try:
+        s, evals, steps = counted(d.sim, screen, d, base, added, nominal)
+    except Exception as exc:  # a candidate the screen cannot simulate is fitted in full, not dropped
+        s, evals, steps = Screened(tuple(base.effects) + (added,), math.inf, -math.inf, 0,
+                                   error=f"{type(exc).__name__}: {exc}"), 0, 0
+    s.evaluations, s.kernel_steps, s.seconds = evals, steps, time.perf_counter() - t0
+    return s
+
+
+def screen_all(d, base, added: list[str], nominal, jobs: int) -> list[Screened]:
+    """The screens of ``base`` with each of ``added``, side by side on ``jobs`` processes, in order."""
+    from joblib import Parallel, delayed
+
+    # the mounted stator's small step makes its screen the slowest: first
+    order = sorted(added, key=lambda n: lookup(n).max_nfev is None)
+    done = Parallel(n_jobs=jobs)(delayed(_screen)(d, base, n, nominal) for n in order)
+    by = {s.effects[-1]: s for s in done}
+    return [by[n] for n in added]
+
+
+def survivors(screens: list[Screened], base_cost: float, keep_min: int = SCREEN_MIN,
+              share: float = SCREEN_SHARE, floor: float = SCREEN_FLOOR) -> list[Screened]:
+    """The screened candidates that can still win or come close (marked ``fitted``): the
+    ``keep_min`` best by predicted gain, and every one whose achieved gain reaches ``share`` of
+    the best achieved gain and ``floor`` (a smaller gain is no evidence of anything); a screen
+    that failed always. (A predicted gain is not compared across candidates beyond the ranking:
+    far from the recording, where the nominal model misses by 10^5 chi^2 and more, the linearised
+    step promises most of that to every candidate, and a clipped probe's promise was twice what
+    its screen achieved, a Stribeck law's 10^5 times, blind seed 11.)"""
+    ok = [s for s in screens if not s.error]
+    ranked = sorted(ok, key=lambda s: -s.gains(base_cost)[1])
+    top = max((s.gains(base_cost)[0] for s in ok), default=0.0)
+    bar = max(share * top, floor)
+    keep = [s for s in screens if s.error] + [s for i, s in enumerate(ranked) if i < keep_min or s.gains(base_cost)[0] >= bar]
+    for s in keep:
+        s.fitted = True
+    return keep
