@@ -30,6 +30,9 @@ MARGINAL = 0.98  # an orbit whose largest multiplier (from Broyden's Jacobian) i
 # at the orbit itself before it is called stable: near a Hopf point a first-order error could call it either
 EXACT_J = 2e-4  # ... and so does one that leaves more than this (of R0) of the transient after the cut: Broyden's
 # Jacobian carries it to some 10%, which would then be over a tenth of the model floor (2e-4 of the clearance)
+CHORD_ITER = 3  # chord steps from a nearby model's Jacobian before the finite differences after all ...
+CHORD_TOL = 1e-9  # ... to this |P(y) - y| (of R0): tighter than Newton's, as chord steps converge linearly
+GONE = math.log(1e-14)  # a transient that lam^n leaves under this share of R0 is not carried (its powers skipped)
 LINEAR = 0.02  # a transient of at most this share of R0 is carried by the linear map; a larger one is
 # integrated until it is this small. Its second-order error, measured in full annular rub over 60
 # revolutions: 2e-6 R0 for 4% at 0.59 omega0, 1.8e-5 at 0.67 (slow decay), 1.6e-4 for 12% there
@@ -53,6 +56,7 @@ class Revolution:
         self.dim = 8 if p[P_INV_MR] > 0.0 else 4
         self.feats = feats
         self.steps = 0
+        self.orbit = None  # the orbit a carry went by (shooting.carry)
         self._tau1 = np.array([0.0, self.period])
         self._om = np.array([self.om, self.om])
         self._th1 = np.array([self.theta0, self.theta0 + 2.0 * math.pi])
@@ -145,7 +149,7 @@ def at_orbit(P: Revolution, orbit: Orbit, R0: float) -> Orbit:
                  grad if grad is not None else orbit.gradient, orbit.image)
 
 
-def periodic_orbit(P: Revolution, guess: np.ndarray, R0: float, exact: bool = False) -> Orbit:
+def periodic_orbit(P: Revolution, guess: np.ndarray, R0: float, exact: bool = False, chord=None) -> Orbit:
     """The period-1 response near ``guess``: Newton on G(y) = P(y) - y = 0, its Jacobian by
     finite differences once, at the guess, and then kept up to date by Broyden's update (each new
     one would cost dim more revolutions; the guess is near the orbit, where it changes little).
@@ -153,10 +157,38 @@ def periodic_orbit(P: Revolution, guess: np.ndarray, R0: float, exact: bool = Fa
     first order in the distance from guess to orbit in contact. With the map's ``feats``, every
     revolution is sampled: the orbit's features are those of its own revolution, their gradient
     that at the guess. ``exact``: the Jacobian at the found orbit (:func:`at_orbit`). Not found
-    where Newton does not converge to NEWTON_TOL R0 in NEWTON_ITER steps, or the run diverges."""
+    where Newton does not converge to NEWTON_TOL R0 in NEWTON_ITER steps, or the run diverges.
+
+    ``chord``: the (Jacobian, features' gradient) of a nearby model's orbit (the point a
+    finite-difference Jacobian of a fit is taken about, a parameter's step away): Newton's matrix
+    is that one, Broyden-updated, for CHORD_ITER steps to CHORD_TOL (one or two runs instead of a
+    Jacobian's dim), and the finite differences are taken only where that does not converge."""
     want = 0 if P.feats is not None else None
     y = np.asarray(guess, float)[:P.dim].copy()
     Py, fy = P.run(y, 1, want)
+    if chord is not None and chord[0].shape == (P.dim, P.dim):
+        G, grad = chord[0] - np.eye(P.dim), chord[1]
+        F = Py - y
+        for it in range(CHORD_ITER + 1):
+            if not (np.all(np.isfinite(F)) and np.all(np.isfinite(G))):
+                break
+            if np.max(np.abs(F)) < CHORD_TOL * R0:
+                J = G + np.eye(P.dim)
+                return Orbit(y, J, np.linalg.eigvals(J), True, it, fy, grad, Py)
+            if it == CHORD_ITER:
+                break
+            try:
+                dy = -np.linalg.solve(G, F)
+            except np.linalg.LinAlgError:
+                break
+            y = y + dy
+            Py, fy = P.run(y, 1, want)
+            F_new = Py - y
+            G = G + np.outer(F_new, dy) / float(dy @ dy)
+            F = F_new
+        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(Py))):
+            y = np.asarray(guess, float)[:P.dim].copy()
+            Py, fy = P.run(y, 1, want)
     Jp, grad = jacobian(P, y, Py, R0, fy)
     G = Jp - np.eye(P.dim)
     F = Py - y
@@ -186,7 +218,7 @@ def _geometric_mean(J: np.ndarray, a: int, b: int) -> np.ndarray:
     return np.linalg.solve(eye - J, np.linalg.matrix_power(J, a) - np.linalg.matrix_power(J, b)) / (b - a)
 
 
-def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None = None):
+def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None = None, chord=None):
     """The state ``revs`` revolutions after ``z``, how it was found, and (with the map's ``feats``
     and ``first`` < revs) the features' mean over revolutions first .. revs-1, as the whole dwell
     would have given them (else None). "linear": y* + J^revs (z - y*) about the period-1 orbit,
@@ -195,8 +227,11 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
     first order in the transient, like the state. An unstable orbit (past a Hopf point) is carried
     the same way while its transient, growing, stays under LINEAR R0. "integrated": every
     revolution, where no orbit is found near z or its transient does not stay small, the map
-    itself as the dwell would have run, the features from its samples."""
+    itself as the dwell would have run, the features from its samples. ``chord``: a nearby model's
+    orbit's (Jacobian, gradient) for Newton (:func:`periodic_orbit`). The orbit gone by is left in
+    ``P.orbit`` (None: none)."""
     z = np.asarray(z, float)[:P.dim]
+    P.orbit = None
     if revs <= 0:
         return z, "linear", None
     want = P.feats is not None and first is not None and first < revs
@@ -206,15 +241,18 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
         y_end, f = P.run(z, revs, first)
         return y_end, "integrated", f
 
-    orbit = periodic_orbit(P, z, R0)
+    orbit = periodic_orbit(P, z, R0, chord=chord)
     if not orbit.found:
         return integrated()
     d = z - orbit.state
     size = float(np.max(np.abs(d[:2])))
     lam = float(np.max(np.abs(orbit.multipliers)))
-    if lam > MARGINAL or lam**revs * size > EXACT_J * R0:  # the Jacobian at the orbit itself
+    # the Jacobian at the orbit itself (also after chord steps: the decay over the cut depends on the
+    # model, and where it matters, a nearby model's Jacobian would lose that derivative)
+    if lam > MARGINAL or lam**revs * size > EXACT_J * R0:
         orbit = at_orbit(P, orbit, R0)
         lam = float(np.max(np.abs(orbit.multipliers)))
+    P.orbit = orbit
     k, f_int = 0, None
     if lam >= 1.0:
         # past a Hopf point the transient grows, slowly near it: linear while it stays small (a
@@ -227,11 +265,17 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
             return integrated()
         z, f_int = P.run(z, k, first if want and first < k else None)
         d = z - orbit.state
-    carried = orbit.state + np.linalg.matrix_power(orbit.jacobian, revs - k) @ d
+    size = float(np.max(np.abs(d)))
+
+    def gone(n: int) -> bool:  # the transient after n more revolutions: nothing (spectral radius lam)
+        return lam < 1.0 and n * math.log(max(lam, 1e-300)) + math.log(max(size, 1e-300) / R0) < GONE
+
+    carried = orbit.state if gone(revs - k) else orbit.state + np.linalg.matrix_power(orbit.jacobian, revs - k) @ d
     if not want or orbit.features is None or orbit.gradient is None or not np.all(np.isfinite(orbit.gradient)):
         return carried, "linear", None
     a = max(first, k)  # the revolutions of the window carried linearly: a .. revs-1
-    f_lin = orbit.features + orbit.gradient @ (_geometric_mean(orbit.jacobian, a - k, revs - k) @ d)
+    f_lin = orbit.features if gone(a - k) else orbit.features + orbit.gradient @ (
+        _geometric_mean(orbit.jacobian, a - k, revs - k) @ d)
     if f_int is None:
         return carried, "linear", f_lin
     n_int, n_lin = k - max(first, 0), revs - a

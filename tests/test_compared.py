@@ -10,7 +10,7 @@ import pytest
 
 from rubsweep import config
 from rubsweep.diagnose import Diagnosis
-from rubsweep.diagnose.compared import COMPARE_PER_PERIOD, decimation, kept_halves, settled
+from rubsweep.diagnose.compared import COMPARE_PER_PERIOD, STEADY_REVS, decimation, kept_halves, settled
 from rubsweep.diagnose.features import Plateau
 from rubsweep.io import RunData
 from rubsweep.synth import recording, stepped_plan
@@ -83,7 +83,7 @@ def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells
         p = d.sim.pls[k]
         assert ca == p.i0 and c.theta[ca] + 2 * math.pi * cn <= c.theta[p.i1 - 1]  # the kept part's revolutions
         assert full[ra] + 2 * math.pi * rn <= full[-1]
-        assert cn >= 9 and rn > 2 * cn  # the recording's window is the longer
+        assert cn >= STEADY_REVS - 1 and rn > 2 * cn  # the recording's window is the longer
         assert first >= 0  # and it starts inside the left-out revolutions
 
 
@@ -131,7 +131,7 @@ def test_the_model_through_the_compared_record_is_the_model_through_the_whole(lo
 
     real = forward.carry
     try:
-        forward.carry = lambda P, z, revs, R0, first=None: (z[:P.dim], "linear", None)  # the dwell as if shorter
+        forward.carry = lambda P, z, revs, R0, first=None, chord=None: (z[:P.dim], "linear", None)  # the dwell as if shorter
         x0, y0 = d.sim.simulate(RIG, m)
     finally:
         forward.carry = real

@@ -54,7 +54,10 @@ DENSE_BELOW = 0.9
 TRIM_OVER = 1.5  # a dwell is trimmed where it is longer than this many times what it keeps
 TRIM_MIN_S = 0.2  # each kept half of a trimmed dwell lasts at least this long ...
 SETTLE_DECAYS = 5.0  # ... and this many decay times of the free rotor (e^-5: 0.7% of a transient left) ...
-STEADY_REVS = 10  # ... and this many revolutions (the whirl frequency to a tenth of the speed)
+# ... and this many revolutions: the dwell is synchronous there (it is trimmed only then), so its whirl
+# line is the 1X bin of the kept samples whatever their length; 10 revolutions kept 0.55 s at 0.2
+# omega0, where 0.2 s is enough for the transient half (a seventh of a long recording's kernel steps)
+STEADY_REVS = 5
 STATIONARY_SIGMAS = 3.0  # a window of a dwell differs from its last one where a feature moves by this many of its sigmas
 SETTLED_SHARE = 0.005  # ... and, on a synchronous orbit, by this share of the radius (1 um of 200: a slowly
 # decaying whirl near a Hopf point is not settled, and cutting it would change the seed of the next dwell's instability)

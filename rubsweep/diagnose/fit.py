@@ -9,6 +9,7 @@ least squares from the best ones, and gives the covariance of the reported value
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -46,6 +47,9 @@ class Problem:
     pinned: tuple[int, ...] = ()
     hold: frozenset = frozenset()  # coordinates held at each start's own values (the data of this fit cannot see them)
     n_polish: int = N_POLISH  # least-squares runs, from the best starts
+    # a context for the evaluations of a finite-difference Jacobian's columns (the residual's
+    # simulator may start them from the point they perturb: diagnose.forward.Simulator.perturbing)
+    perturbing: Callable | None = None
 
     @property
     def names(self) -> list[str]:
@@ -94,8 +98,9 @@ class ForwardDifferences:
     value, so a parameter that starts at 0 (no offset, no damping) would never move. The residual
     at the point itself is kept from the call least squares has just made."""
 
-    def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP):
+    def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP, perturbing=None):
         self.fun, self.hi, self.h = fun, hi, h
+        self.perturbing = perturbing or nullcontext
         self._last = (None, None)
 
     def residual(self, u: np.ndarray) -> np.ndarray:
@@ -104,13 +109,14 @@ class ForwardDifferences:
         return self._last[1]
 
     def jacobian(self, u: np.ndarray) -> np.ndarray:
-        f0 = self.residual(u)
+        f0 = self.residual(u)  # (the last evaluation: least squares asks at the point it has just evaluated)
         cols = []
-        for i in range(len(u)):
-            step = self.h if u[i] + self.h <= self.hi[i] else -self.h
-            w = u.copy()
-            w[i] += step
-            cols.append((self.fun(w) - f0) / step)
+        with self.perturbing():
+            for i in range(len(u)):
+                step = self.h if u[i] + self.h <= self.hi[i] else -self.h
+                w = u.copy()
+                w[i] += step
+                cols.append((self.fun(w) - f0) / step)
         return np.column_stack(cols)
 
 
@@ -183,7 +189,7 @@ def fit(problem: Problem) -> Solution:
     move = np.array([c.name not in problem.hold for c in coords])
     for _, u0 in polish:
         if move.all():
-            fd = ForwardDifferences(fun, hi / scale)
+            fd = ForwardDifferences(fun, hi / scale, perturbing=problem.perturbing)
             res = least_squares(fd.residual, u0, jac=fd.jacobian, bounds=(lo / scale, hi / scale),
                                 max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL)
         else:  # the held coordinates stay at this start's values
@@ -192,7 +198,7 @@ def fit(problem: Problem) -> Solution:
                 u[move] = w
                 return fun(u)
 
-            fd = ForwardDifferences(fun_m, hi[move] / scale[move])
+            fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing)
             res = least_squares(fd.residual, u0[move], jac=fd.jacobian, bounds=(lo[move] / scale[move], hi[move] / scale[move]),
                                 max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL)
             full = u0.copy()
@@ -254,7 +260,7 @@ def profile_sigmas(problem: Problem, sol: Solution) -> dict[str, float]:
         def fun_i(w, vi=vi):
             return fun(np.insert(w, j, vi / scale[j]))
 
-        fd = ForwardDifferences(fun_i, hi[free] / scale[free])
+        fd = ForwardDifferences(fun_i, hi[free] / scale[free], perturbing=problem.perturbing)
         r = least_squares(fd.residual, best[free], jac=fd.jacobian,
                           bounds=(lo[free] / scale[free], hi[free] / scale[free]), max_nfev=PROFILE_NFEV, ftol=FTOL,
                           xtol=XTOL)

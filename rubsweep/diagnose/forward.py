@@ -6,6 +6,7 @@ measuring chain's own effects, as a DAQ adds it). SI in, SI out."""
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -45,6 +46,10 @@ class Simulator:
         self.carried = {"linear": 0, "integrated": 0}  # how the model was carried over the record's cuts
         self.cut_features: dict = {}  # trimmed dwell -> the model's AVERAGED features over its left-out revolutions
         self.original = run  # the recording as given; self.run is the part compared
+        # the orbits each cut's carry went by at the last evaluation not in ``perturbing``: the
+        # chord start of the next evaluations a parameter's step away (a fit's Jacobian columns)
+        self.orbits: dict = {}
+        self.chord = False
         t = run.t
         w_fast = self.rig.omega0 * math.sqrt(1.0 + self.rig.ks_N_per_m / self.rig.kb_N_per_m)
         pls, kind = segments(t, run.speed, w_fast)
@@ -128,7 +133,7 @@ class Simulator:
         p = pack(m, float(prof_om[0]))
         shift = theta0 - float(self.theta_prof[0])
         parts, a, y = [], 0, np.asarray(y0, float)
-        for j, revs, rate in self.compared.joins:
+        for c, (j, revs, rate) in enumerate(self.compared.joins):
             if j >= end - 1:
                 break
             # to the last kept sample before the cut (j - 1), then over the rest of the dwell: the part
@@ -150,7 +155,11 @@ class Simulator:
             win = self.windows.get(len(parts) // 2 - 1) if feats is not None else None  # two parts per cut
             rev = Revolution(p, rate / w0, float(self.theta_prof[j] + shift), h, r_div, feats if win else None)
             y_end = rev.lead_in(y_end, float(self.theta_prof[j] - self.theta_prof[j - 1]))  # at its own angle: no kick
-            y, how, f = carry(rev, y_end, revs, m.R0, None if win is None else win[1])
+            # (a start state's runs, n_samples before the first cut, never get here)
+            y, how, f = carry(rev, y_end, revs, m.R0, None if win is None else win[1],
+                              chord=self.orbits.get(c) if self.chord else None)
+            if not self.chord:
+                self.orbits[c] = (rev.orbit.jacobian, rev.orbit.gradient) if rev.orbit is not None else None
             if win is not None and f is not None:
                 self.cut_features[win[0]] = (f, (revs - max(win[1], 0)) * 2.0 * math.pi / rate)
             self.kernel_steps += rev.steps
@@ -162,6 +171,19 @@ class Simulator:
         self.kernel_steps += n_steps
         parts.append(samples)
         return np.concatenate(parts) if len(parts) > 1 else samples
+
+    @contextmanager
+    def perturbing(self):
+        """Evaluations a parameter's step from the last one (a fit's finite-difference Jacobian
+        columns): each cut's carry starts Newton from that evaluation's orbit (shooting's chord
+        steps), two runs of a revolution instead of seven. The result is a function of this
+        evaluation and the one it perturbs only, whatever ran before: a fit is as repeatable as
+        without it."""
+        self.chord = True
+        try:
+            yield
+        finally:
+            self.chord = False
 
     def start_state(self, rig, m: Model, chain=(), dphase: float = 0.0) -> np.ndarray:
         """The rotor state (dimensionless) the recording starts in, for this model: the initial state
