@@ -167,38 +167,33 @@ def periodic_orbit(P: Revolution, guess: np.ndarray, R0: float, exact: bool = Fa
     y = np.asarray(guess, float)[:P.dim].copy()
     Py, fy = P.run(y, 1, want)
     if chord is not None and chord[0].shape == (P.dim, P.dim):
-        G, grad = chord[0] - np.eye(P.dim), chord[1]
-        F = Py - y
-        for it in range(CHORD_ITER + 1):
-            if not (np.all(np.isfinite(F)) and np.all(np.isfinite(G))):
-                break
-            if np.max(np.abs(F)) < CHORD_TOL * R0:
-                J = G + np.eye(P.dim)
-                return Orbit(y, J, np.linalg.eigvals(J), True, it, fy, grad, Py)
-            if it == CHORD_ITER:
-                break
-            try:
-                dy = -np.linalg.solve(G, F)
-            except np.linalg.LinAlgError:
-                break
-            y = y + dy
-            Py, fy = P.run(y, 1, want)
-            F_new = Py - y
-            G = G + np.outer(F_new, dy) / float(dy @ dy)
-            F = F_new
+        found, y, Py, fy, J, it = _broyden(P, y, Py, fy, chord[0], CHORD_TOL * R0, CHORD_ITER, want)
+        if found:
+            return Orbit(y, J, np.linalg.eigvals(J), True, it, fy, chord[1], Py)
         if not (np.all(np.isfinite(y)) and np.all(np.isfinite(Py))):
             y = np.asarray(guess, float)[:P.dim].copy()
             Py, fy = P.run(y, 1, want)
     Jp, grad = jacobian(P, y, Py, R0, fy)
-    G = Jp - np.eye(P.dim)
+    found, y, Py, fy, J, it = _broyden(P, y, Py, fy, Jp, NEWTON_TOL * R0, NEWTON_ITER - 1, want)
+    if found:
+        orbit = Orbit(y, J, np.linalg.eigvals(J), True, it + 1, fy, grad, Py)
+        return at_orbit(P, orbit, R0) if exact else orbit
+    return Orbit(y, J, np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.full(P.dim, np.nan), False, NEWTON_ITER)
+
+
+def _broyden(P: Revolution, y, Py, fy, J, tol: float, steps: int, want):
+    """Newton on P(y) - y = 0 from y (image Py, features fy) with the map's Jacobian J, kept up to
+    date by Broyden's update, at most ``steps`` steps: (found within ``tol``, y, P(y), its
+    features, the Jacobian, the steps taken)."""
+    G = J - np.eye(P.dim)
     F = Py - y
-    for it in range(1, NEWTON_ITER + 1):
+    for it in range(steps + 1):
         if not (np.all(np.isfinite(F)) and np.all(np.isfinite(G))):
             break
-        if np.max(np.abs(F)) < NEWTON_TOL * R0:
-            J = G + np.eye(P.dim)
-            orbit = Orbit(y, J, np.linalg.eigvals(J), True, it, fy, grad, Py)
-            return at_orbit(P, orbit, R0) if exact else orbit
+        if np.max(np.abs(F)) < tol:
+            return True, y, Py, fy, G + np.eye(P.dim), it
+        if it == steps:
+            break
         try:
             dy = -np.linalg.solve(G, F)
         except np.linalg.LinAlgError:
@@ -208,8 +203,7 @@ def periodic_orbit(P: Revolution, guess: np.ndarray, R0: float, exact: bool = Fa
         F_new = Py - y
         G = G + np.outer(F_new, dy) / float(dy @ dy)  # Broyden: G dy = F_new - F, as G dy = -F
         F = F_new
-    J = G + np.eye(P.dim)
-    return Orbit(y, J, np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.full(P.dim, np.nan), False, NEWTON_ITER)
+    return False, y, Py, fy, G + np.eye(P.dim), steps
 
 
 def _geometric_mean(J: np.ndarray, a: int, b: int) -> np.ndarray:
