@@ -346,7 +346,8 @@ def _execute(chunks, model, solver, seed, jobs, backend, scheduler=None) -> Iter
             cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None)
             scheduler = cluster.scheduler_address
         try:
-            client = Client(scheduler, timeout="10s")
+            # how long to wait for a scheduler: 10 s, or RUBSWEEP_DASK_TIMEOUT (seconds)
+            client = Client(scheduler, timeout=f"{float(os.environ.get('RUBSWEEP_DASK_TIMEOUT', '10')):g}s")
         except OSError as exc:
             raise InputError(f"cannot reach the dask scheduler ({exc})", key=f"--scheduler {scheduler}") from None
         try:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 
@@ -39,7 +40,8 @@ def test_sweep_through_a_dask_scheduler(tmp_path):
 def test_unreachable_scheduler_is_a_clear_error(tmp_path):
     smoke = ROOT / "configs" / "smoke.toml"
     r = subprocess.run([sys.executable, "-m", "rubsweep.cli", "map", str(smoke), "-o", str(tmp_path / "m.parquet"),
-                        "--backend", "dask", "--scheduler", "tcp://127.0.0.1:1"], capture_output=True, text=True, timeout=600)
+                        "--backend", "dask", "--scheduler", "tcp://127.0.0.1:1"], capture_output=True, text=True, timeout=600,
+                       env={**os.environ, "RUBSWEEP_DASK_TIMEOUT": "2"})
     assert r.returncode == 2
     assert "scheduler" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "m.parquet.parts").exists()
