@@ -36,10 +36,6 @@ MU_SCAN = (0.02, 0.05, 0.08, 0.11, 0.14, 0.18, 0.24, 0.32, 0.45)  # nominal mu s
 CAL_SCAN = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)  # calibration starts, one quantity at a time, in prior sigmas
 STAGE_SCAN = (-1.0, -0.5, 0.5, 1.0)  # ... around a stage's point, for the next stage
 STAGE_KEEP = 4  # the starts a stage ranked best that the next one evaluates again
-# least-squares iterations of a stage before the last (each a Jacobian of a dozen simulations): a
-# stage brings its starts near a basin, the last fit polishes (a strong side load's nominal fit
-# spent 1,044 of its 1,428 simulations in the first two stages, to end above the flat fit)
-STAGE_NFEV = 12
 NOISE_SEED = 20250447  # the measuring noise of simulations: fixed, so a diagnosis is repeatable
 MU = Coord("mu", 0.0, 1.0, 0.1)
 DPHASE = Coord("dphase", -0.3, 0.3, 0.01, nuisance=True)  # rad: what a keyphasor sampled at ts leaves open
@@ -508,8 +504,6 @@ class Diagnosis:
                 try:
                     prob = self.problem(effects, ctx, starts)
                     prob.carried, prob.pinned = carried, tuple(pinned)
-                    # a stage only brings its starts near a basin: the last fit, on every plateau, polishes
-                    prob.max_nfev = min(prob.max_nfev, STAGE_NFEV)
                     # what these plateaus cannot see is held at each start's values
                     prob.hold = frozenset(c.name for c in prob.coords if self._unseen(c.name, effects, rows))
                     sol = fit(prob)
