@@ -37,8 +37,9 @@ from .fit import FD_STEP, scaled
 
 SCREEN_MIN = 2  # candidates always fitted in full: the best by the screen's predicted gain
 SCREEN_SHARE = 0.2  # ... and every one whose achieved gain reaches this share of the best achieved gain
-# what a full fit has cost over its screen (seconds), for the ETA a diagnosis shows
-FIT_OVER_SCREEN = 12.0
+# what a full fit has cost over its screen (seconds), for the ETA a diagnosis shows: the median
+# over the held-out blind seed 10's 29 full fits, which spread from 5 to 90 times their screen
+FIT_OVER_SCREEN = 16.0
 SCREEN_FLOOR = 6.0  # ... and this much chi^2 (BIC_SIGNIFICANT: a smaller gain could never name the effect)
 
 
