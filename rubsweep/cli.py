@@ -848,9 +848,11 @@ def diagnose(
     singles = [s for s in pub.get("screen", []) if "+" not in s["effect"]]
     if singles:
         out = [s for s in singles if not s["fitted"]]
+        best = max(singles, key=lambda s: s["achieved_gain"])
         typer.echo(f"  screened {len(singles)} candidates: fitted in full {', '.join(s['effect'] for s in singles if s['fitted'])}"
-                   + (f"; not {', '.join(s['effect'] for s in out)} (each promised at most "
-                      f"{max(s['predicted_gain'] for s in out):.3g} chi^2; --thorough fits them too)" if out else ""))
+                   + (f"; not {', '.join(s['effect'] for s in out)} (in the screen they gained at most "
+                      f"{max(s['achieved_gain'] for s in out):.3g} chi^2, {best['effect']} {best['achieved_gain']:.4g}; "
+                      "--thorough fits them too)" if out else ""))
     if v.get("equally_good"):
         typer.echo(f"  also adequate, without strong evidence against them: {', '.join(v['equally_good'])}")
     for t in v.get("terms", []):

@@ -205,7 +205,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         else:
             fitted = [e for e in candidates if e in kept]
         say(f"screened ({costs.by_stage['screen']['wall_seconds']:.0f} s): fitting {', '.join(fitted)} in full "
-            f"(about {_eta(screens, fitted, jobs):.0f} s); the others cannot explain what they would need to")
+            f"(about {_eta(screens, fitted, jobs):.0f} s); the others gain too little to win")
     costs.stage = "singles"
     singles = _fit_all(d, jobs, [((e,), []) for e in fitted], nominal, progress, costs)
     costs.stage = "refits"
