@@ -219,6 +219,20 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
             again = {f.effects: f for f in _fit_all(d, jobs, [(f.effects, [f]) for f in redo], nominal, progress,
                                                    costs, grid=False)}
             singles = [again.get(f.effects, f) for f in singles]
+    rest = [e for e in candidates if e not in fitted]
+    if rest and not nominal.adequate and not any(f.adequate for f in singles if not f.error):
+        # the screen is a shortcut only to a model that reaches the noise: where none of the fitted
+        # ones does, every other candidate is fitted in full before anything else is tried, so that
+        # the verdict is the one a thorough diagnosis gives (held-out blind seed 12: a stator mount
+        # the screen ranked third, and a runout beside clipping, were otherwise never fitted)
+        say(f"no screened model reaches the noise: fitting the other {len(rest)} candidates in full as well")
+        costs.stage = "singles"
+        singles += _fit_all(d, jobs, [((e,), []) for e in rest], nominal, progress, costs)
+        for s_ in screens:
+            s_.fitted = True
+        fitted = list(candidates)
+        order = list(candidates)
+        singles.sort(key=lambda f: order.index(f.effects[0]))
     ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
     best1 = ranked[0] if ranked else None
     pairs = []
