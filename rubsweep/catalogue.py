@@ -63,3 +63,10 @@ def candidates(names) -> tuple[str, ...]:
         raise InputError(f"{', '.join(bad) or 'nothing'} is not an effect of the catalogue ({', '.join(CATALOGUE)})",
                          key="--effects")
     return names
+
+
+def slow(names) -> bool:
+    """Whether a model with these effects is slow to simulate: one of them caps its fits'
+    evaluations (the mounted stator's small step). Such fits and screens are dispatched first, so
+    that no process idles at the end."""
+    return any(lookup(n).max_nfev is not None for n in names)

@@ -845,11 +845,11 @@ def diagnose(
         typer.echo(f"  compared: {cmp_['compared_s']:.3g} s of the recording's {cmp_['recorded_s']:.3g} s at "
                    f"{cmp_['sample_rate_hz'] / 1e3:.3g} kHz (every {cmp_['decimation']} sample(s); "
                    f"{len(cmp_['trimmed'])} settled dwell(s) cut by whole revolutions)")
-    singles = [s for s in pub.get("screen", []) if "+" not in s["effect"]]
-    if singles:
-        out = [s for s in singles if not s["fitted"]]
-        best = max(singles, key=lambda s: s["achieved_gain"])
-        typer.echo(f"  screened {len(singles)} candidates: fitted in full {', '.join(s['effect'] for s in singles if s['fitted'])}"
+    from .diagnose.screen import screened
+
+    kept, out, best = screened(pub)
+    if best is not None:
+        typer.echo(f"  screened {len(kept) + len(out)} candidates: fitted in full {', '.join(s['effect'] for s in kept)}"
                    + (f"; not {', '.join(s['effect'] for s in out)} (in the screen they gained at most "
                       f"{max(s['achieved_gain'] for s in out):.3g} chi^2, {best['effect']} {best['achieved_gain']:.4g}; "
                       "--thorough fits them too)" if out else ""))

@@ -324,20 +324,23 @@ def _store(row, tau, z, contact, sticking):
 
 
 @njit(cache=True, inline="always")
-def _store_between(row, tau, u, h, z0, z1, contact, sticking):
-    """One sample at ``tau``, a share ``u`` (0 <= u < 1) into a step of length h from z0 to z1:
-    the cubic Hermite interpolant of the position through both ends' positions and velocities,
-    and its derivative (of the same order as RK4's own local error, h^4)."""
-    u2, u3 = u * u, u * u * u
-    h00, h10, h01, h11 = 2.0 * u3 - 3.0 * u2 + 1.0, (u3 - 2.0 * u2 + u) * h, 3.0 * u2 - 2.0 * u3, (u3 - u2) * h
-    d00, d10, d01, d11 = (6.0 * u2 - 6.0 * u) / h, 3.0 * u2 - 4.0 * u + 1.0, (6.0 * u - 6.0 * u2) / h, 3.0 * u2 - 2.0 * u
-    row[C_TAU] = tau
-    row[C_X] = h00 * z0.x + h10 * z0.vx + h01 * z1.x + h11 * z1.vx
-    row[C_Y] = h00 * z0.y + h10 * z0.vy + h01 * z1.y + h11 * z1.vy
-    row[C_VX] = d00 * z0.x + d10 * z0.vx + d01 * z1.x + d11 * z1.vx
-    row[C_VY] = d00 * z0.y + d10 * z0.vy + d01 * z1.y + d11 * z1.vy
-    row[C_CONTACT] = 1.0 if contact else 0.0
-    row[C_STICK] = 1.0 if (contact and sticking) else 0.0
+def _store_profile(row, tau, u, h, z0, z1, contact, sticking, om0, slope, theta, d_e):
+    """One profile sample at ``tau``, a share ``u`` (0 <= u < 1) into the step of length h from
+    z0 to z1 whose speed starts at om0 (slope dOmega/dtau) and whose angle turns by d_e from
+    theta: at u = 0 the step's start as it is; between steps (dense output) the cubic Hermite
+    interpolant of the position through both ends' positions and velocities, and its derivative
+    (of the order of RK4's own local error, h^4)."""
+    z = z0
+    if u > 0.0:
+        u2, u3 = u * u, u * u * u
+        h00, h10, h01, h11 = 2.0 * u3 - 3.0 * u2 + 1.0, (u3 - 2.0 * u2 + u) * h, 3.0 * u2 - 2.0 * u3, (u3 - u2) * h
+        d00, d10, d01, d11 = (6.0 * u2 - 6.0 * u) / h, 3.0 * u2 - 4.0 * u + 1.0, (6.0 * u - 6.0 * u2) / h, 3.0 * u2 - 2.0 * u
+        z = State(h00 * z0.x + h10 * z0.vx + h01 * z1.x + h11 * z1.vx, h00 * z0.y + h10 * z0.vy + h01 * z1.y + h11 * z1.vy,
+                  d00 * z0.x + d10 * z0.vx + d01 * z1.x + d11 * z1.vx, d00 * z0.y + d10 * z0.vy + d01 * z1.y + d11 * z1.vy,
+                  0.0, 0.0, 0.0, 0.0)
+    _store(row, tau, z, contact, sticking)
+    row[C_OMEGA] = om0 + slope * u * h
+    row[C_THETA] = (theta + u * d_e) % (2.0 * math.pi)
 
 
 @njit(cache=True, inline="always")
@@ -628,15 +631,11 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
                 q, State(z.x, z.y, z.vx, z.vy, 0.0, 0.0, 0.0, 0.0), f, w, sticking, vrel_prev, eta, h, inv_tc, True)
         if dense:
             while t_next < tau + h and n_s < samples.shape[0]:
-                _store_between(samples[n_s], t_next, (t_next - tau) / h, h, z0, z, contact, sticking)
-                samples[n_s, C_OMEGA] = om0 + slope * (t_next - tau)
-                samples[n_s, C_THETA] = (theta + (t_next - tau) / h * d_e) % (2.0 * math.pi)
+                _store_profile(samples[n_s], t_next, (t_next - tau) / h, h, z0, z, contact, sticking, om0, slope, theta, d_e)
                 n_s += 1
                 t_next = prof_tau[0] + n_s * dense_dt
         elif i % every == 0:
-            _store(samples[n_s], tau, z0, contact, sticking)
-            samples[n_s, C_OMEGA] = om0
-            samples[n_s, C_THETA] = theta % (2.0 * math.pi)
+            _store_profile(samples[n_s], tau, 0.0, h, z0, z, contact, sticking, om0, slope, theta, d_e)
             n_s += 1
         theta = th_e
         c0, s0 = ce, se

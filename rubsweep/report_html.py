@@ -132,10 +132,10 @@ def render(report, source: str) -> str:
         out.append(f"<tr><td class='l'>{e(c['effect'])}</td><td>{_f(c['bic_gain'], '{:.1f}')}</td><td>{_f(c['cost_after'])}</td>"
                    f"<td>{_f(c['reduced_chi2'], '{:.3g}')}</td><td>{_f(c['adequate'])}</td><td class='l'>{e(ps)}{err}</td></tr>")
     out.append("</table>")
-    singles = [s for s in d.get("screen", []) if "+" not in s["effect"]]
-    left = [s for s in singles if not s["fitted"]]
+    from .diagnose.screen import screened
+
+    _, left, best = screened(d)
     if left:  # what the screen did not fit in full, and the gain each reached there
-        best = max(singles, key=lambda s: s["achieved_gain"])
         out.append("<p class='small'>Screened and not fitted in full, with the chi&sup2; gain each reached in the screen "
                    f"(the best, {e(best['effect'])}, reached {best['achieved_gain']:.4g}): "
                    + ", ".join(f"{e(s['effect'])} {s['achieved_gain']:.3g}" for s in left)

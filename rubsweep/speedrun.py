@@ -71,6 +71,23 @@ class SpeedRun:
         return pa.table(cols), meta
 
 
+# samples closer than this share of the physics' step are taken between its steps (dense output);
+# further apart, each is a whole number of steps (a 10 kHz recording's 100 us samples, on the paper
+# rig's 100.8 us step: one step each, no interpolation, 0.8% more steps)
+DENSE_BELOW = 0.9
+
+
+def sample_step(h: float, sample_dt: float, dense: bool = False) -> tuple[float, int, bool]:
+    """The kernel's step for samples ``sample_dt`` apart where the physics asks for steps of at
+    most ``h`` (both tau, or both s): a whole number of steps per sample, (sample_dt / n, n,
+    False); or, ``dense`` and the samples closer than DENSE_BELOW h, steps of h with the samples
+    taken between them (integrate.run_profile's S_SAMPLE_DT), (h, 1, True)."""
+    if dense and sample_dt < DENSE_BELOW * h:
+        return h, 1, True
+    every = max(1, math.ceil(sample_dt / h))
+    return sample_dt / every, every, False
+
+
 def profile_step(m: Model, om_max: float, solver: Solver, sample_dt: float | None = None) -> tuple[float, int]:
     """Step and steps between samples of a profile run up to speed ``om_max``: the step resolves
     the forcing, the coupled mode and a mounted stator's mode; with ``sample_dt`` (tau, a
@@ -79,8 +96,7 @@ def profile_step(m: Model, om_max: float, solver: Solver, sample_dt: float | Non
     h_rotor = 2.0 * math.pi / max(theory.coupled_frequency(m), om_max) / solver.steps_per_whirl
     every = max(1, round(h_rotor / h) * solver.steps_per_whirl // solver.samples_per_whirl)
     if sample_dt is not None:
-        every = max(1, math.ceil(sample_dt / h))
-        h = sample_dt / every
+        h, every, _ = sample_step(h, sample_dt)
     return h, every
 
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..calibration import NAMES, QUANTITIES
 from ..config import Config
-from ..catalogue import lookup
+from ..catalogue import lookup, slow
 from ..effects import CATALOGUE
 from ..errors import InputError
 from .candidates import ADEQUATE_SIGMAS, CHANGE_MIN, SIGNIFICANT, Diagnosis, Fit
@@ -76,8 +76,7 @@ def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True)
     added to ``costs`` under its current stage."""
     from joblib import Parallel, delayed
 
-    # the slowest candidates (a capped evaluation count: the mounted stator's small step) first
-    tasks = sorted(tasks, key=lambda t: all(lookup(n).max_nfev is None for n in t[0]))
+    tasks = sorted(tasks, key=lambda t: not slow(t[0]))  # the slowest first
     done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, nominal, parts, grid)
                                                                    for names, parts in tasks)
     fits = []
@@ -198,7 +197,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     if len(candidates) > SCREEN_MIN:
         say(f"nominal model fitted ({time.perf_counter() - t0:.0f} s); screening {len(candidates)} candidates")
         screens = _screened(d, nominal, candidates, nominal, jobs, costs, "screen")
-        kept = {s.effects[-1] for s in survivors(screens, nominal.cost)}
+        kept = {s.effects[-1] for s in survivors(screens)}
         if thorough:
             for s in screens:
                 s.fitted = True
@@ -219,7 +218,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
             again = {f.effects: f for f in _fit_all(d, jobs, [(f.effects, [f]) for f in redo], nominal, progress,
                                                    costs, grid=False)}
             singles = [again.get(f.effects, f) for f in singles]
-    rest = [e for e in candidates if e not in fitted]
+    rest = [e for e in candidates if e not in fitted]  # what the screen left unfitted
     if rest and not nominal.adequate and not any(f.adequate for f in singles if not f.error):
         # the screen is a shortcut only to a model that reaches the noise: where none of the fitted
         # ones does, every other candidate is fitted in full before anything else is tried, so that
@@ -228,11 +227,10 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         say(f"no screened model reaches the noise: fitting the other {len(rest)} candidates in full as well")
         costs.stage = "singles"
         singles += _fit_all(d, jobs, [((e,), []) for e in rest], nominal, progress, costs)
+        singles.sort(key=lambda f: list(candidates).index(f.effects[0]))
         for s_ in screens:
             s_.fitted = True
-        fitted = list(candidates)
-        order = list(candidates)
-        singles.sort(key=lambda f: order.index(f.effects[0]))
+        rest = []
     ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
     best1 = ranked[0] if ranked else None
     pairs = []
@@ -258,12 +256,11 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         tasks = [((best1.effects[0], b.effects[0]), [best1, b]) for b in more]
         # the effects the screen left unfitted: screened again, as a second effect beside the best
         # single, and fitted as a pair where they can still add to it
-        rest = [e for e in candidates if e not in fitted]
         # (thorough: the effects fitted anyway are screened too, to measure what the screen would drop)
         look = rest + ([b.effects[0] for b in more] if thorough else [])
         if look and best1.solution is not None:
             second = _screened(d, best1, look, nominal, jobs, costs, "pair screen")
-            keep = {s.effects[-1] for s in survivors(second, best1.cost, keep_min=1)}
+            keep = {s.effects[-1] for s in survivors(second, keep_min=1)}
             for s in second:
                 s.fitted = thorough or s.effects[-1] in keep
             screens += second
@@ -406,13 +403,8 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         corrected=_corrected(d, chosen) if adequate else None,
         discovery=discovery.to_dict() if discovery is not None else None,
         compared=d.sim.compared.to_dict(),
-        screen=[s.to_dict(nominal.cost if len(s.effects) == 1 else _base_cost(s, singles)) for s in screens],
+        screen=[s.to_dict() for s in screens],
     )
-
-
-def _base_cost(s, singles: list[Fit]) -> float:
-    """The cost of the single a pair's screen extended."""
-    return next((f.cost for f in singles if f.effects == s.effects[:1]), math.nan)
 
 
 def _sentence(fit: Fit, words: list[str]) -> str:

@@ -754,37 +754,31 @@ class Diagnosis:
                         if mu is not None:
                             s["mu"] = mu
                         starts.append(s)
-        elif len(parts) == 1 and len(effects) == 2 and sum(e.name in parts[0].effects for e in effects) == 1:
-            # a second effect beside a fitted single (one the screen left unfitted alone): the
-            # single's effect as fitted, the other across its own grid and estimate
-            p = parts[0]
-            (mine,) = [e for e in effects if e.name in p.effects]
-            (other,) = [e for e in effects if e.name not in p.effects]
-            fill = {k.split(".", 1)[1]: v for k, v in p.values.items() if k.startswith(mine.name + ".")}
-            est = other.estimate(ctx)
-            for b in (p.values, base, config_cal):
-                for g in ([est] if est is not None else []) + list(other.starts(ctx)):
-                    starts.append(start(b, {mine.name: fill, other.name: g}))
-        elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
-            for b in (base, config_cal):
-                starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
-        elif len(parts) >= 2:  # each effect from its own single fit, together
+        elif len(effects) == 2 and parts and all(sum(e.name in p.effects for e in effects) == 1 for p in parts):
+            # a pair from the fits of its singles: both, or one (the screen left the other unfitted alone)
             fill = {e.name: {k.split(".", 1)[1]: v for p in parts if e.name in p.effects for k, v in p.values.items()
-                             if k.startswith(e.name + ".")} for e in effects}
-            # calibration, mu and phase from each part's fit or from the nominal fit (a single effect
-            # may have bent the calibration to imitate the other one)
-            bases = [p.values for p in parts] + [base, config_cal]
-            for b in bases:
-                starts.append(start(b, fill))
-                # each effect at its own first start (its estimate from the recording)
-                starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
-            # each part's effect with the other effect across its own grid
+                             if k.startswith(e.name + ".")} for e in effects if any(e.name in p.effects for p in parts)}
+            if len(fill) == 2:  # each effect from its own single fit, together
+                # calibration, mu and phase from each part's fit or from the nominal fit (a single effect
+                # may have bent the calibration to imitate the other one)
+                bases = [p.values for p in parts] + [base, config_cal]
+                for b in bases:
+                    starts.append(start(b, fill))
+                    # each effect at its own first start (its estimate from the recording)
+                    starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
+            # each part's effect with the other effect across its own grid (and its estimate, where it
+            # has no fit of its own)
             for p in parts:
                 (mine,) = [e for e in effects if e.name in p.effects]
                 (other,) = [e for e in effects if e.name not in p.effects]
+                est = other.estimate(ctx) if other.name not in fill else None
+                grid = ([est] if est is not None else []) + list(other.starts(ctx))
                 for b in (p.values, base, config_cal):
-                    for g in other.starts(ctx):
+                    for g in grid:
                         starts.append(start(b, {mine.name: fill[mine.name], other.name: g}))
+        elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
+            for b in (base, config_cal):
+                starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
         return self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned))
 
     def renominal(self, nominal: Fit, fits: list[Fit]) -> Fit | None:

@@ -44,13 +44,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..spectrum import full_spectrum, strongest_line
+from ..speedrun import sample_step
 from .features import FLOOR, QUASI_PERIODIC, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau
 
 COMPARE_PER_PERIOD = 40  # samples per period of the fastest motion the features read
-# samples closer than this share of the physics' step are interpolated between its steps (dense
-# output); further apart, each is a whole number of steps (a 10 kHz recording's 100 us samples, on
-# the paper rig's 100.8 us step: one step each, no interpolation, 0.8% more steps)
-DENSE_BELOW = 0.9
 TRIM_OVER = 1.5  # a dwell is trimmed where it is longer than this many times what it keeps
 TRIM_MIN_S = 0.2  # each kept half of a trimmed dwell lasts at least this long ...
 SETTLE_DECAYS = 5.0  # ... and this many decay times of the free rotor (e^-5: 0.7% of a transient left) ...
@@ -116,9 +113,7 @@ def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None 
         return most
 
     def steps_per_s(k: int) -> float:
-        if k / fs < DENSE_BELOW * step_s:
-            return 1.0 / step_s
-        return fs / k * math.ceil(k / (fs * step_s) - 1e-9)
+        return 1.0 / sample_step(step_s, k / fs, dense=True)[0]
 
     return min(range(1, most + 1), key=lambda k: (round(steps_per_s(k), 6), -k))
 

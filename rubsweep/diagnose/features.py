@@ -166,12 +166,8 @@ class FeatureTable:
         return out
 
 
-_F = {name: j for j, name in enumerate(FEATURES)}
-F1R, F1I, B1R, B1I, F2R, F2I, B2R, B2I = (_F[k] for k in ("fwd1_re", "fwd1_im", "bwd1_re", "bwd1_im", "fwd2_re",
-                                                          "fwd2_im", "bwd2_re", "bwd2_im"))
-DCX, DCY, RMEAN, RMAX, CF, TSTD, TMAX, SAT, VREL = (_F[k] for k in ("dc_x", "dc_y", "r_mean", "r_max",
-                                                                    "contact_fraction", "transient_r_std",
-                                                                    "transient_r_max", "saturated", "vrel_ratio"))
+RMAX, CF, TSTD, TMAX, SAT, VREL = (J[k] for k in ("r_max", "contact_fraction", "transient_r_std", "transient_r_max",
+                                                 "saturated", "vrel_ratio"))
 
 
 @njit(cache=True, inline="always")
@@ -197,31 +193,36 @@ def _smoothed_max(x, y, a, b):
     return best / SMOOTH
 
 
+@njit(cache=True, inline="always")
+def _averaged_at(x, y, c, s, v):
+    """The AVERAGED products of one sample (x, y, shaft angle's cos c and sin s) into ``v``:
+    z e^-i theta, z e^i theta, z e^-2i theta, z e^2i theta (re, im), z, |z|."""
+    c2, s2 = c * c - s * s, 2.0 * c * s
+    v[0], v[1] = x * c + y * s, y * c - x * s
+    v[2], v[3] = x * c - y * s, y * c + x * s
+    v[4], v[5] = x * c2 + y * s2, y * c2 - x * s2
+    v[6], v[7] = x * c2 - y * s2, y * c2 + x * s2
+    v[8], v[9], v[10] = x, y, math.sqrt(x * x + y * y)
+
+
 @njit(cache=True)
 def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
     """All features but the whirl frequency, for every segment (i0, i1, start) of ``seg``: the
     steady part i0 .. i1, the transient start .. i0. c1, s1: cos and sin of the shaft angle."""
+    v = np.empty(11)
+    acc = np.empty(11)
     for k in range(seg.shape[0]):
         i0, i1, st = seg[k, 0], seg[k, 1], seg[k, 2]
         n = i1 - i0
-        f1r = f1i = b1r = b1i = f2r = f2i = b2r = b2i = dcx = dcy = rsum = vsum = 0.0
+        vsum = 0.0
+        acc[:] = 0.0
         touch = 0
         for i in range(i0, i1):
             zx, zy = x[i], y[i]
-            c, s = c1[i], s1[i]
-            c2, s2 = c * c - s * s, 2.0 * c * s
-            f1r += zx * c + zy * s
-            f1i += zy * c - zx * s
-            b1r += zx * c - zy * s
-            b1i += zy * c + zx * s
-            f2r += zx * c2 + zy * s2
-            f2i += zy * c2 - zx * s2
-            b2r += zx * c2 - zy * s2
-            b2i += zy * c2 + zx * s2
-            dcx += zx
-            dcy += zy
-            r = math.sqrt(zx * zx + zy * zy)
-            rsum += r
+            _averaged_at(zx, zy, c1[i], s1[i], v)  # the phasors' products, the centre and the radius
+            for j in range(11):
+                acc[j] += v[j]
+            r = v[10]
             if r > r0:
                 touch += 1
                 # velocity: central differences inside, one-sided at the ends (as numpy.gradient)
@@ -233,9 +234,8 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
                     vx, vy = (x[i + 1] - x[i - 1]) / (2.0 * dt), (y[i + 1] - y[i - 1]) / (2.0 * dt)
                 vsum += speed[k] * rd + (zx * vy - zy * vx) / r
         o = out[k]
-        o[F1R], o[F1I], o[B1R], o[B1I] = f1r / n, f1i / n, b1r / n, b1i / n
-        o[F2R], o[F2I], o[B2R], o[B2I] = f2r / n, f2i / n, b2r / n, b2i / n
-        o[DCX], o[DCY], o[RMEAN] = dcx / n, dcy / n, rsum / n
+        for j in range(11):  # AVERAGED: the features' first 11 columns, in _averaged_at's order
+            o[j] = acc[j] / n
         o[RMAX] = _smoothed_max(x, y, i0, i1)
         o[CF] = touch / n
         o[VREL] = (vsum / touch) / (speed[k] * rd) if touch > 0 else 1.0
@@ -255,18 +255,6 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
             if abs(x[i]) >= top or abs(y[i]) >= top:
                 sat += 1
         o[SAT] = sat / max(i1 - st, 1)
-
-
-@njit(cache=True, inline="always")
-def _averaged_at(x, y, c, s, v):
-    """The AVERAGED products of one sample (x, y, shaft angle's cos c and sin s) into ``v``:
-    z e^-i theta, z e^i theta, z e^-2i theta, z e^2i theta (re, im), z, |z|."""
-    c2, s2 = c * c - s * s, 2.0 * c * s
-    v[0], v[1] = x * c + y * s, y * c - x * s
-    v[2], v[3] = x * c - y * s, y * c + x * s
-    v[4], v[5] = x * c2 + y * s2, y * c2 - x * s2
-    v[6], v[7] = x * c2 - y * s2, y * c2 + x * s2
-    v[8], v[9], v[10] = x, y, math.sqrt(x * x + y * y)
 
 
 @njit(cache=True)

@@ -110,14 +110,20 @@ class ForwardDifferences:
 
     def jacobian(self, u: np.ndarray) -> np.ndarray:
         f0 = self.residual(u)  # (the last evaluation: least squares asks at the point it has just evaluated)
-        cols = []
         with self.perturbing():
-            for i in range(len(u)):
-                step = self.h if u[i] + self.h <= self.hi[i] else -self.h
-                w = u.copy()
-                w[i] += step
-                cols.append((self.fun(w) - f0) / step)
-        return np.column_stack(cols)
+            return forward_columns(self.fun, u, f0, range(len(u)), self.hi, self.h)
+
+
+def forward_columns(fun, u: np.ndarray, f0: np.ndarray, idx, hi: np.ndarray, h: float = FD_STEP) -> np.ndarray:
+    """The Jacobian columns of ``fun`` at ``u`` (where it is ``f0``) in the coordinates ``idx``:
+    forward differences of ``h``, backward where that would pass the upper bound ``hi``."""
+    cols = []
+    for i in idx:
+        step = h if u[i] + h <= hi[i] else -h
+        w = u.copy()
+        w[i] += step
+        cols.append((fun(w) - f0) / step)
+    return np.column_stack(cols)
 
 
 def map_jacobian(f, v: np.ndarray, scale: np.ndarray) -> np.ndarray:

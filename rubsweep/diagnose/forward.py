@@ -15,8 +15,8 @@ from ..config import Config, Model
 from ..errors import InputError
 from ..layout import divergence_radius, pack, settings
 from ..shooting import Revolution, carry
-from ..speedrun import profile_step
-from .compared import DENSE_BELOW, compare
+from ..speedrun import profile_step, sample_step
+from .compared import compare
 from .features import averaged, MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, noise_sigma, segments
 
 START_SAMPLES = 300  # samples of the start window (30 ms at 10 kHz: 1.5 periods of the free rotor)
@@ -115,10 +115,8 @@ class Simulator:
         prof_om = self.speed[:end] / w0
         om_max = float(np.max(prof_om))
         dt = self.ts * w0
-        h, every = profile_step(m, om_max, self.cfg.solver)
-        dense = dt < DENSE_BELOW * h  # samples closer than the physics' step: sampled between the steps
-        if not dense:
-            h, every = profile_step(m, om_max, self.cfg.solver, dt)
+        # samples closer than the physics' step are taken between the steps (dense output)
+        h, every, dense = sample_step(profile_step(m, om_max, self.cfg.solver)[0], dt, dense=True)
         r_div = divergence_radius(m, om_max)
 
         def steps(tau):

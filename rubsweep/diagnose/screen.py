@@ -31,9 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..catalogue import lookup
+from ..catalogue import lookup, slow
 from .costs import counted
-from .fit import FD_STEP, scaled
+from .fit import forward_columns, scaled
 
 SCREEN_MIN = 2  # candidates always fitted in full: the best by the screen's predicted gain
 SCREEN_SHARE = 0.2  # ... and every one whose achieved gain reaches this share of the best achieved gain
@@ -52,6 +52,7 @@ class Screened:
     achieved: float
     predicted: float
     starts: int
+    base_cost: float = math.nan  # the cost of the model it extends, when it was screened
     evaluations: int = 0
     kernel_steps: int = 0
     seconds: float = 0.0
@@ -62,12 +63,12 @@ class Screened:
     def name(self) -> str:
         return "+".join(self.effects)
 
-    def gains(self, base_cost: float) -> tuple[float, float]:
+    def gains(self) -> tuple[float, float]:
         """(achieved, predicted) drop of the cost from the model it extends (>= 0)."""
-        return max(base_cost - self.achieved, 0.0), max(base_cost - self.predicted, 0.0)
+        return max(self.base_cost - self.achieved, 0.0), max(self.base_cost - self.predicted, 0.0)
 
-    def to_dict(self, base_cost: float) -> dict:
-        a, p = self.gains(base_cost)
+    def to_dict(self) -> dict:
+        a, p = self.gains()
         out = {"effect": self.name, "achieved_gain": a, "predicted_gain": p, "fitted": self.fitted,
                "starts": self.starts, "evaluations": self.evaluations, "seconds": self.seconds}
         if self.error:
@@ -75,7 +76,7 @@ class Screened:
         return out
 
 
-def _starts(d, base, effect, ctx) -> list[dict]:
+def _starts(base, effect, ctx) -> list[dict]:
     """The added effect's grid and estimate, at the base model's coordinates, and at them with the
     calibration the base model bent to imitate the effect set back to the config's."""
     own = [c.name for c in effect.coordinates(ctx)]
@@ -100,11 +101,10 @@ def _starts(d, base, effect, ctx) -> list[dict]:
 
 def screen(d, base, added: str, nominal) -> Screened:
     """The screen of the model ``base`` (a Fit with its solution) with the effect ``added``."""
-    t0 = time.perf_counter()
     names = tuple(base.effects) + (added,)
     effects = tuple(lookup(n) for n in names)
     ctx = d.context(nominal)
-    starts = _starts(d, base, lookup(added), ctx)
+    starts = _starts(base, lookup(added), ctx)
     prob = d.problem(effects, ctx, starts)
     fun, lo, hi, scale = scaled(prob)
     sol = base.solution
@@ -135,13 +135,7 @@ def screen(d, base, added: str, nominal) -> Screened:
     predicted = min(best[0], achieved)
     if best[1] is not None and new:
         _, u, r = best
-        Je = []
-        for i in new:
-            w = u.copy()
-            h = FD_STEP if u[i] + FD_STEP <= hi[i] / scale[i] else -FD_STEP
-            w[i] += h
-            Je.append((fun(w) - r) / h)
-        J = np.column_stack([J0] + Je)
+        J = np.column_stack([J0, forward_columns(fun, u, r, new, hi / scale)])
         step, *_ = np.linalg.lstsq(J, -r, rcond=None)
         if np.all(np.isfinite(step)):
             predicted = min(predicted, cost(r + J @ step))
@@ -149,7 +143,7 @@ def screen(d, base, added: str, nominal) -> Screened:
             du[at] = step[:len(at)]
             du[new] = step[len(at):]
             achieved = min(achieved, cost(fun(np.clip(u + du, lo / scale, hi / scale))))
-    return Screened(names, achieved, min(predicted, achieved), len(starts), seconds=time.perf_counter() - t0)
+    return Screened(names, achieved, min(predicted, achieved), len(starts), base.cost)
 
 
 def _screen(d, base, added, nominal) -> Screened:
@@ -158,7 +152,7 @@ def _screen(d, base, added, nominal) -> Screened:
     try:
         s, evals, steps = counted(d.sim, screen, d, base, added, nominal)
     except Exception as exc:  # a candidate the screen cannot simulate is fitted in full, not dropped
-        s, evals, steps = Screened(tuple(base.effects) + (added,), math.inf, -math.inf, 0,
+        s, evals, steps = Screened(tuple(base.effects) + (added,), math.inf, -math.inf, 0, base.cost,
                                    error=f"{type(exc).__name__}: {exc}"), 0, 0
     s.evaluations, s.kernel_steps, s.seconds = evals, steps, time.perf_counter() - t0
     return s
@@ -168,15 +162,14 @@ def screen_all(d, base, added: list[str], nominal, jobs: int) -> list[Screened]:
     """The screens of ``base`` with each of ``added``, side by side on ``jobs`` processes, in order."""
     from joblib import Parallel, delayed
 
-    # the mounted stator's small step makes its screen the slowest: first
-    order = sorted(added, key=lambda n: lookup(n).max_nfev is None)
+    order = sorted(added, key=lambda n: not slow((n,)))  # the slowest first
     done = Parallel(n_jobs=jobs)(delayed(_screen)(d, base, n, nominal) for n in order)
     by = {s.effects[-1]: s for s in done}
     return [by[n] for n in added]
 
 
-def survivors(screens: list[Screened], base_cost: float, keep_min: int = SCREEN_MIN,
-              share: float = SCREEN_SHARE, floor: float = SCREEN_FLOOR) -> list[Screened]:
+def survivors(screens: list[Screened], keep_min: int = SCREEN_MIN, share: float = SCREEN_SHARE,
+              floor: float = SCREEN_FLOOR) -> list[Screened]:
     """The screened candidates that can still win or come close (marked ``fitted``): the
     ``keep_min`` best by predicted gain, and every one whose achieved gain reaches ``share`` of
     the best achieved gain and ``floor`` (a smaller gain is no evidence of anything); a screen
@@ -185,10 +178,18 @@ def survivors(screens: list[Screened], base_cost: float, keep_min: int = SCREEN_
     step promises most of that to every candidate, and a clipped probe's promise was twice what
     its screen achieved, a Stribeck law's 10^5 times, blind seed 11.)"""
     ok = [s for s in screens if not s.error]
-    ranked = sorted(ok, key=lambda s: -s.gains(base_cost)[1])
-    top = max((s.gains(base_cost)[0] for s in ok), default=0.0)
+    ranked = sorted(ok, key=lambda s: -s.gains()[1])
+    top = max((s.gains()[0] for s in ok), default=0.0)
     bar = max(share * top, floor)
-    keep = [s for s in screens if s.error] + [s for i, s in enumerate(ranked) if i < keep_min or s.gains(base_cost)[0] >= bar]
+    keep = [s for s in screens if s.error] + [s for i, s in enumerate(ranked) if i < keep_min or s.gains()[0] >= bar]
     for s in keep:
         s.fitted = True
     return keep
+
+
+def screened(report: dict) -> tuple[list[dict], list[dict], dict | None]:
+    """The screen of a report's single effects (its ``to_dict()``): those fitted in full, those
+    left out, and the one that gained most in the screen (None: nothing was screened)."""
+    singles = [s for s in report.get("screen", []) if "+" not in s["effect"]]
+    best = max(singles, key=lambda s: s["achieved_gain"]) if singles else None
+    return [s for s in singles if s["fitted"]], [s for s in singles if not s["fitted"]], best
