@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import importlib
 import math
 
+from rubsweep.diagnose import AMBIGUOUS
 from rubsweep.diagnose.screen import SCREEN_FLOOR, SCREEN_MIN, SCREEN_SHARE, Screened, screened, survivors
 
 
@@ -48,3 +50,53 @@ def test_a_report_s_screen_splits_into_fitted_and_left_out():
     kept, left, best = screened(rep)
     assert [s["effect"] for s in kept] == ["a"] and [s["effect"] for s in left] == ["b"] and best["effect"] == "b"
     assert screened({}) == ([], [], None)
+
+
+def _pair_stage(monkeypatch, screens: dict, fitted_costs: dict, best1_cost: float = 100.0, adequate_at: float = 0.0):
+    """_pairs with the screens and the full fits replaced by tables (name -> (achieved, predicted)
+    cost, name -> cost after a full fit; a model is adequate below ``adequate_at``): the order
+    in which the pairs are fitted in full, stage by stage."""
+    dg = importlib.import_module("rubsweep.diagnose")  # the package (rubsweep.diagnose is also a function name)
+    from rubsweep.diagnose.candidates import Fit
+
+    def fit(names, cost):
+        return Fit(tuple(names), chi2=cost, n=100, noise_chi2=adequate_at or 1e-9, solution=object())
+
+    best1, b, c = fit(("a",), best1_cost), fit(("b",), 500.0), fit(("c",), 600.0)
+    waves = []
+
+    def fake_screened(d, tasks, nominal, jobs, costs, stage):
+        return [Screened(base.effects + (e,), *screens[(base.effects[0], e)], 5, base.cost) for base, e in tasks]
+
+    def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True):
+        waves.append(sorted("+".join(names) for names, _ in tasks))
+        return [fit(names, fitted_costs["+".join(names)]) for names, _ in tasks]
+
+    monkeypatch.setattr(dg, "_screened", fake_screened)
+    monkeypatch.setattr(dg, "_fit_all", fake_fit_all)
+    dg._pairs(None, best1, [best1, b, c], [best1, b, c], ("a", "b", "c", "d", "e"), best1, 1, None, None, [],
+              lambda line: None)
+    return waves
+
+
+def test_pairs_the_screen_lets_through_are_fitted_first_then_those_that_could_still_win(monkeypatch):
+    """Beside the best single a (cost 100): a+b promises most, a+c achieved a share of its gain,
+    a+d and a+e promise nothing over a. The inner pair b+c promises 95, not below a's 100: left
+    out. a+b is fitted to 60, so a+d, whose promise (63) comes within AMBIGUOUS of it, is fitted
+    next; a+e (promise 97) could never be named over a: never fitted (a+b reaches the noise)."""
+    screens = {("a", "b"): (80.0, 50.0), ("a", "c"): (90.0, 88.0), ("a", "d"): (99.0, 63.0), ("a", "e"): (99.0, 97.0),
+               ("b", "c"): (400.0, 95.0 + 300.0)}
+    costs = {"a+b": 60.0, "a+c": 85.0, "a+d": 70.0, "a+e": 96.0, "b+c": 300.0}
+    waves = _pair_stage(monkeypatch, screens, costs, adequate_at=61.0)
+    assert 63.0 < 60.0 + AMBIGUOUS and waves == [["a+b", "a+c"], ["a+d"]]
+
+
+def test_where_no_pair_reaches_the_noise_every_pair_is_fitted(monkeypatch):
+    """The same screens, but nothing reaches the noise (adequate only below 10): after the
+    screened pairs and those that could still win, every other pair is fitted too, as a thorough
+    diagnosis would; an inner pair that promises to beat the best single is fitted first."""
+    screens = {("a", "b"): (80.0, 50.0), ("a", "c"): (90.0, 88.0), ("a", "d"): (99.0, 63.0), ("a", "e"): (99.0, 97.0),
+               ("b", "c"): (400.0, 40.0)}
+    costs = {"a+b": 60.0, "a+c": 85.0, "a+d": 70.0, "a+e": 96.0, "b+c": 300.0}
+    waves = _pair_stage(monkeypatch, screens, costs, adequate_at=10.0)
+    assert waves == [["a+b", "a+c", "b+c"], ["a+d"], ["a+e"]]

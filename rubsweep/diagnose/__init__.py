@@ -8,13 +8,14 @@ the fit gets with it (``rubsweep diagnose``).
 2. Calibration before explanation: every model fits the rig's uncertain quantities with their
    priors (:mod:`rubsweep.calibration`), mu and the unbalance phase. The calibrated nominal model
    comes first; its largest residuals are the ``mismatch`` list.
-3. Each effect of the catalogue is added and fitted (:mod:`.candidates`, through the generic
-   fitter :mod:`.fit`), starting from the calibrated nominal fit among its starts, so that it never
-   ends above the model it contains. A second effect is added (forward selection) where one is
-   not enough, only when the best single effect does not reach the noise or reaches it only in the
-   tail of the test (beyond STRAINED_SIGMAS): pairs of the best few, and the best one with each
-   other effect (where a pair of the best few reaches the noise, with each that has evidence
-   alone). Models are ranked by BIC gain; an effect is named on strong evidence
+3. Each effect of the catalogue is screened (:mod:`.screen`) and those that can still win are
+   added and fitted (:mod:`.candidates`, through the generic fitter :mod:`.fit`), starting from
+   the calibrated nominal fit among its starts, so that it never ends above the model it
+   contains. A second effect is added (forward selection) where one is not enough, only when the
+   best single effect does not reach the noise or reaches it only in the tail of the test (beyond
+   STRAINED_SIGMAS): every other effect is screened beside the best one, and the pairs of the
+   next best beside each other, and the pairs that can still win are fitted (:func:`_pairs`).
+   Models are ranked by BIC gain; an effect is named on strong evidence
    (BIC_SIGNIFICANT), a second one only on strong evidence over the first.
 4. Adequacy: the verdict's model must reach the noise (chi^2 within ADEQUATE_SIGMAS of its degrees
    of freedom). The verdict is ``none`` when the calibrated nominal model does, the effect(s) when
@@ -42,6 +43,7 @@ from .report import Figures, Orbit, Report, cost_by_feature, mismatch
 BIC_SIGNIFICANT = 6.0  # "strong" evidence (Kass & Raftery): a 1-parameter effect needs chi^2 down by 6 + ln n
 AMBIGUOUS = BIC_SIGNIFICANT  # an adequate candidate this close (BIC) to the verdict is not excluded by strong evidence
 PAIR_TOP = 3  # pairs are built from the best singles
+PAIR_KEEP = 1  # beside the best single: the second effects fitted in full whatever they achieved in the screen (by promise)
 STRAINED_SIGMAS = 2.0  # a best single beyond this many sigma of the noise chi^2 is tried with a second effect
 REFIT_BELOW = 2.0  # a pair this far (chi^2) below a single it contains: the single is refitted from the pair
 FIT_ERROR = 10.0  # a model this far (BIC) above the nominal model it contains is a fitter failure
@@ -148,12 +150,12 @@ def _remaining(d: Diagnosis, fit: Fit, nominal: Fit) -> dict:
     }
 
 
-def _screened(d, base, names, nominal, jobs, costs: Costs, stage: str):
-    """The screens of ``base`` with each effect of ``names`` (:mod:`.screen`), their costs added."""
+def _screened(d, tasks, nominal, jobs, costs: Costs, stage: str):
+    """The screens of ``tasks`` ((base fit, added effect) pairs, :mod:`.screen`), their costs added."""
     from .screen import screen_all
 
     t0 = time.perf_counter()
-    out = screen_all(d, base, list(names), nominal, jobs)
+    out = screen_all(d, list(tasks), nominal, jobs)
     for s in out:
         costs.add(f"{s.name} (screen)", s.seconds, s.evaluations, s.kernel_steps, stage=stage)
         charge(d.sim, s.evaluations, s.kernel_steps)
@@ -161,13 +163,76 @@ def _screened(d, base, names, nominal, jobs, costs: Costs, stage: str):
     return out
 
 
-def _eta(screens, names, jobs: int) -> float:
-    """Seconds the full fits of ``names`` should take on ``jobs`` processes: their screens'
-    seconds times what a full fit has cost over a screen (FIT_OVER_SCREEN)."""
+def _eta(screens, jobs: int) -> float:
+    """Seconds the full fits of the models ``screens`` screened should take on ``jobs``
+    processes: their screens' seconds times what a full fit has cost over a screen
+    (FIT_OVER_SCREEN)."""
     from .screen import FIT_OVER_SCREEN
 
-    sec = {s.effects[-1]: s.seconds for s in screens}
-    return FIT_OVER_SCREEN * sum(sec.get(n, 0.0) for n in names) / max(min(jobs, len(names)), 1)
+    return FIT_OVER_SCREEN * sum(s.seconds for s in screens) / max(min(jobs, len(screens)), 1)
+
+
+def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidates, nominal: Fit, jobs: int, progress,
+           costs: Costs, screens: list, say, thorough: bool = False) -> list[Fit]:
+    """The pairs fitted where the best single ``best1`` is not enough (forward selection).
+
+    Every other effect is screened as a second effect beside the best single (a second effect
+    whose single fit ranks low, because alone it explains little of what the first one leaves, can
+    still be the one that is missing), and each pair of the other ``top`` singles beside the
+    better of the two (the best single may be the wrong effect, the truth two others). Fitted in
+    full, each from the fits of its singles:
+
+    1. beside the best single, the pairs :func:`.screen.survivors` lets through (the PAIR_KEEP
+       that promise most, and those that achieved a share of the best gain), and each pair of the
+       other top singles that promises to beat the best single;
+    2. then every other pair whose promise could still win: BIC_SIGNIFICANT below the best single,
+       and within AMBIGUOUS of the best pair fitted (a tie is reported; a runout with a 19-sigma
+       contact damping was named runout + Stribeck at 1.13 when the pair with the contact damping
+       was not fitted, blind seed 7 case 24);
+    3. where no model fitted reaches the noise, every other pair (the verdict is then the one a
+       thorough diagnosis gives).
+
+    ``thorough`` fits every pair. The screens are appended to ``screens``."""
+    from .screen import Screened, survivors
+
+    alone = {f.effects[0]: f for f in ranked}
+    inner = [(a, b) for i, a in enumerate(top) for b in top[i + 1:] if best1 not in (a, b)]
+    tasks = [(best1, e) for e in candidates if e != best1.effects[0]] + [(a, b.effects[0]) for a, b in inner]
+    if any(base.solution is None for base, _ in tasks):  # nothing to screen from: every pair
+        second = [Screened(base.effects + (e,), math.nan, -math.inf, 0, base.cost, error="no solution to screen from")
+                  for base, e in tasks]
+    else:
+        second = _screened(d, tasks, nominal, jobs, costs, "pair screen")
+    screens += second
+    beside, within = second[:len(tasks) - len(inner)], second[len(tasks) - len(inner):]
+    survivors(beside, keep_min=PAIR_KEEP)
+    for s in within:
+        s.fitted = s.error is not None or s.predicted < best1.cost
+    if thorough:
+        for s in second:
+            s.fitted = True
+
+    def fit_in_full(chosen):
+        for s in chosen:
+            s.fitted = True
+        return _fit_all(d, jobs, [(s.effects, [alone[e] for e in s.effects if e in alone]) for s in chosen], nominal,
+                        progress, costs)
+
+    first = [s for s in second if s.fitted]
+    say(f"screened {len(second)} pairs: fitting {', '.join(s.name for s in first)} in full (about {_eta(first, jobs):.0f} s)")
+    pairs = fit_in_full(first)
+    # a pair can be named only on strong evidence over the best single, and matters beside a pair
+    # fitted only where it comes within AMBIGUOUS of it (a tie is reported)
+    bar = min([best1.cost - BIC_SIGNIFICANT] + [p.cost + AMBIGUOUS for p in pairs if not p.error])
+    close = [s for s in second if not s.fitted and s.predicted < bar]
+    if close:
+        say(f"{len(close)} more pairs could still win: fitting them in full")
+        pairs += fit_in_full(close)
+    rest = [s for s in second if not s.fitted]
+    if rest and not best1.adequate and not any(p.adequate for p in pairs if not p.error):
+        say(f"no pair fitted reaches the noise: fitting the other {len(rest)} pairs in full as well")
+        pairs += fit_in_full(rest)
+    return pairs
 
 
 def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: int = 1, whole: bool = False,
@@ -196,7 +261,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     fitted = list(candidates)
     if len(candidates) > SCREEN_MIN:
         say(f"nominal model fitted ({time.perf_counter() - t0:.0f} s); screening {len(candidates)} candidates")
-        screens = _screened(d, nominal, candidates, nominal, jobs, costs, "screen")
+        screens = _screened(d, [(nominal, e) for e in candidates], nominal, jobs, costs, "screen")
         kept = {s.effects[-1] for s in survivors(screens)}
         if thorough:
             for s in screens:
@@ -204,7 +269,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         else:
             fitted = [e for e in candidates if e in kept]
         say(f"screened ({costs.by_stage['screen']['wall_seconds']:.0f} s): fitting {', '.join(fitted)} in full "
-            f"(about {_eta(screens, fitted, jobs):.0f} s); the others gain too little to win")
+            f"(about {_eta([s for s in screens if s.effects[-1] in fitted], jobs):.0f} s); the others gain too little to win")
     costs.stage = "singles"
     singles = _fit_all(d, jobs, [((e,), []) for e in fitted], nominal, progress, costs)
     costs.stage = "refits"
@@ -240,32 +305,9 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     # 9 sigma beside a mount, the mount alone at 1.53), which then needs strong evidence over it
     if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT and best1.strained(STRAINED_SIGMAS):
         top = ranked[:PAIR_TOP]
-        tasks = [((a.effects[0], b.effects[0]), [a, b]) for i, a in enumerate(top) for b in top[i + 1:]]
         costs.stage = "pairs"
-        say(f"{best1.name} alone leaves more than the noise: a second effect beside it")
-        pairs = _fit_all(d, jobs, tasks, nominal, progress, costs)
-        # forward selection: the best single with every other effect as well (a second effect
-        # whose single fit ranks low, because alone it explains little of what the first one
-        # leaves, can still be the one that is missing); where a pair of the top ones reaches the
-        # noise, with those that have evidence alone (a runout with a 19-sigma contact damping was
-        # named runout + Stribeck at 1.13 when the pair with the contact damping was not fitted,
-        # blind seed 7 case 24)
-        more = ranked[PAIR_TOP:]
-        if any(p.adequate and not p.error for p in pairs):
-            more = [b for b in more if _gain(nominal, b, n) > 0]
-        tasks = [((best1.effects[0], b.effects[0]), [best1, b]) for b in more]
-        # the effects the screen left unfitted: screened again, as a second effect beside the best
-        # single, and fitted as a pair where they can still add to it
-        # (thorough: the effects fitted anyway are screened too, to measure what the screen would drop)
-        look = rest + ([b.effects[0] for b in more] if thorough else [])
-        if look and best1.solution is not None:
-            second = _screened(d, best1, look, nominal, jobs, costs, "pair screen")
-            keep = {s.effects[-1] for s in survivors(second, keep_min=1)}
-            for s in second:
-                s.fitted = thorough or s.effects[-1] in keep
-            screens += second
-            tasks += [((best1.effects[0], s.effects[-1]), [best1]) for s in second if s.fitted and s.effects[-1] in rest]
-        pairs += _fit_all(d, jobs, tasks, nominal, progress, costs)
+        say(f"{best1.name} alone leaves more than the noise: screening a second effect beside it")
+        pairs = _pairs(d, best1, top, ranked, candidates, nominal, jobs, progress, costs, screens, say, thorough)
         # reverse nesting: a pair contains each of its singles, so where a pair ended well below one
         # of them (its other effect near null, typically), that single is refitted from the pair's
         # point: the single's own fit had missed the basin

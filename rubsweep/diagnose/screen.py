@@ -158,14 +158,17 @@ def _screen(d, base, added, nominal) -> Screened:
     return s
 
 
-def screen_all(d, base, added: list[str], nominal, jobs: int) -> list[Screened]:
-    """The screens of ``base`` with each of ``added``, side by side on ``jobs`` processes, in order."""
+def screen_all(d, tasks: list[tuple], nominal, jobs: int) -> list[Screened]:
+    """The screens of ``tasks`` ((base fit, added effect) pairs), side by side on ``jobs``
+    processes, in their order."""
     from joblib import Parallel, delayed
 
-    order = sorted(added, key=lambda n: not slow((n,)))  # the slowest first
-    done = Parallel(n_jobs=jobs)(delayed(_screen)(d, base, n, nominal) for n in order)
-    by = {s.effects[-1]: s for s in done}
-    return [by[n] for n in added]
+    order = sorted(range(len(tasks)), key=lambda i: not slow((tasks[i][1],)))  # the slowest first
+    done = Parallel(n_jobs=jobs)(delayed(_screen)(d, *tasks[i], nominal) for i in order)
+    out = [None] * len(tasks)
+    for i, s in zip(order, done):
+        out[i] = s
+    return out
 
 
 def survivors(screens: list[Screened], keep_min: int = SCREEN_MIN, share: float = SCREEN_SHARE,
