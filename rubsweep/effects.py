@@ -504,6 +504,22 @@ class ProbeRunout(Effect):
         r0 = ctx.rig.clearance_m
         return [Coord("amplitude_m", 0.0, r0, 0.05 * r0), Coord("phase_deg", -720.0, 720.0, 10.0)]
 
+    def estimate(self, ctx):
+        # on the free plateaus the forward 1X is the unbalance response U w^2 / (ks/m - w^2 + 2 i
+        # zeta w0 w) plus the runout, constant: both by linear least squares at the config's ks
+        # and zeta (the nominal fit bends the unbalance to take up part of the runout, so the
+        # excess over it at one plateau can point anywhere: blind seed 12 case 8, a 5.8 um runout
+        # fitted to nothing from there)
+        free = ctx.free_plateaus
+        if len(free) < 2:
+            return None
+        rig = ctx.rig
+        w = np.array([p["w"] for p in free])
+        g = w**2 / (rig.ks_N_per_m / rig.mass_kg - w**2 + 2j * rig.zeta * rig.omega0 * w)
+        A = np.column_stack([g, np.ones_like(g)])
+        (_, r), *_ = np.linalg.lstsq(A, np.array([p["f1"] for p in free]), rcond=None)
+        return abs(r), math.degrees(math.atan2(r.imag, r.real))
+
     def starts(self, ctx):
         # the recorded minus the simulated forward 1X at the slowest plateau is the runout
         d = ctx.fwd1x_excess

@@ -100,3 +100,14 @@ def test_where_no_pair_reaches_the_noise_every_pair_is_fitted(monkeypatch):
     costs = {"a+b": 60.0, "a+c": 85.0, "a+d": 70.0, "a+e": 96.0, "b+c": 300.0}
     waves = _pair_stage(monkeypatch, screens, costs, adequate_at=10.0)
     assert waves == [["a+b", "a+c", "b+c"], ["a+d"], ["a+e"]]
+
+
+def test_a_fit_whose_friction_law_replaced_mu_gives_its_coulomb_level_as_a_start():
+    """A model without a friction law started from a Stribeck fit takes the law's kinetic level
+    as mu (its values hold no mu), not the nominal fit's; a fit with mu of its own gives it as it is."""
+    from rubsweep.diagnose.candidates import Fit, as_base
+
+    law = Fit(("stribeck_friction",), mu=0.111, values={"cal.zeta": 0.1, "stribeck_friction.mu_kinetic": 0.111})
+    assert as_base(law)["mu"] == 0.111 and as_base(law)["cal.zeta"] == 0.1
+    coulomb = Fit(("side_load",), mu=0.12, values={"mu": 0.125, "cal.zeta": 0.1})
+    assert as_base(coulomb)["mu"] == 0.125

@@ -192,6 +192,14 @@ def measured_friction(run, cfg):
         return None
 
 
+def as_base(f: Fit) -> dict:
+    """A fit's coordinate values as the base of another model's start, with its Coulomb level as
+    mu where a friction law of its own replaced mu (a pair with a Stribeck law at its null, refitted
+    as its other effect alone, started at the nominal fit's mu, 11% off the rig's, and missed the
+    basin: blind seed 12 case 8, a runout left at reduced chi^2 9.1 beside the pair's 1.12)."""
+    return f.values if "mu" in f.values or not math.isfinite(f.mu) else dict(f.values, mu=f.mu)
+
+
 class Diagnosis:
     """A recording's features, noise and uncertainties, and the fits of models to it."""
 
@@ -495,6 +503,11 @@ class Diagnosis:
         # the nested start as given: the stages move every start, so the last fit evaluates it
         # again as it was, and the model never ends above the one it contains
         contained = dict(starts[nested]) if nested is not None else None
+        # ... and so are the pinned starts, each as given: a stage of few plateaus can move them far
+        # (two free plateaus do not separate a runout from the unbalance, and the stage's point,
+        # which every start takes, had it at nothing: blind seed 12 case 8, 106,458 staged
+        # against 27.8 from its estimate as given)
+        given = [dict(starts[i]) for i in pinned] if staged else []
         if staged:
             stages = self.stages(effects)
             if effects and not any(e.acts_free for e in effects) and stages and self._is_free(stages[0]):
@@ -532,6 +545,9 @@ class Diagnosis:
                 carried = True
         if contained is not None and (nested is None or starts[nested] != contained):
             starts, nested = starts + [contained], len(starts)
+        for g in given:
+            if g not in starts:
+                pinned, starts = list(pinned) + [len(starts)], starts + [g]
         prob = self.problem(effects, ctx, starts)
         prob.carried, prob.pinned = carried, tuple(pinned)
         sol = fit(prob)
@@ -709,7 +725,7 @@ class Diagnosis:
                 else:
                     fill[e.name] = nulls[e.name]
             if all(v is not None for v in fill.values()):
-                starts.append(start(p.values, fill))
+                starts.append(start(as_base(p), fill))
         # the calibration, mu and phase of the nominal fit, and the config's own calibration: a
         # nominal fit may have bent the calibration to imitate an effect
         config_cal = dict({k: 0.0 for k in base if k.startswith(CAL)}, mu=nominal.mu, dphase=nominal.dphase)
@@ -761,7 +777,7 @@ class Diagnosis:
             if len(fill) == 2:  # each effect from its own single fit, together
                 # calibration, mu and phase from each part's fit or from the nominal fit (a single effect
                 # may have bent the calibration to imitate the other one)
-                bases = [p.values for p in parts] + [base, config_cal]
+                bases = [as_base(p) for p in parts] + [base, config_cal]
                 for b in bases:
                     starts.append(start(b, fill))
                     # each effect at its own first start (its estimate from the recording)
@@ -773,7 +789,7 @@ class Diagnosis:
                 (other,) = [e for e in effects if e.name not in p.effects]
                 est = other.estimate(ctx) if other.name not in fill else None
                 grid = ([est] if est is not None else []) + list(other.starts(ctx))
-                for b in (p.values, base, config_cal):
+                for b in (as_base(p), base, config_cal):
                     for g in grid:
                         starts.append(start(b, {mine.name: fill[mine.name], other.name: g}))
         elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
