@@ -204,3 +204,25 @@ def test_a_large_side_load_is_fitted_from_its_orbit_centre_however_the_nominal_f
     assert f.adequate, f.reduced_chi2
     assert f.parameters["side_load"]["force_N"] == pytest.approx(3.46, rel=0.05)
     assert abs(f.parameters["side_load"]["angle_deg"] + 25.8) < 3.0
+
+
+@pytest.mark.slow
+def test_a_runout_is_fitted_from_its_estimate_on_the_free_plateaus():
+    """A 5.8 um runout on a rig whose friction is 7% under the config's (blind seed 12, case 8):
+    the nominal model bends the unbalance and mu to take it up, and a fit stage over the two free
+    plateaus alone cannot tell a runout from the unbalance. From its estimate (the free plateaus'
+    forward 1X as unbalance response plus a constant), polished on every plateau, the runout
+    reaches the noise: amplitude within 5%, phase within 3 degrees, mu within 3% of the rig's."""
+    from rubsweep.diagnose import Diagnosis
+
+    effects = {"probe_runout": {"amplitude_m": 5.808e-6, "phase_deg": 108.28}}
+    rig = replace(RIG, eccentricity_m=7.272e-5, zeta=0.03733, clearance_m=1.0894e-4, mu=0.1113)
+    d = Diagnosis(rig_recording(rig, effects, seed=1208)[0], CFG)
+    nominal = d.nominal()
+    assert not nominal.adequate, nominal.reduced_chi2
+    f = d.candidate(("probe_runout",), nominal)
+    assert f.adequate, f.reduced_chi2
+    p = f.parameters["probe_runout"]
+    assert p["amplitude_m"] == pytest.approx(5.808e-6, rel=0.05)
+    assert abs((p["phase_deg"] - 108.28 + 180) % 360 - 180) < 3.0
+    assert f.mu == pytest.approx(0.1113, rel=0.03)
