@@ -208,3 +208,21 @@ def test_a_clipped_recording_is_compared_whole(long_dwells):
     clipped = replace(long_dwells, x=np.clip(long_dwells.x, -top, top), y=np.clip(long_dwells.y, -top, top))
     assert Diagnosis(long_dwells, CFG).sim.compared.cuts
     assert not Diagnosis(clipped, CFG).sim.compared.cuts
+
+
+def test_a_diagnosis_sent_to_a_worker_leaves_the_full_rate_recording_behind(long_dwells):
+    """What joblib sends to a worker (cloudpickle) holds the compared part, not the recording as
+    given: fewer bytes than the recording alone, and the same model through the compared samples
+    on the other side."""
+    import cloudpickle
+
+    d = Diagnosis(long_dwells, CFG)
+    sent = cloudpickle.dumps(d)
+    w = cloudpickle.loads(sent)
+    assert w.original is None and w.sim.original is None and w.sim.theta_original is None
+    assert d.original is long_dwells and d.sim.theta_original is not None  # the sender keeps them
+    assert len(sent) < len(cloudpickle.dumps(long_dwells)), len(sent)  # less than the recording alone
+    m = RIG.model(0.12)
+    xd, yd = d.sim.simulate(RIG, m)
+    xw, yw = w.sim.simulate(RIG, m)
+    assert np.array_equal(xd, xw) and np.array_equal(yd, yw)

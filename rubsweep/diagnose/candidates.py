@@ -203,6 +203,10 @@ def as_base(f: Fit) -> dict:
 class Diagnosis:
     """A recording's features, noise and uncertainties, and the fits of models to it."""
 
+    def __getstate__(self):
+        # sent to a worker without the recording as given (Simulator.LOCAL): fits read the compared part
+        return {k: (None if k == "original" else v) for k, v in self.__dict__.items()}
+
     def __init__(self, run, cfg: Config, *, max_nfev: int = 40, whole: bool = False):
         for name in ("x", "y"):  # a file's reader checks this; a recording handed over in memory may not be
             bad = int(np.sum(~np.isfinite(getattr(run, name))))

@@ -170,6 +170,15 @@ class Simulator:
         parts.append(samples)
         return np.concatenate(parts) if len(parts) > 1 else samples
 
+    # what stays in the process that read the recording: the recording as given, at its full rate,
+    # and its shaft angle (the setup's two windows, the friction and discovery read them; a fit on a
+    # worker reads only the compared part). A 40 s recording at 25.6 kHz pickled 55 MB into every
+    # screen and fit sent to a worker, and its screens took 4x the short recording's time.
+    LOCAL = ("original", "theta_original")
+
+    def __getstate__(self):
+        return {k: (None if k in self.LOCAL else v) for k, v in self.__dict__.items()}
+
     @contextmanager
     def perturbing(self):
         """Evaluations a parameter's step from the last one (a fit's finite-difference Jacobian
