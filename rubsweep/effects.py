@@ -39,6 +39,16 @@ MU_MAX = 1.5  # no dry friction coefficient is larger
 MOUNT_RIGID = 50.0  # stator-mount stiffness bound of a fit, in contact stiffnesses (stiffer is rigid)
 
 
+
+def free_receptance(rig, w, ks: float | None = None, zeta: float | None = None):
+    """The free rotor's forward 1X per unit of eccentricity at the speeds ``w`` (rad/s), off
+    contact: w^2 / (ks/m - w^2 + 2i zeta w0 w), with the rig's ks (N/m) and zeta unless given (w0
+    the rig's own). Dimensionless: times e e^(i phase) it is the orbit's forward 1X phasor (m)."""
+    ks = rig.ks_N_per_m if ks is None else ks
+    zeta = rig.zeta if zeta is None else zeta
+    w = np.asarray(w, float)
+    return w**2 / (ks / rig.mass_kg - w**2 + 2j * zeta * rig.omega0 * w)
+
 @dataclass(frozen=True)
 class Param:
     """An SI parameter of an effect: its name (with the unit in it), unit, and its constraint:
@@ -505,17 +515,16 @@ class ProbeRunout(Effect):
         return [Coord("amplitude_m", 0.0, r0, 0.05 * r0), Coord("phase_deg", -720.0, 720.0, 10.0)]
 
     def estimate(self, ctx):
-        # on the free plateaus the forward 1X is the unbalance response U w^2 / (ks/m - w^2 + 2 i
-        # zeta w0 w) plus the runout, constant: both by linear least squares at the config's ks
-        # and zeta (the nominal fit bends the unbalance to take up part of the runout, so the
-        # excess over it at one plateau can point anywhere: blind seed 12 case 8, a 5.8 um runout
-        # fitted to nothing from there)
+        # on the free plateaus the forward 1X is the unbalance response U free_receptance(w) plus
+        # the runout, a constant: both by linear least squares at the config's ks and zeta. The
+        # excess over the nominal fit at the slowest plateau (the grid's start) is biased by the
+        # unbalance that fit bent to take up the runout: 5.08 um against this 5.70 and the truth's
+        # 5.81 (blind seed 12 case 8). As an estimate it is polished as given, at the config's
+        # calibration, whatever the early stages do (Diagnosis._fit)
         free = ctx.free_plateaus
         if len(free) < 2:
             return None
-        rig = ctx.rig
-        w = np.array([p["w"] for p in free])
-        g = w**2 / (rig.ks_N_per_m / rig.mass_kg - w**2 + 2j * rig.zeta * rig.omega0 * w)
+        g = free_receptance(ctx.rig, [p["w"] for p in free])
         A = np.column_stack([g, np.ones_like(g)])
         (_, r), *_ = np.linalg.lstsq(A, np.array([p["f1"] for p in free]), rcond=None)
         return abs(r), math.degrees(math.atan2(r.imag, r.real))

@@ -74,8 +74,10 @@ def _pair_stage(monkeypatch, screens: dict, fitted_costs: dict, best1_cost: floa
 
     monkeypatch.setattr(dg, "_screened", fake_screened)
     monkeypatch.setattr(dg, "_fit_all", fake_fit_all)
-    dg._pairs(None, best1, [best1, b, c], [best1, b, c], ("a", "b", "c", "d", "e"), best1, 1, None, None, [],
-              lambda line: None)
+    _, screened_pairs = dg._pairs(None, best1, [best1, b, c], [best1, b, c], ("a", "b", "c", "d", "e"), best1, 1, None,
+                                  None, lambda line: None)
+    fitted = sorted(name for wave in waves for name in wave)
+    assert sorted(s.name for s in screened_pairs if s.fitted) == fitted  # each pair fitted is marked so
     return waves
 
 

@@ -173,7 +173,7 @@ def _eta(screens, jobs: int) -> float:
 
 
 def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidates, nominal: Fit, jobs: int, progress,
-           costs: Costs, screens: list, say, thorough: bool = False) -> list[Fit]:
+           costs: Costs, say, thorough: bool = False) -> tuple[list[Fit], list]:
     """The pairs fitted where the best single ``best1`` is not enough (forward selection).
 
     Every other effect is screened as a second effect beside the best single (a second effect
@@ -192,18 +192,13 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
     3. where no model fitted reaches the noise, every other pair (the verdict is then the one a
        thorough diagnosis gives).
 
-    ``thorough`` fits every pair. The screens are appended to ``screens``."""
-    from .screen import Screened, survivors
+    ``thorough`` fits every pair. Returns the pairs fitted and the pair screens."""
+    from .screen import survivors
 
     alone = {f.effects[0]: f for f in ranked}
     inner = [(a, b) for i, a in enumerate(top) for b in top[i + 1:] if best1 not in (a, b)]
     tasks = [(best1, e) for e in candidates if e != best1.effects[0]] + [(a, b.effects[0]) for a, b in inner]
-    if any(base.solution is None for base, _ in tasks):  # nothing to screen from: every pair
-        second = [Screened(base.effects + (e,), math.nan, -math.inf, 0, base.cost, error="no solution to screen from")
-                  for base, e in tasks]
-    else:
-        second = _screened(d, tasks, nominal, jobs, costs, "pair screen")
-    screens += second
+    second = _screened(d, tasks, nominal, jobs, costs, "pair screen")  # every fit ranked has its solution
     beside, within = second[:len(tasks) - len(inner)], second[len(tasks) - len(inner):]
     survivors(beside, keep_min=PAIR_KEEP)
     for s in within:
@@ -232,7 +227,7 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
     if rest and not best1.adequate and not any(p.adequate for p in pairs if not p.error):
         say(f"no pair fitted reaches the noise: fitting the other {len(rest)} pairs in full as well")
         pairs += fit_in_full(rest)
-    return pairs
+    return pairs, second
 
 
 def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: int = 1, whole: bool = False,
@@ -295,7 +290,6 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         singles.sort(key=lambda f: list(candidates).index(f.effects[0]))
         for s_ in screens:
             s_.fitted = True
-        rest = []
     ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
     best1 = ranked[0] if ranked else None
     pairs = []
@@ -307,7 +301,8 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         top = ranked[:PAIR_TOP]
         costs.stage = "pairs"
         say(f"{best1.name} alone leaves more than the noise: screening a second effect beside it")
-        pairs = _pairs(d, best1, top, ranked, candidates, nominal, jobs, progress, costs, screens, say, thorough)
+        pairs, second = _pairs(d, best1, top, ranked, candidates, nominal, jobs, progress, costs, say, thorough)
+        screens += second
         # reverse nesting: a pair contains each of its singles, so where a pair ended well below one
         # of them (its other effect near null, typically), that single is refitted from the pair's
         # point: the single's own fit had missed the basin

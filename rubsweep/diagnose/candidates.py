@@ -25,7 +25,7 @@ import numpy as np
 from ..calibration import MAX_LOG, calibrated, prior
 from ..config import Config, Model
 from ..catalogue import lookup
-from ..effects import Coord, Effect
+from ..effects import Coord, Effect, free_receptance
 from ..errors import InputError
 from .features import AVERAGED, QUASI_PERIODIC, SATURATED, UNLOCKED, J, FeatureTable, angle_means, clip_level, sigmas, unlocked_share
 from .costs import charge, counted
@@ -203,9 +203,11 @@ def as_base(f: Fit) -> dict:
 class Diagnosis:
     """A recording's features, noise and uncertainties, and the fits of models to it."""
 
-    def __getstate__(self):
-        # sent to a worker without the recording as given (Simulator.LOCAL): fits read the compared part
-        return {k: (None if k == "original" else v) for k, v in self.__dict__.items()}
+    @property
+    def original(self):
+        """The recording as given (the friction and discovery read it whole): the simulator's, so
+        that it stays where it was read when a fit is sent to a worker (Simulator.LOCAL)."""
+        return self.sim.original
 
     def __init__(self, run, cfg: Config, *, max_nfev: int = 40, whole: bool = False):
         for name in ("x", "y"):  # a file's reader checks this; a recording handed over in memory may not be
@@ -214,7 +216,6 @@ class Diagnosis:
                 raise InputError(f"{name} has {bad} NaN or infinite samples (an orbit that escaped, or a dropped channel)",
                                  run.path)
         self.sim = Simulator(run, cfg, whole)
-        self.original = self.sim.original  # the recording as given (the friction and discovery read it whole)
         self.cfg = cfg
         self.rig = cfg.rig
         self.max_nfev = max_nfev
@@ -623,11 +624,10 @@ class Diagnosis:
             return None
         w = np.array([self.sim.pls[k].speed for k in free])
         f1 = self.rec[free, J["fwd1_re"]] + 1j * self.rec[free, J["fwd1_im"]]
-        m, w0 = rig.mass_kg, rig.omega0
 
         def resid(u):
             e, ks, zeta, ph = rig.eccentricity_m * math.exp(u[0]), rig.ks_N_per_m * math.exp(u[1]), rig.zeta * math.exp(u[2]), u[3]
-            a = e * w**2 * np.exp(1j * ph) / (ks / m - w**2 + 2j * zeta * w0 * w)
+            a = e * np.exp(1j * ph) * free_receptance(rig, w, ks, zeta)
             r = (a - f1) / (self.sig[free, J["fwd1_re"]])
             return np.concatenate([r.real, r.imag, [u[0] / 0.3, u[1] / 0.1, u[2] / 0.5, u[3] / 0.3]])
 
