@@ -226,3 +226,58 @@ def test_a_diagnosis_sent_to_a_worker_leaves_the_full_rate_recording_behind(long
     xd, yd = d.sim.simulate(RIG, m)
     xw, yw = w.sim.simulate(RIG, m)
     assert np.array_equal(xd, xw) and np.array_equal(yd, yw)
+
+
+@pytest.fixture(scope="module")
+def growing_whirl():
+    """A side-loaded rig (4 N, a static deflection of half the clearance) through a user's 12 s
+    stepped test at 10 kHz, from the kernel: at the top speed (0.85 omega0) a backward whirl
+    grows out of the step's transient to 35 clearances (blind seed 15, case 2's truth)."""
+    from dataclasses import replace
+
+    from rubsweep.effects import CATALOGUE
+
+    rig = replace(RIG, zeta=0.0394, eccentricity_m=7.316e-5, clearance_m=9.914e-5)
+    m = CATALOGUE["side_load"].apply(rig.model(0.1288), rig, {"force_N": 4.017, "angle_deg": 123.8})
+    tau, om = stepped_plan(rig, speeds=(0.2, 0.3, 0.4, 0.5, 0.55, 0.6, 0.65, 0.85), holds_s=1.4)
+    cols, meta = recording(m, rig, tau, om, seed=5, fs_hz=10_000.0)
+    return _run(cols, meta), rig, m
+
+
+def test_no_dwell_before_a_growing_whirl_is_cut(growing_whirl, monkeypatch):
+    """An instability's onset is set by the tiniest seed the earlier dwells leave, and the carry
+    lands exactly on their periodic orbits: no dwell before one whose orbit grows is cut, and the
+    rig that made the recording explains the compared record to the noise. Cut as before (the
+    growth not seen), the whirl comes late and the truth misses by thousands of noise chi^2."""
+    from rubsweep.diagnose import compared
+
+    run, rig, m = growing_whirl
+    d = Diagnosis(run, CFG)
+    c = d.sim.compared
+    top = d.sim.pls[-1]
+    r = np.hypot(run.x, run.y)
+    assert np.max(r) > 10 * rig.clearance_m  # the whirl grows far beyond the clearance
+    assert c.growing == [pytest.approx(top.speed)] and not c.cuts
+    z, _ = d.residual(rig, m)
+    assert np.sum(z**2) / len(z) < 2.0
+    monkeypatch.setattr(compared, "grows", lambda *a: False)
+    cut = Diagnosis(run, CFG)
+    assert cut.sim.compared.cuts  # the dwells the growth keeps whole are long enough to be cut
+    zc, _ = cut.residual(rig, m)
+    assert np.sum(zc**2) / len(zc) > 10.0
+
+
+def test_a_stationary_or_decaying_orbit_does_not_grow():
+    """grows() sees a whirl that doubles over the dwell, not one that holds still or a beat that decays."""
+    from rubsweep.diagnose.compared import grows
+
+    fs, w = 10_000.0, 300.0
+    t = np.arange(int(2.0 * fs)) / fs
+    rng = np.random.default_rng(2)
+    p = Plateau(len(t) // 4, len(t), w, 0)
+    nh = int(0.2 * fs)
+    sync = 1e-4 * np.exp(1j * w * t)
+    for z, growing in ((sync, False), (sync * (1 + 0.5 * np.exp(-3 * t) * np.cos(40 * t)), False),
+                       (sync + 2e-5 * np.exp(2.0 * t) * np.exp(-1j * 1.2 * w * t), True)):
+        x, y = z.real + rng.normal(0, 1e-6, len(t)), z.imag + rng.normal(0, 1e-6, len(t))
+        assert grows(x, y, p, nh) is growing

@@ -25,6 +25,10 @@ fitted:
   :func:`.features.angle_means` over exactly that many).
 
 The recording's middle is left out only where it is evidence of nothing but that steady state:
+no dwell before one whose orbit grows (:func:`grows`: an instability, whose onset is set by the
+tiniest seed the earlier dwells leave, and which the carry, landing exactly on their periodic
+orbits, would delay: a whirl growing to 35 clearances at the top of a side-loaded test came 0.35 s
+late, its chi^2 556 times the noise's where the whole record's is 1.2) is cut;
 the first kept part lasts until the recording is stationary (:func:`settled`), so a transient in
 full annular rub that takes a second to die is kept for that second, and an orbit that grows for
 seconds past a Hopf point and then jumps into backward whirl is kept up to the jump. A dwell that
@@ -45,7 +49,7 @@ import numpy as np
 
 from ..spectrum import full_spectrum, strongest_line
 from ..speedrun import sample_step
-from .features import FLOOR, QUASI_PERIODIC, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau
+from .features import FLOOR, QUASI_PERIODIC, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau, smoothed_max
 
 COMPARE_PER_PERIOD = 40  # samples per period of the fastest motion the features read
 TRIM_OVER = 1.5  # a dwell is trimmed where it is longer than this many times what it keeps
@@ -58,6 +62,7 @@ STEADY_REVS = 5
 STATIONARY_SIGMAS = 3.0  # a window of a dwell differs from its last one where a feature moves by this many of its sigmas
 SETTLED_SHARE = 0.005  # ... and, on a synchronous orbit, by this share of the radius (1 um of 200: a slowly
 # decaying whirl near a Hopf point is not settled, and cutting it would change the seed of the next dwell's instability)
+GROWS = 1.5  # a dwell whose smoothed radius peaks this many times higher at the end of its steady window than at its start is an instability's
 
 
 @dataclass
@@ -80,6 +85,7 @@ class Compared:
     # ones; the kept samples', where the model's are read from its samples; then the first left-out
     # revolution inside the recording's window, and the index of its cut in ``joins``
     long: list = field(default_factory=list)
+    growing: list[float] = field(default_factory=list)  # speeds (rad/s) of the dwells whose orbit grows: none before them is cut
 
     @property
     def compared_s(self) -> float:
@@ -88,7 +94,8 @@ class Compared:
 
     def to_dict(self) -> dict:
         return {"decimation": self.step, "sample_rate_hz": 1.0 / float(self.run.t[1] - self.run.t[0]),
-                "recorded_s": self.recorded_s, "compared_s": self.compared_s, "trimmed": self.cuts}
+                "recorded_s": self.recorded_s, "compared_s": self.compared_s, "trimmed": self.cuts,
+                "growing_rad_s": self.growing}
 
 
 def revolutions(theta: np.ndarray, a: int, b: int) -> tuple[int, int]:
@@ -142,6 +149,16 @@ def _window(x, y, theta, a, b, dt, speed):
     return rmean, f1, b1, rmax, whirl, abs(f1) ** 2 >= QUASI_PERIODIC * rmean**2
 
 
+def grows(x, y, p: Plateau, nh: int) -> bool:
+    """Whether the recorded orbit of dwell ``p`` grows over its steady window: the smoothed radius
+    peaks GROWS times higher over its last ``nh`` samples than over its first (a whirl that
+    diverges or jumps to a larger orbit there; a beat that decays, or a stationary orbit, does not)."""
+    nh = max(min(nh, (p.i1 - p.i0) // 2), SMOOTH)
+    if p.i1 - p.i0 < 2 * nh:
+        return False
+    return smoothed_max(x, y, p.i1 - nh, p.i1) > GROWS * smoothed_max(x, y, p.i0, p.i0 + nh)
+
+
 def settled(x, y, theta, p: Plateau, nh: int, dt: float, noise: float, r0: float) -> int:
     """The first sample of dwell ``p`` from which the recording stays as it ends: every window of
     ``nh`` samples from there on (in steps of half a window) shows the last window's regime and
@@ -189,6 +206,7 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         return Compared(run, theta, segs, 1, float(t[-1] - t[0]))
     step = decimation(1.0 / dt, w_fast, float(np.max(np.abs(run.speed))), step_s)
     cuts_at = []  # (k, a, target): dwell k is cut from sample a to about target
+    growing = []
     if kind == "plateaus":
         # each kept part as the physics asks (the free rotor's decay, ten revolutions): the averaged
         # features of a trimmed dwell's steady state are the recording's over its whole steady half,
@@ -204,17 +222,19 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         # once-per-revolution map (forward.Simulator), to the state the whole dwell would have left.
         # A clipped probe: the mean of a clipped noisy signal is not that of the clipped clean one, so
         # the model's steady state cannot be read noise-free: compared whole
+        growing = [k for k, (p, (_, n1)) in enumerate(zip(segs, halves)) if grows(run.x, run.y, p, n1)]
         if not clipped(run, theta, segs, rig, noise):
             for k, (p, (n0, n1)) in enumerate(zip(segs, halves)):
-                if (p.i1 - p.start) <= TRIM_OVER * (n0 + n1):
-                    continue
+                if (p.i1 - p.start) <= TRIM_OVER * (n0 + n1) or (growing and k <= growing[-1]):
+                    continue  # short; or before an instability, whose seed a cut would change
                 if not _window(run.x, run.y, theta, p.i1 - n1, p.i1, dt, p.speed)[5]:
                     continue  # not synchronous (partial rub, backward whirl): no period-1 orbit to carry it by
                 n0 = max(n0, settled(run.x, run.y, theta, p, n1, dt, noise, rig.clearance_m) - p.start)
                 if (p.i1 - p.start) > TRIM_OVER * (n0 + n1):
                     cuts_at.append((k, p.start + n0, p.i1 - n1))
+    speeds = [float(segs[k].speed) for k in growing]
     if step == 1 and not cuts_at:  # nothing to leave out: the recording as it is
-        return Compared(run, theta, segs, 1, float(t[-1] - t[0]))
+        return Compared(run, theta, segs, 1, float(t[-1] - t[0]), growing=speeds)
     idx_parts, th_parts, cuts = [], [], []
     cur, shift, junction, rates, cut_from = 0, 0.0, {}, [], {}
     cut_start = {k: a for k, a, _ in cuts_at}
@@ -266,7 +286,7 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         else:
             long.append(None)
     joins = [(at(junction[k]), c["revolutions_cut"], w) for (k, _, _), c, w in zip(cuts_at, cuts, rates)]
-    return Compared(reduced, theta_c, out, step, float(t[-1] - t[0]), cuts, joins, long)
+    return Compared(reduced, theta_c, out, step, float(t[-1] - t[0]), cuts, joins, long, speeds)
 
 
 def clipped(run, theta: np.ndarray, segs: list[Plateau], rig, noise: float) -> bool:

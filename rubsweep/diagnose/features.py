@@ -171,7 +171,7 @@ RMAX, CF, TSTD, TMAX, SAT, VREL = (J[k] for k in ("r_max", "contact_fraction", "
 
 
 @njit(cache=True, inline="always")
-def _smoothed_max(x, y, a, b):
+def smoothed_max(x, y, a, b):
     """The largest SMOOTH-sample moving average of the radius over samples a .. b (the plain
     maximum where there are fewer)."""
     n = b - a
@@ -236,7 +236,7 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
         o = out[k]
         for j in range(11):  # AVERAGED: the features' first 11 columns, in _averaged_at's order
             o[j] = acc[j] / n
-        o[RMAX] = _smoothed_max(x, y, i0, i1)
+        o[RMAX] = smoothed_max(x, y, i0, i1)
         o[CF] = touch / n
         o[VREL] = (vsum / touch) / (speed[k] * rd) if touch > 0 else 1.0
         m = i0 - st
@@ -249,7 +249,7 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
                 s2_ += r * r
             mean = s1_ / m
             o[TSTD] = math.sqrt(max(s2_ / m - mean * mean, 0.0))
-            o[TMAX] = _smoothed_max(x, y, st, i0)
+            o[TMAX] = smoothed_max(x, y, st, i0)
         sat = 0
         for i in range(st, i1):
             if abs(x[i]) >= top or abs(y[i]) >= top:
