@@ -281,3 +281,35 @@ def test_a_stationary_or_decaying_orbit_does_not_grow():
                        (sync + 2e-5 * np.exp(2.0 * t) * np.exp(-1j * 1.2 * w * t), True)):
         x, y = z.real + rng.normal(0, 1e-6, len(t)), z.imag + rng.normal(0, 1e-6, len(t))
         assert grows(x, y, p, nh) is growing
+
+
+@pytest.fixture(scope="module")
+def whirl_after_partial_rub():
+    """Stribeck friction (static 0.18, kinetic 0.089 at 18 m/s) on a light, tight rig through the
+    same 12 s test, from the kernel: the 0.65 omega0 dwell ends in partial rub, and the top dwell's
+    backward whirl grows out of that, already at a hundred clearances (blind seed 15, case 6's truth)."""
+    from dataclasses import replace
+
+    from rubsweep.effects import CATALOGUE
+
+    rig = replace(RIG, mass_kg=0.898, ks_N_per_m=85742.0, kb_N_per_m=292978.0, zeta=0.0370,
+                  eccentricity_m=6.470e-5, clearance_m=9.080e-5)
+    p = {"mu_static": 0.1797, "mu_kinetic": 0.0888, "v_stribeck_m_per_s": 18.49}
+    m = CATALOGUE["stribeck_friction"].apply(rig.model(0.110), rig, p)
+    tau, om = stepped_plan(rig, speeds=(0.2, 0.3, 0.4, 0.5, 0.55, 0.6, 0.65, 0.85), holds_s=1.4)
+    cols, meta = recording(m, rig, tau, om, seed=5, fs_hz=10_000.0)
+    return _run(cols, meta), rig, m
+
+
+def test_a_whirl_grown_out_of_partial_rub_leaves_the_dwells_before_it_cut(whirl_after_partial_rub):
+    """A dwell that ends in partial rub hands its own motion on, not the trace of a transient: the
+    synchronous dwells before it are cut, and the rig that made the recording still explains the
+    compared record to the noise, as it explains the whole one."""
+    run, rig, m = whirl_after_partial_rub
+    d = Diagnosis(run, CFG)
+    c = d.sim.compared
+    assert c.growing == [pytest.approx(d.sim.pls[-1].speed)]
+    assert c.cuts and max(cut["speed_rad_s"] for cut in c.cuts) < d.sim.pls[-2].speed
+    z, _ = d.residual(rig, m)
+    zw, _ = Diagnosis(run, CFG, whole=True).residual(rig, m)
+    assert np.sum(z**2) / len(z) < 2.0 and np.sum(zw**2) / len(zw) < 2.0

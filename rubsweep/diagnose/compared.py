@@ -25,10 +25,11 @@ fitted:
   :func:`.features.angle_means` over exactly that many).
 
 The recording's middle is left out only where it is evidence of nothing but that steady state:
-no dwell before one whose orbit grows (:func:`grows`: an instability, whose onset is set by the
-tiniest seed the earlier dwells leave, and which the carry, landing exactly on their periodic
-orbits, would delay: a whirl growing to 35 clearances at the top of a side-loaded test came 0.35 s
-late, its chi^2 556 times the noise's where the whole record's is 1.2) is cut;
+no dwell that seeds one whose orbit grows (:func:`grows`, :func:`seeds_of`: an instability,
+whose onset is set by the tiniest seed the synchronous dwells before it leave, and which the
+carry, landing exactly on their periodic orbits, would delay: a whirl growing to 35 clearances at
+the top of a side-loaded test came 0.35 s late, its chi^2 556 times the noise's where the whole
+record's is 1.2) is cut;
 the first kept part lasts until the recording is stationary (:func:`settled`), so a transient in
 full annular rub that takes a second to die is kept for that second, and an orbit that grows for
 seconds past a Hopf point and then jumps into backward whirl is kept up to the jump. A dwell that
@@ -85,7 +86,7 @@ class Compared:
     # ones; the kept samples', where the model's are read from its samples; then the first left-out
     # revolution inside the recording's window, and the index of its cut in ``joins``
     long: list = field(default_factory=list)
-    growing: list[float] = field(default_factory=list)  # speeds (rad/s) of the dwells whose orbit grows: none before them is cut
+    growing: list[float] = field(default_factory=list)  # speeds (rad/s) of the dwells whose orbit grows: none that seeds them is cut
 
     @property
     def compared_s(self) -> float:
@@ -159,6 +160,23 @@ def grows(x, y, p: Plateau, nh: int) -> bool:
     return smoothed_max(x, y, p.i1 - nh, p.i1) > GROWS * smoothed_max(x, y, p.i0, p.i0 + nh)
 
 
+def seeds_of(growing: list[int], sync: list[bool]) -> set[int]:
+    """The dwells that seed the growth of the ``growing`` ones: each growing dwell and the
+    unbroken run of synchronous dwells before it. A synchronous dwell ends on its periodic orbit
+    and hands on only the trace of its transient, the tiny seed the instability grows from (and
+    which the carry over a cut, landing exactly on the orbit, would change); a dwell that ends in
+    partial rub or whirl hands on its own motion, of the order of the clearance, and a cut before
+    it changes that by no more than the carry's error."""
+    out: set[int] = set()
+    for g in growing:
+        out.add(g)
+        k = g - 1
+        while k >= 0 and sync[k]:
+            out.add(k)
+            k -= 1
+    return out
+
+
 def settled(x, y, theta, p: Plateau, nh: int, dt: float, noise: float, r0: float) -> int:
     """The first sample of dwell ``p`` from which the recording stays as it ends: every window of
     ``nh`` samples from there on (in steps of half a window) shows the last window's regime and
@@ -223,11 +241,13 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         # A clipped probe: the mean of a clipped noisy signal is not that of the clipped clean one, so
         # the model's steady state cannot be read noise-free: compared whole
         growing = [k for k, (p, (_, n1)) in enumerate(zip(segs, halves)) if grows(run.x, run.y, p, n1)]
+        sync = [_window(run.x, run.y, theta, p.i1 - n1, p.i1, dt, p.speed)[5] for p, (_, n1) in zip(segs, halves)]
+        seeding = seeds_of(growing, sync)
         if not clipped(run, theta, segs, rig, noise):
             for k, (p, (n0, n1)) in enumerate(zip(segs, halves)):
-                if (p.i1 - p.start) <= TRIM_OVER * (n0 + n1) or (growing and k <= growing[-1]):
-                    continue  # short; or before an instability, whose seed a cut would change
-                if not _window(run.x, run.y, theta, p.i1 - n1, p.i1, dt, p.speed)[5]:
+                if (p.i1 - p.start) <= TRIM_OVER * (n0 + n1) or k in seeding:
+                    continue  # short; or seeding an instability, whose seed a cut would change
+                if not sync[k]:
                     continue  # not synchronous (partial rub, backward whirl): no period-1 orbit to carry it by
                 n0 = max(n0, settled(run.x, run.y, theta, p, n1, dt, noise, rig.clearance_m) - p.start)
                 if (p.i1 - p.start) > TRIM_OVER * (n0 + n1):
