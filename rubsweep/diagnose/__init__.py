@@ -340,7 +340,9 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
                            f" ({len(need)} candidates in full)")
             ranked, best1_now = rank()
             if not good and best1_now is not best1 and tries_pairs(best1_now):
-                # a candidate the screen left out is the best single: its pairs, as a thorough diagnosis builds them
+                # a candidate the screen left out is the best single: its pairs, as a thorough diagnosis
+                # builds them (with the same best single, every pair beside it is already fitted; only
+                # an inner pair of a newcomer to the top singles is not)
                 best1, top = best1_now, ranked[:PAIR_TOP]
                 costs.stage = "pairs"
                 say(f"{best1.name} alone leaves more than the noise: screening a second effect beside it")
