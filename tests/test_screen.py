@@ -113,21 +113,3 @@ def test_a_fit_whose_friction_law_replaced_mu_gives_its_coulomb_level_as_a_start
     assert as_base(law)["mu"] == 0.111 and as_base(law)["cal.zeta"] == 0.1
     coulomb = Fit(("side_load",), mu=0.12, values={"mu": 0.125, "cal.zeta": 0.1})
     assert as_base(coulomb)["mu"] == 0.125
-
-
-def test_after_an_adequate_pair_only_its_own_unfitted_effects_are_fitted_alone():
-    """Nothing screened reaches the noise alone, so the candidates the screen left out wait for the
-    pairs: a pair that reaches the noise needs only its own effects fitted alone (one of them may
-    reach the noise by itself); where no pair does, every one is fitted, as thoroughly as before."""
-    from rubsweep.diagnose import deferred_singles
-    from rubsweep.diagnose.candidates import Fit
-
-    def fit(names, chi2):
-        return Fit(tuple(names), chi2=chi2, n=100, noise_chi2=100.0, solution=object())
-
-    deferred = ["side_load", "stator_mount", "probe_runout"]
-    good, poor = fit(("probe_clipping", "stator_mount"), 95.0), fit(("probe_clipping", "side_load"), 400.0)
-    assert good.adequate and not poor.adequate
-    assert deferred_singles(deferred, [poor, good]) == (["stator_mount"], True)
-    assert deferred_singles(deferred, [poor]) == (deferred, False)
-    assert deferred_singles(deferred, []) == (deferred, False)

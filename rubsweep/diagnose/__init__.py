@@ -172,17 +172,6 @@ def _eta(screens, jobs: int) -> float:
     return FIT_OVER_SCREEN * sum(s.seconds for s in screens) / max(min(jobs, len(screens)), 1)
 
 
-def deferred_singles(deferred: list[str], pairs: list[Fit]) -> tuple[list[str], bool]:
-    """Which of the candidates the screen left unfitted (``deferred``) are fitted alone after the
-    ``pairs``, and whether a pair reaches the noise: where one does, only those that are one of
-    its effects (fitted alone, one may reach the noise too, and a single is preferred to a pair);
-    where none does, all of them, as a thorough diagnosis would."""
-    good = [p for p in pairs if not p.error and p.adequate]
-    if not good:
-        return list(deferred), False
-    return [e for e in deferred if any(e in p.effects for p in good)], True
-
-
 def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidates, nominal: Fit, jobs: int, progress,
            costs: Costs, say, thorough: bool = False) -> tuple[list[Fit], list]:
     """The pairs fitted where the best single ``best1`` is not enough (forward selection).
@@ -290,67 +279,29 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
                                                    costs, grid=False)}
             singles = [again.get(f.effects, f) for f in singles]
     rest = [e for e in candidates if e not in fitted]  # what the screen left unfitted
-    # the screen is a shortcut only to a model that reaches the noise: where none of the fitted
-    # ones does, every other candidate is fitted in full too, so that the verdict is the one a
-    # thorough diagnosis gives (held-out blind seed 12: a stator mount the screen ranked third, and
-    # a runout beside clipping, were otherwise never fitted). Where a second effect will be tried,
-    # after the pairs of the fitted ones: a pair of them that reaches the noise needs only those of
-    # its effects fitted alone (a single that reaches the noise is preferred to the pair), and the
-    # others cannot win (held-out blind seed 16 case 11, clipping with Stribeck friction: five
-    # singles, 100 s of 205, fitted in full for nothing)
-    deferred = rest if rest and not nominal.adequate and not any(f.adequate for f in singles if not f.error) else []
-
-    def fit_rest(names, line):
-        nonlocal singles
-        if not names:
-            return
-        say(line)
+    if rest and not nominal.adequate and not any(f.adequate for f in singles if not f.error):
+        # the screen is a shortcut only to a model that reaches the noise: where none of the fitted
+        # ones does, every other candidate is fitted in full before anything else is tried, so that
+        # the verdict is the one a thorough diagnosis gives (held-out blind seed 12: a stator mount
+        # the screen ranked third, and a runout beside clipping, were otherwise never fitted)
+        say(f"no screened model reaches the noise: fitting the other {len(rest)} candidates in full as well")
         costs.stage = "singles"
-        singles += _fit_all(d, jobs, [((e,), []) for e in names], nominal, progress, costs)
+        singles += _fit_all(d, jobs, [((e,), []) for e in rest], nominal, progress, costs)
         singles.sort(key=lambda f: list(candidates).index(f.effects[0]))
         for s_ in screens:
-            if s_.effects[-1] in names and len(s_.effects) == 1:
-                s_.fitted = True
-
-    def rank():
-        ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
-        return ranked, (ranked[0] if ranked else None)
-
-    def tries_pairs(best1):
-        # a second effect only where one is not enough: a single effect that reaches the noise well
-        # leaves nothing a second one could be evidence of; one that passes the adequacy test only in its
-        # upper tail (beyond STRAINED_SIGMAS) can still leave a weak second effect (a contact damping of
-        # 9 sigma beside a mount, the mount alone at 1.53), which then needs strong evidence over it
-        return best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT and best1.strained(STRAINED_SIGMAS)
-
-    ranked, best1 = rank()
-    if deferred and not tries_pairs(best1):
-        fit_rest(deferred, f"no screened model reaches the noise: fitting the other {len(deferred)} candidates in full as well")
-        deferred = []
-        ranked, best1 = rank()
+            s_.fitted = True
+    ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
+    best1 = ranked[0] if ranked else None
     pairs = []
-    if tries_pairs(best1):
+    # a second effect only where one is not enough: a single effect that reaches the noise well
+    # leaves nothing a second one could be evidence of; one that passes the adequacy test only in its
+    # upper tail (beyond STRAINED_SIGMAS) can still leave a weak second effect (a contact damping of
+    # 9 sigma beside a mount, the mount alone at 1.53), which then needs strong evidence over it
+    if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT and best1.strained(STRAINED_SIGMAS):
         top = ranked[:PAIR_TOP]
         costs.stage = "pairs"
         say(f"{best1.name} alone leaves more than the noise: screening a second effect beside it")
         pairs, second = _pairs(d, best1, top, ranked, candidates, nominal, jobs, progress, costs, say, thorough)
-        if deferred:
-            need, good = deferred_singles(deferred, pairs)
-            fit_rest(need, f"{'a pair reaches the noise: fitting its other effect alone' if good else 'no model reaches the noise'}"
-                           f" ({len(need)} candidates in full)")
-            ranked, best1_now = rank()
-            if not good and best1_now is not best1 and tries_pairs(best1_now):
-                # a candidate the screen left out is the best single: its pairs, as a thorough diagnosis
-                # builds them (with the same best single, every pair beside it is already fitted; only
-                # an inner pair of a newcomer to the top singles is not)
-                best1, top = best1_now, ranked[:PAIR_TOP]
-                costs.stage = "pairs"
-                say(f"{best1.name} alone leaves more than the noise: screening a second effect beside it")
-                more, second2 = _pairs(d, best1, top, ranked, candidates, nominal, jobs, progress, costs, say, thorough)
-                pairs += more
-                second += second2
-            best1 = best1_now
-            costs.stage = "pairs"
         screens += second
         # reverse nesting: a pair contains each of its singles, so where a pair ended well below one
         # of them (its other effect near null, typically), that single is refitted from the pair's
