@@ -233,12 +233,20 @@ def growing_whirl():
     """A side-loaded rig (4 N, a static deflection of half the clearance) through a user's 12 s
     stepped test at 10 kHz, from the kernel: at the top speed (0.85 omega0) a backward whirl
     grows out of the step's transient to 35 clearances (blind seed 15, case 2's truth)."""
+    return _user_test(dict(zeta=0.0394, eccentricity_m=7.316e-5, clearance_m=9.914e-5), 0.1288,
+                      "side_load", {"force_N": 4.017, "angle_deg": 123.8})
+
+
+def _user_test(rig_keys: dict, mu: float, effect: str, params: dict):
+    """The recording (kernel, 10 kHz), rig and model of a user's 12 s stepped test (eight 1.4 s
+    dwells at 0.2-0.85 omega0) of the paper's rig changed by ``rig_keys``, at friction ``mu``,
+    with one catalogue effect."""
     from dataclasses import replace
 
     from rubsweep.effects import CATALOGUE
 
-    rig = replace(RIG, zeta=0.0394, eccentricity_m=7.316e-5, clearance_m=9.914e-5)
-    m = CATALOGUE["side_load"].apply(rig.model(0.1288), rig, {"force_N": 4.017, "angle_deg": 123.8})
+    rig = replace(RIG, **rig_keys)
+    m = CATALOGUE[effect].apply(rig.model(mu), rig, params)
     tau, om = stepped_plan(rig, speeds=(0.2, 0.3, 0.4, 0.5, 0.55, 0.6, 0.65, 0.85), holds_s=1.4)
     cols, meta = recording(m, rig, tau, om, seed=5, fs_hz=10_000.0)
     return _run(cols, meta), rig, m
@@ -288,17 +296,9 @@ def whirl_after_partial_rub():
     """Stribeck friction (static 0.18, kinetic 0.089 at 18 m/s) on a light, tight rig through the
     same 12 s test, from the kernel: the 0.65 omega0 dwell ends in partial rub, and the top dwell's
     backward whirl grows out of that, already at a hundred clearances (blind seed 15, case 6's truth)."""
-    from dataclasses import replace
-
-    from rubsweep.effects import CATALOGUE
-
-    rig = replace(RIG, mass_kg=0.898, ks_N_per_m=85742.0, kb_N_per_m=292978.0, zeta=0.0370,
-                  eccentricity_m=6.470e-5, clearance_m=9.080e-5)
-    p = {"mu_static": 0.1797, "mu_kinetic": 0.0888, "v_stribeck_m_per_s": 18.49}
-    m = CATALOGUE["stribeck_friction"].apply(rig.model(0.110), rig, p)
-    tau, om = stepped_plan(rig, speeds=(0.2, 0.3, 0.4, 0.5, 0.55, 0.6, 0.65, 0.85), holds_s=1.4)
-    cols, meta = recording(m, rig, tau, om, seed=5, fs_hz=10_000.0)
-    return _run(cols, meta), rig, m
+    return _user_test(dict(mass_kg=0.898, ks_N_per_m=85742.0, kb_N_per_m=292978.0, zeta=0.0370,
+                           eccentricity_m=6.470e-5, clearance_m=9.080e-5), 0.110,
+                      "stribeck_friction", {"mu_static": 0.1797, "mu_kinetic": 0.0888, "v_stribeck_m_per_s": 18.49})
 
 
 def test_a_whirl_grown_out_of_partial_rub_leaves_the_dwells_before_it_cut(whirl_after_partial_rub):

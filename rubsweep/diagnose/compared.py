@@ -241,9 +241,9 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         # A clipped probe: the mean of a clipped noisy signal is not that of the clipped clean one, so
         # the model's steady state cannot be read noise-free: compared whole
         growing = [k for k, (p, (_, n1)) in enumerate(zip(segs, halves)) if grows(run.x, run.y, p, n1)]
-        sync = [_window(run.x, run.y, theta, p.i1 - n1, p.i1, dt, p.speed)[5] for p, (_, n1) in zip(segs, halves)]
-        seeding = seeds_of(growing, sync)
         if not clipped(run, theta, segs, rig, noise):
+            sync = [_window(run.x, run.y, theta, p.i1 - n1, p.i1, dt, p.speed)[5] for p, (_, n1) in zip(segs, halves)]
+            seeding = seeds_of(growing, sync)
             for k, (p, (n0, n1)) in enumerate(zip(segs, halves)):
                 if (p.i1 - p.start) <= TRIM_OVER * (n0 + n1) or k in seeding:
                     continue  # short; or seeding an instability, whose seed a cut would change
