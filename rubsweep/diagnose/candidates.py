@@ -742,17 +742,25 @@ class Diagnosis:
             # may sit in a basin the missing term pushed it into (a phase correction at its bound)
             starts.append(start(dict(config_cal, mu=ctx.mu0, dphase=0.0), fill))
         pinned = []
-        estimate = effects[0].estimate(ctx) if len(effects) == 1 else None
-        if estimate is not None:
-            # the effect's estimate read off the recording at the config's calibration (and at the
+        estimates = {e.name: e.estimate(ctx) for e in effects} if grid or len(effects) == 1 else {}
+        if any(v is not None for v in estimates.values()):
+            # the effects' estimates read off the recording at the config's calibration (and at the
             # free plateaus' linear response), each polished whatever its start cost: a nominal fit
             # that bent its calibration to imitate the effect ranks every start near itself first
-            # (a 3.5 N side load: 38,400 from the ranked starts, 17.7 from its estimate)
-            e = effects[0]
+            # (a 3.5 N side load: 38,400 from the ranked starts, 17.7 from its estimate). A pair
+            # starts there with both effects' estimates together (an effect without one from its
+            # own single fit, or its first start): a side load's fit bends the calibration to take
+            # up a runout beside it, and from there the pair had ended at reduced chi^2 79.8 where
+            # from the two estimates together it reaches 1.37 (blind seed 17 case 11)
+            fill = {}
+            for e in effects:
+                own_fit = {k.split(".", 1)[1]: v for p in parts if e.name in p.effects for k, v in p.values.items()
+                           if k.startswith(e.name + ".")}
+                fill[e.name] = estimates[e.name] if estimates[e.name] is not None else (own_fit or e.starts(ctx)[0])
             lin = self.linear_start
             for b in [dict(config_cal, mu=ctx.mu0, dphase=0.0)] + ([dict(config_cal, mu=ctx.mu0, **lin)] if lin else []):
                 pinned.append(len(starts))
-                starts.append(start(b, {e.name: estimate}))
+                starts.append(start(b, fill))
         if not grid:
             pass
         elif len(effects) == 1:
