@@ -131,7 +131,8 @@ def _record(rig, effects, case, noise=1e-6):
     dyn = [(CATALOGUE[e], p) for e, p in effects.items() if CATALOGUE[e].kind == "dynamic"]
     for eff, p in dyn:
         m = eff.apply(m, rig, p)
-    meas = [(e, p) for e, p in effects.items() if CATALOGUE[e].kind == "measurement"]
+    # the probe's own signals before the DAQ's saturation
+    meas = sorted(((e, p) for e, p in effects.items() if CATALOGUE[e].kind == "measurement"), key=lambda ep: CATALOGUE[ep[0]].clips)
     tau, om = (prof[0] * rig.omega0, prof[1] / rig.omega0)
     cols, _ = recording(m, rig, tau, om, seed=case["seed"], noise_m=noise)
     theta = None

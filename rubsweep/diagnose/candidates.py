@@ -421,6 +421,10 @@ class Diagnosis:
                 chain.append((e, params[e.name]))
             else:
                 m = e.apply(m, rig, params[e.name])
+        # the probe's own signals (a runout) before the DAQ's saturation, whatever order the model
+        # names them in: a pair named clipping first had added the runout after the clip, and ended at
+        # reduced chi^2 35 where the same pair in the physical order reaches 0.85 (blind seed 12 case 11)
+        chain.sort(key=lambda c: c[0].clips)
         return rig, m, tuple(chain), v["dphase"], params
 
     def residual(self, rig, m: Model, chain=(), dphase: float = 0.0):
