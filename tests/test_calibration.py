@@ -229,3 +229,51 @@ def test_a_runout_is_fitted_from_its_estimate_on_the_free_plateaus():
     assert p["amplitude_m"] == pytest.approx(5.808e-6, rel=0.05)
     assert abs((p["phase_deg"] - 108.28 + 180) % 360 - 180) < 3.0
     assert f.mu == pytest.approx(0.1113, rel=0.03)
+
+
+def test_the_daq_clips_what_the_probe_sees_whatever_order_a_model_names_them():
+    """A runout is a signal at the probe and the saturation is the DAQ's: the recorded sample is
+    clip(x + runout), never clip(x) + runout, which would pass the DAQ's full scale. A pair the
+    screen names clipping first (its best single) measures in that physical order too."""
+    from rubsweep.diagnose import Diagnosis
+    from rubsweep.diagnose.candidates import lookup
+
+    d = Diagnosis(rig_recording(RIG, {}, seed=3)[0], CFG)
+    nominal = d.nominal()
+    ctx = d.context(nominal)
+    limit = 0.9 * float(max(abs(d.run.x).max(), abs(d.run.y).max()))
+    v = dict(nominal.values, **{"probe_runout.amplitude_m": 8e-6, "probe_runout.phase_deg": 40.0,
+                                 "probe_clipping.limit_m": limit})
+    out = []
+    for names in (("probe_clipping", "probe_runout"), ("probe_runout", "probe_clipping")):
+        rig, m, chain, dphase, _ = d.build(tuple(lookup(n) for n in names), v, ctx)
+        assert [e.name for e, _ in chain] == ["probe_runout", "probe_clipping"]
+        x, y = d.sim.simulate(rig, m, chain, dphase)
+        assert max(abs(x).max(), abs(y).max()) <= limit * (1 + 1e-12)
+        out.append((x, y))
+    assert all(abs(a - b).max() == 0.0 for a, b in zip(*out))
+
+
+@pytest.mark.slow
+@pytest.mark.study
+def test_a_runout_beside_clipping_is_named_as_the_pair_from_both_estimates():
+    """A 7.6 um runout on a probe whose DAQ clips at 164 um (blind seed 12 case 11). The clipping
+    alone ends far from the noise, and the runout's single fit further still (the runout hides under
+    the clipped plateaus' errors); the pair from the fits of its singles, with the calibration a
+    clipping fit bent, had ended at reduced chi^2 35. From both effects' estimates together (the
+    runout off the free plateaus' forward 1X, the limit off the recorded full scale) it reaches
+    the noise: amplitude within 5%, phase within 3 degrees, the limit within 1%."""
+    from rubsweep.diagnose import Diagnosis
+
+    effects = {"probe_runout": {"amplitude_m": 7.559e-6, "phase_deg": -155.45}, "probe_clipping": {"limit_m": 1.635e-4}}
+    rig = replace(RIG, eccentricity_m=6.334e-5, zeta=0.04837, clearance_m=1.0924e-4, mu=0.1305)
+    d = Diagnosis(rig_recording(rig, effects, seed=1211)[0], CFG)
+    nominal = d.nominal()
+    clip = d.candidate(("probe_clipping",), nominal)
+    assert not clip.adequate, clip.reduced_chi2
+    f = d.candidate(("probe_clipping", "probe_runout"), nominal, [clip])
+    assert f.adequate, f.reduced_chi2
+    p = f.parameters
+    assert p["probe_runout"]["amplitude_m"] == pytest.approx(7.559e-6, rel=0.05)
+    assert abs((p["probe_runout"]["phase_deg"] + 155.45 + 180) % 360 - 180) < 3.0
+    assert p["probe_clipping"]["limit_m"] == pytest.approx(1.635e-4, rel=0.01)

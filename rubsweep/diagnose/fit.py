@@ -193,7 +193,15 @@ def fit(problem: Problem) -> Solution:
     polish = [tried[i] for i in always] + rest[:max(problem.n_polish - len(first), 0)]
     best = None
     move = np.array([c.name not in problem.hold for c in coords])
+    seen = set()
     for _, u0 in polish:
+        # a start polished already is not polished again: the polish is a function of its start
+        # alone, and a stage that holds coordinates hands every start the same values of the others,
+        # so that starts which differed only there arrive as one (a runout's fit polished the same
+        # start twice at three of its stages: 8 s each time, blind seed 17 case 11)
+        if u0.tobytes() in seen:
+            continue
+        seen.add(u0.tobytes())
         if move.all():
             fd = ForwardDifferences(fun, hi / scale, perturbing=problem.perturbing)
             res = least_squares(fd.residual, u0, jac=fd.jacobian, bounds=(lo / scale, hi / scale),
