@@ -66,6 +66,35 @@ def strongest_line(freq: np.ndarray, amp: np.ndarray) -> float:
     return float(freq[k])
 
 
+def rival_line(freq: np.ndarray, amp: np.ndarray, apart: int = 3) -> tuple[float, float]:
+    """The second line of a spectrum: the frequency of its strongest peak at least ``apart`` bins
+    from the strongest (rad/s, between bins as :func:`strongest_line`) and its amplitude over the
+    strongest's (0 to 1; 0 where there is no other peak). Where it is near 1 the strongest line is a
+    tie: which of the two a window shows is set by a trifle, not by the whirl."""
+    k = int(np.argmax(amp)) if len(amp) else 0
+    if len(amp) < 3 or amp[k] <= 0:
+        return float(freq[k]) if len(amp) else 0.0, 0.0
+    peak = np.zeros(len(amp), bool)
+    peak[1:-1] = (amp[1:-1] >= amp[:-2]) & (amp[1:-1] >= amp[2:])
+    peak[max(k - apart, 0):k + apart + 1] = False
+    if not peak.any():
+        return float(freq[k]), 0.0
+    j = int(np.argmax(np.where(peak, amp, -1.0)))
+    lo = max(j - 1, 0)
+    return strongest_line(freq[lo:j + 2], amp[lo:j + 2]), _peak_height(amp, j) / _peak_height(amp, k)
+
+
+def _peak_height(amp: np.ndarray, k: int) -> float:
+    """The height of the line at bin k between bins (the parabola of :func:`strongest_line` through
+    the log amplitudes): a line between two bins reads as high as one on a bin."""
+    if 0 < k < len(amp) - 1 and amp[k - 1] > 0 and amp[k + 1] > 0:
+        a, b, c = np.log(amp[k - 1:k + 2])
+        den = a - 2.0 * b + c
+        if den < 0:
+            return float(np.exp(b - 0.125 * (a - c) ** 2 / den))
+    return float(amp[k])
+
+
 @functools.lru_cache(maxsize=32)
 def _hann(n: int) -> np.ndarray:
     return np.hanning(n)

@@ -27,3 +27,29 @@ def test_the_line_moves_smoothly_with_the_whirl():
     ws = np.linspace(300.0, 310.0, 21)
     est = [strongest_line(*full_spectrum(t, np.exp(1j * w * t))) for w in ws]
     assert np.all(np.diff(est) > 0)  # no plateaus of one bin: a fit sees every change
+
+
+def test_a_partial_rubs_tied_lines_widen_the_whirl_frequency_not_a_single_line():
+    """A window whose forward 1X and backward line are equal (a partial rub at the speed where its
+    strongest line changes) has no definite whirl frequency: a trifle decides which line wins, so
+    one line flipping to the other costs the fit about 2 sigma, not the 28 of one bin. A window
+    whose forward 1X dominates keeps the bin's sigma, and a flip there still costs hundreds."""
+    from rubsweep.diagnose.features import J, FeatureTable, Plateau, sigmas
+    from rubsweep.spectrum import rival_line
+
+    w, fs = 400.0, 10_000.0
+    t = np.arange(4000) / fs
+    th = w * t
+    p = Plateau(0, len(t), w, 0)
+    for share, tie in ((1.0, True), (0.3, False)):
+        z = 50e-6 * (np.exp(1j * th) + share * np.exp(-1j * 1.21 * th))
+        table = FeatureTable(t, th, 1e-4, 0.0375, [p], 1e-6)
+        rec = table(z.real, z.imag)
+        f2, ratio = rival_line(*full_spectrum(t, z, fast=True))
+        assert ratio == pytest.approx(min(share, 1 / share), abs=0.05)
+        sig = sigmas([p], 1e-6, 1e-4, 1 / fs, rec, rivals=table.rivals(z.real, z.imag))[0, J["whirl_frequency"]]
+        flip = (1.0 - (-1.21)) / sig  # one line's frequency against the other's, in sigmas
+        if tie:
+            assert 1.5 < flip < 3.0, flip
+        else:
+            assert abs(f2 / w + 1.21) < 0.01 and flip > 15.0, flip

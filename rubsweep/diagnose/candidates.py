@@ -244,7 +244,7 @@ class Diagnosis:
         self.noise_xy = self.noise * rng.standard_normal((2, len(run.t)))
         self.unlocked = unlocked_share(run.x, run.y, self.sim.theta, self.sim.pls, self.noise)
         self.sig = sigmas(self.sim.pls, self.noise, r0, self.sim.ts, self.rec, self.unlocked,
-                          run.extra.get("phase_sigma"), self.long_n)
+                          run.extra.get("phase_sigma"), self.long_n, self.features.rivals(run.x, run.y))
         self.friction = measured_friction(self.original, cfg)
         # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
         # and fastest plateau in contact (or of all plateaus, if none is)

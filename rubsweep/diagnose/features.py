@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..spectrum import full_spectrum, strongest_line
+from ..spectrum import full_spectrum, rival_line, strongest_line
 
 PLATEAU_TOL = 0.003  # relative speed variation within a plateau
 MIN_PLATEAU_S = 0.1
@@ -163,6 +163,17 @@ class FeatureTable:
             z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
             freq, amp = full_spectrum(self.t[p.i0:p.i1], z, fast=True)
             out[k, J["whirl_frequency"]] = strongest_line(freq, amp) / p.speed if len(amp) else 1.0
+        return out
+
+    def rivals(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Each plateau's second line of the full spectrum (:func:`~rubsweep.spectrum.rival_line`):
+        (n_plateaus, 2) of its frequency in multiples of the speed and its amplitude over the
+        strongest line's."""
+        out = np.zeros((len(self.pls), 2))
+        for k, p in enumerate(self.pls):
+            freq, amp = full_spectrum(self.t[p.i0:p.i1], x[p.i0:p.i1] + 1j * y[p.i0:p.i1], fast=True)
+            f2, share = rival_line(freq, amp)
+            out[k] = f2 / p.speed, share
         return out
 
 
@@ -329,6 +340,13 @@ def angle_means(x: np.ndarray, y: np.ndarray, theta: np.ndarray, windows: list[t
 
 
 SYNC_ORDERS = 8  # harmonics of the shaft angle in the synchronous part of an orbit: -8X .. 8X
+# the whirl frequency is the strongest line; where the second comes within this share of it (a partial
+# rub's forward 1X and its backward line, equal at the speed the whirl turns), which one a window shows
+# is a tie, and its sigma widens linearly towards TIE_WIDTH of the two lines' distance at an equal
+# pair: one window's line flipping between them had carried 814 of a run-up's chi^2 of 1,750, a cost
+# least squares cannot cross (blind seed 16 case 12)
+LINE_TIE = 0.5
+TIE_WIDTH = 0.5
 UNLOCKED = 0.02  # RMS of the orbit not locked to the shaft above this share of the mean radius: not synchronous
 
 
@@ -350,7 +368,7 @@ def unlocked_share(x: np.ndarray, y: np.ndarray, theta: np.ndarray, pls: list[Pl
 
 def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarray,
            unlocked: np.ndarray | None = None, phase_sigma: np.ndarray | None = None,
-           long_n: dict | None = None) -> np.ndarray:
+           long_n: dict | None = None, rivals: np.ndarray | None = None) -> np.ndarray:
     """Uncertainty of each feature: the noise of two independent realisations (the recording's and
     the one the simulation is measured with) over the plateau's samples, plus the model floor.
     On a plateau whose recorded orbit is not synchronous (partial rub, backward whirl, dry whip),
@@ -362,7 +380,10 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
     known (``phase_sigma``, rad, of a keyphasor-only rig file), a shaft-locked phasor of order q
     gains q |phasor| phase_sigma in quadrature. ``long_n``: plateau -> samples of the recording's
     window of its AVERAGED features, where it is read over two windows (a trimmed dwell, compared
-    with the model's noise-free ones): one realisation of noise over that many samples."""
+    with the model's noise-free ones): one realisation of noise over that many samples.
+    ``rivals``: each plateau's second line of the recorded full spectrum (:meth:`FeatureTable.rivals`);
+    where it comes within LINE_TIE of the strongest, which of the two is the whirl frequency is a
+    tie a trifle settles, and its sigma widens towards TIE_WIDTH of the distance between them."""
     out = np.zeros((len(pls), len(FEATURES)))
     noise = math.sqrt(2.0) * noise
     for k, p in enumerate(pls):
@@ -379,6 +400,10 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
         out[k, J["saturated"]] = SAT_SIGMA + 3.0 * math.sqrt(rec[k, J["saturated"]] / n_all)
         out[k, J["whirl_frequency"]] = 2 * math.pi / (ts * n * p.speed)  # one bin of the full spectrum (the line itself is read to a fraction of one)
         out[k, J["vrel_ratio"]] = VREL_SIGMA
+        if rivals is not None and rivals[k, 1] > LINE_TIE:
+            w = TIE_WIDTH * (rivals[k, 1] - LINE_TIE) / (1.0 - LINE_TIE)
+            gap = abs(rec[k, J["whirl_frequency"]] - rivals[k, 0])
+            out[k, J["whirl_frequency"]] = math.hypot(out[k, J["whirl_frequency"]], w * gap)
         if phase_sigma is not None:  # a shaft angle known to d rad turns a phasor of order q by q d
             d = float(np.mean(phase_sigma[p.i0:p.i1]))
             for name, q in (("fwd1", 1), ("bwd1", 1), ("fwd2", 2), ("bwd2", 2)):
