@@ -313,3 +313,20 @@ def test_a_whirl_grown_out_of_partial_rub_leaves_the_dwells_before_it_cut(whirl_
     z, _ = d.residual(rig, m)
     zw, _ = Diagnosis(run, CFG, whole=True).residual(rig, m)
     assert np.sum(z**2) / len(z) < 2.0 and np.sum(zw**2) / len(zw) < 2.0
+
+
+def test_dwells_shorter_than_their_steady_window_are_compared_whole():
+    """A user's quick test: 0.2 s dwells from 0.2 omega0 (114 rad/s), shorter than the 5 revolutions
+    (0.275 s) a trimmed dwell keeps of its steady state. Nothing is cut, every sample is compared,
+    and the steady window of the synchronous test stays inside the dwell (it had reached before the
+    recording's first sample and crashed the diagnosis: wide seed 105 case 4)."""
+    from . import rigsim
+
+    plan = rigsim.stepped_plan_si(RIG.omega0, speeds=(0.2, 0.3, 0.4, 0.5, 0.6), holds=(0.2,) * 5)
+    cols = rigsim.record(rigsim.from_config_rig(RIG, {}), *plan, seed=5)
+    run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta={"units": "SI"}, path="<quick>", speed=cols["speed"],
+                  keyphasor=cols["keyphasor"])
+    assert kept_halves(RIG, 0.2 * RIG.omega0)[1] > 0.2
+    d = Diagnosis(run, CFG)
+    assert not d.sim.compared.cuts and d.sim.compared.step >= 1
+    assert len(d.sim.pls) == 5

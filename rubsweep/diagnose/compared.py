@@ -242,7 +242,11 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         # the model's steady state cannot be read noise-free: compared whole
         growing = [k for k, (p, (_, n1)) in enumerate(zip(segs, halves)) if grows(run.x, run.y, p, n1)]
         if not clipped(run, theta, segs, rig, noise):
-            sync = [_window(run.x, run.y, theta, p.i1 - n1, p.i1, dt, p.speed)[5] for p, (_, n1) in zip(segs, halves)]
+            # (over the dwell's steady half where that is shorter than the steady window: a 0.45 s
+            # dwell at 56 rad/s is shorter than its 5 revolutions, and a window reaching before the
+            # recording's first sample had crashed the diagnosis, wide seed 105 case 4)
+            sync = [_window(run.x, run.y, theta, max(p.i1 - n1, p.i0), p.i1, dt, p.speed)[5]
+                    for p, (_, n1) in zip(segs, halves)]
             seeding = seeds_of(growing, sync)
             for k, (p, (n0, n1)) in enumerate(zip(segs, halves)):
                 if (p.i1 - p.start) <= TRIM_OVER * (n0 + n1) or k in seeding:
