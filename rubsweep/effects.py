@@ -169,6 +169,13 @@ class Effect:
 CATALOGUE: dict[str, Effect] = {}
 
 
+def measuring_order(chain):
+    """(effect, parameters) pairs of the measuring chain in the order a probe and its DAQ apply them:
+    the probe's own signals (a runout) first, the DAQ's saturation last, so that the recorded sample
+    is clip(x + runout), never clip(x) + runout."""
+    return tuple(sorted(chain, key=lambda ep: ep[0].clips))
+
+
 def register(cls):
     CATALOGUE[cls.name] = cls()
     return cls

@@ -52,25 +52,38 @@ def _frequencies(m: int, dt: float) -> np.ndarray:
     return freq
 
 
+def _vertex(amp: np.ndarray, k: int) -> tuple[float, float]:
+    """The vertex of the parabola through the log amplitudes of bin k and the two beside it: its
+    offset from bin k (in bins) and its height. (0, amp[k]) where there is no such parabola (an
+    edge bin, an empty neighbour, no maximum)."""
+    if 0 < k < len(amp) - 1 and amp[k - 1] > 0 and amp[k + 1] > 0:
+        a, b, c = np.log(amp[k - 1:k + 2])
+        den = a - 2.0 * b + c
+        if den < 0:
+            return 0.5 * (a - c) / den, float(np.exp(b - 0.125 * (a - c) ** 2 / den))
+    return 0.0, float(amp[k])
+
+
+def _line(freq: np.ndarray, amp: np.ndarray, k: int) -> tuple[float, float]:
+    """The line at bin k, read between bins: its frequency and height."""
+    off, height = _vertex(amp, k)
+    step = freq[k + 1] - freq[k] if k + 1 < len(freq) else 0.0
+    return float(freq[k] + off * step), height
+
+
 def strongest_line(freq: np.ndarray, amp: np.ndarray) -> float:
     """The frequency of the strongest line of a Hann-windowed spectrum (rad/s), between bins: a
     parabola through the log amplitudes of its bin and the two beside it. Unlike the bin itself,
     it moves smoothly with the whirl, so a fit can follow it (a line's frequency to a fraction of a
     bin, not to a bin)."""
-    k = int(np.argmax(amp))
-    if 0 < k < len(amp) - 1 and amp[k - 1] > 0 and amp[k + 1] > 0:
-        a, b, c = np.log(amp[k - 1:k + 2])
-        den = a - 2.0 * b + c
-        if den < 0:
-            return float(freq[k] + 0.5 * (a - c) / den * (freq[k + 1] - freq[k]))
-    return float(freq[k])
+    return _line(freq, amp, int(np.argmax(amp)))[0]
 
 
 def rival_line(freq: np.ndarray, amp: np.ndarray, apart: int = 3) -> tuple[float, float]:
     """The second line of a spectrum: the frequency of its strongest peak at least ``apart`` bins
-    from the strongest (rad/s, between bins as :func:`strongest_line`) and its amplitude over the
-    strongest's (0 to 1; 0 where there is no other peak). Where it is near 1 the strongest line is a
-    tie: which of the two a window shows is set by a trifle, not by the whirl."""
+    from the strongest (rad/s, between bins as :func:`strongest_line`) and its height over the
+    strongest's, both read between bins (0 to 1; 0 where there is no other peak). Where it is near 1
+    the strongest line is a tie: which of the two a window shows is set by a trifle, not by the whirl."""
     k = int(np.argmax(amp)) if len(amp) else 0
     if len(amp) < 3 or amp[k] <= 0:
         return float(freq[k]) if len(amp) else 0.0, 0.0
@@ -79,20 +92,8 @@ def rival_line(freq: np.ndarray, amp: np.ndarray, apart: int = 3) -> tuple[float
     peak[max(k - apart, 0):k + apart + 1] = False
     if not peak.any():
         return float(freq[k]), 0.0
-    j = int(np.argmax(np.where(peak, amp, -1.0)))
-    lo = max(j - 1, 0)
-    return strongest_line(freq[lo:j + 2], amp[lo:j + 2]), _peak_height(amp, j) / _peak_height(amp, k)
-
-
-def _peak_height(amp: np.ndarray, k: int) -> float:
-    """The height of the line at bin k between bins (the parabola of :func:`strongest_line` through
-    the log amplitudes): a line between two bins reads as high as one on a bin."""
-    if 0 < k < len(amp) - 1 and amp[k - 1] > 0 and amp[k + 1] > 0:
-        a, b, c = np.log(amp[k - 1:k + 2])
-        den = a - 2.0 * b + c
-        if den < 0:
-            return float(np.exp(b - 0.125 * (a - c) ** 2 / den))
-    return float(amp[k])
+    f2, h2 = _line(freq, amp, int(np.argmax(np.where(peak, amp, -1.0))))
+    return f2, h2 / _line(freq, amp, k)[1]
 
 
 @functools.lru_cache(maxsize=32)

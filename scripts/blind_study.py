@@ -44,7 +44,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 import rigsim  # noqa: E402
 from rubsweep import config  # noqa: E402
 from rubsweep.diagnose import Diagnosis, diagnose  # noqa: E402
-from rubsweep.effects import CATALOGUE, stribeck_mu  # noqa: E402
+from rubsweep.effects import CATALOGUE, measuring_order, stribeck_mu  # noqa: E402
 from rubsweep.io import RunData  # noqa: E402
 from rubsweep.synth import recording  # noqa: E402
 
@@ -131,8 +131,7 @@ def _record(rig, effects, case, noise=1e-6):
     dyn = [(CATALOGUE[e], p) for e, p in effects.items() if CATALOGUE[e].kind == "dynamic"]
     for eff, p in dyn:
         m = eff.apply(m, rig, p)
-    # the probe's own signals before the DAQ's saturation
-    meas = sorted(((e, p) for e, p in effects.items() if CATALOGUE[e].kind == "measurement"), key=lambda ep: CATALOGUE[ep[0]].clips)
+    meas = measuring_order((CATALOGUE[e], p) for e, p in effects.items() if CATALOGUE[e].kind == "measurement")
     tau, om = (prof[0] * rig.omega0, prof[1] / rig.omega0)
     cols, _ = recording(m, rig, tau, om, seed=case["seed"], noise_m=noise)
     theta = None
@@ -143,7 +142,7 @@ def _record(rig, effects, case, noise=1e-6):
             run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta={"units": "SI"}, path="", speed=cols["speed"],
                           keyphasor=cols["keyphasor"])
             theta = unbalance_angle(run, rig.unbalance_phase_deg)[0]
-        cols["x"], cols["y"] = CATALOGUE[e].measure(cols["x"], cols["y"], theta, p)
+        cols["x"], cols["y"] = e.measure(cols["x"], cols["y"], theta, p)
     cols["source"] = "kernel"
     return cols
 

@@ -25,7 +25,7 @@ import numpy as np
 from ..calibration import MAX_LOG, calibrated, prior
 from ..config import Config, Model
 from ..catalogue import lookup
-from ..effects import Coord, Effect, free_receptance
+from ..effects import Coord, Effect, free_receptance, measuring_order
 from ..errors import InputError
 from .features import AVERAGED, QUASI_PERIODIC, SATURATED, UNLOCKED, J, FeatureTable, angle_means, clip_level, sigmas, unlocked_share
 from .costs import charge, counted
@@ -190,6 +190,17 @@ def measured_friction(run, cfg):
         return identify_friction(run, cfg, bootstrap=0)
     except InputError:
         return None
+
+
+def under(values: dict, prefix: str) -> dict:
+    """The coordinates of ``values`` named ``prefix.<name>``, by their names (an effect's own, or
+    the calibration's)."""
+    return {k.split(".", 1)[1]: v for k, v in values.items() if k.startswith(prefix + ".")}
+
+
+def own_fit(fits, name: str) -> dict:
+    """Effect ``name``'s coordinates from those of ``fits`` that contain it."""
+    return {k: v for f in fits if name in f.effects for k, v in under(f.values, name).items()}
 
 
 def as_base(f: Fit) -> dict:
@@ -410,8 +421,7 @@ class Diagnosis:
     def build(self, effects: tuple[Effect, ...], v: dict[str, float], ctx):
         """The rig, model, measuring chain and phase correction at coordinate values ``v``."""
         rig = self.calibrated_rig(v)
-        params = {e.name: e.parameters({k.split(".", 1)[1]: x for k, x in v.items() if k.startswith(e.name + ".")}, ctx, rig)
-                  for e in effects}
+        params = {e.name: e.parameters(under(v, e.name), ctx, rig) for e in effects}
         owner = next((e for e in effects if e.owns_mu), None)
         mu = params[owner.name].pop("mu") if owner is not None else v["mu"]
         m = rig.model(mu)
@@ -421,11 +431,10 @@ class Diagnosis:
                 chain.append((e, params[e.name]))
             else:
                 m = e.apply(m, rig, params[e.name])
-        # the probe's own signals (a runout) before the DAQ's saturation, whatever order the model
-        # names them in: a pair named clipping first had added the runout after the clip, and ended at
-        # reduced chi^2 35 where the same pair in the physical order reaches 0.85 (blind seed 12 case 11)
-        chain.sort(key=lambda c: c[0].clips)
-        return rig, m, tuple(chain), v["dphase"], params
+        # whatever order the model names them in (a pair named clipping first had added the runout
+        # after the clip, and ended at reduced chi^2 35 where in the physical order it reaches 0.85,
+        # blind seed 12 case 11)
+        return rig, m, measuring_order(chain), v["dphase"], params
 
     def residual(self, rig, m: Model, chain=(), dphase: float = 0.0):
         """Normalised feature residuals of model ``m`` (measured through ``chain``), over the
@@ -461,7 +470,7 @@ class Diagnosis:
                             "b1": complex(self.rec[k, J["bwd1_re"]], self.rec[k, J["bwd1_im"]]),
                             "dc": complex(self.rec[k, J["dc_x"]], self.rec[k, J["dc_y"]])} for k in self.free()],
             estimates=dict(self.term_estimates), calibration_start=dict(self.calibration_start),
-            nominal_calibration={k.split(".", 1)[1]: v for k, v in nominal.values.items() if k.startswith(CAL + ".")})
+            nominal_calibration=under(nominal.values, CAL))
 
     def free(self) -> list[int]:
         """The plateaus where the rotor runs free: recorded radius under LINEAR_SHARE of the
@@ -568,9 +577,7 @@ class Diagnosis:
         sigma = {e.name: {k: sd[f"{e.name}.{k}"] for k in e.param_names} for e in effects}
         extra = {}
         for e in effects:
-            own = {k.split(".", 1)[1]: x for k, x in sol.values.items() if k.startswith(e.name + ".")}
-            own_sd = {k.split(".", 1)[1]: x for k, x in sol.coord_sigma.items() if k.startswith(e.name + ".")}
-            extra.update(e.extra(own, own_sd, ctx))
+            extra.update(e.extra(under(sol.values, e.name), under(sol.coord_sigma, e.name), ctx))
         cal = {}
         for q in self.quantities:
             c, sc = sol.values[f"{CAL}.{q.key}"], sol.coord_sigma[f"{CAL}.{q.key}"]
@@ -729,7 +736,7 @@ class Diagnosis:
             fill = {}
             for e in effects:
                 if e.name in p.effects:
-                    fill[e.name] = {k.split(".", 1)[1]: v for k, v in p.values.items() if k.startswith(e.name + ".")}
+                    fill[e.name] = under(p.values, e.name)
                 else:
                     fill[e.name] = nulls[e.name]
             if all(v is not None for v in fill.values()):
@@ -758,9 +765,7 @@ class Diagnosis:
             # from the two estimates together it reaches 1.37 (blind seed 17 case 11)
             fill = {}
             for e in effects:
-                own_fit = {k.split(".", 1)[1]: v for p in parts if e.name in p.effects for k, v in p.values.items()
-                           if k.startswith(e.name + ".")}
-                fill[e.name] = estimates[e.name] if estimates[e.name] is not None else (own_fit or e.starts(ctx)[0])
+                fill[e.name] = estimates[e.name] if estimates[e.name] is not None else (own_fit(parts, e.name) or e.starts(ctx)[0])
             lin = self.linear_start
             for b in [dict(config_cal, mu=ctx.mu0, dphase=0.0)] + ([dict(config_cal, mu=ctx.mu0, **lin)] if lin else []):
                 pinned.append(len(starts))
@@ -788,8 +793,7 @@ class Diagnosis:
                         starts.append(s)
         elif len(effects) == 2 and parts and all(sum(e.name in p.effects for e in effects) == 1 for p in parts):
             # a pair from the fits of its singles: both, or one (the screen left the other unfitted alone)
-            fill = {e.name: {k.split(".", 1)[1]: v for p in parts if e.name in p.effects for k, v in p.values.items()
-                             if k.startswith(e.name + ".")} for e in effects if any(e.name in p.effects for p in parts)}
+            fill = {e.name: own_fit(parts, e.name) for e in effects if any(e.name in p.effects for p in parts)}
             if len(fill) == 2:  # each effect from its own single fit, together
                 # calibration, mu and phase from each part's fit or from the nominal fit (a single effect
                 # may have bent the calibration to imitate the other one)
