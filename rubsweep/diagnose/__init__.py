@@ -39,6 +39,7 @@ from .candidates import ADEQUATE_SIGMAS, CHANGE_MIN, SIGNIFICANT, Diagnosis, Fit
 from .features import FEATURES, FeatureTable, Plateau, noise_sigma, plateaus  # noqa: F401
 from .costs import Costs, charge, counted
 from .report import Figures, Orbit, Report, cost_by_feature, mismatch
+from .spread import spreading
 
 BIC_SIGNIFICANT = 6.0  # "strong" evidence (Kass & Raftery): a 1-parameter effect needs chi^2 down by 6 + ln n
 AMBIGUOUS = BIC_SIGNIFICANT  # an adequate candidate this close (BIC) to the verdict is not excluded by strong evidence
@@ -60,7 +61,7 @@ ADEQUACY_TEST = (f"chi^2 <= dof + {ADEQUATE_SIGMAS:g} sqrt(2 dof), dof = noise_c
                  "adding two independent noise realisations of the recording's level to the model's own simulation")
 
 
-def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], grid: bool = True) -> tuple[Fit, float]:
+def _fit(d: Diagnosis, names: tuple[str, ...], parts: list[Fit], nominal: Fit, grid: bool = True) -> tuple[Fit, float]:
     """One candidate's fit (a candidate that cannot be fitted is reported, not fatal), its seconds,
     evaluations and kernel steps."""
     t0 = time.perf_counter()
@@ -79,10 +80,16 @@ def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True)
     from joblib import Parallel, delayed
 
     tasks = sorted(tasks, key=lambda t: not slow(t[0]))  # the slowest first
-    done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, nominal, parts, grid)
-                                                                   for names, parts in tasks)
-    fits = []
     t0 = time.perf_counter()
+    if len(tasks) == 1 and jobs > 1:
+        # one fit: here, its starts and Jacobian columns spread over the processes (diagnose.spread),
+        # rather than on one worker while the others wait
+        with spreading(jobs):
+            done = [_fit(d, *tasks[0], nominal=nominal, grid=grid)]
+    else:
+        done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, parts, nominal, grid)
+                                                                       for names, parts in tasks)
+    fits = []
     for fit, sec, evals, steps in done:
         if progress:
             progress(fit.name)
@@ -268,7 +275,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     costs.stage = "singles"
     singles = _fit_all(d, jobs, [((e,), []) for e in fitted], nominal, progress, costs)
     costs.stage = "refits"
-    with costs.measure("none (refit)", "refits", d.sim):
+    with costs.measure("none (refit)", "refits", d.sim), spreading(jobs):
         better = d.renominal(nominal, singles)  # where a model containing the nominal one found a better basin
     if better is not None:
         nominal = better
@@ -331,7 +338,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         if best2 is not None and _gain(named, best2, n) > BIC_SIGNIFICANT:
             chosen = best2
     if chosen is not nominal:  # the sigmas a profile widens, for the verdict's model
-        with costs.measure(f"{chosen.name} (profile)", "profile", d.sim):
+        with costs.measure(f"{chosen.name} (profile)", "profile", d.sim), spreading(jobs):
             widened = d.widen(chosen, nominal)
         singles = [widened if f is chosen else f for f in singles]
         pairs = [widened if f is chosen else f for f in pairs]

@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from ..effects import Coord
+from .spread import evaluate
 
 N_POLISH = 2  # least-squares runs per problem, from its best starts
 FD_STEP = 1e-3  # finite-difference step of the fits, in each coordinate's natural size
@@ -50,6 +51,9 @@ class Problem:
     # a context for the evaluations of a finite-difference Jacobian's columns (the residual's
     # simulator may start them from the point they perturb: diagnose.forward.Simulator.perturbing)
     perturbing: Callable | None = None
+    # what counts the simulations (``evaluations``, ``kernel_steps``): those :mod:`.spread` runs on
+    # another process are added to it
+    counter: object = None
 
     @property
     def names(self) -> list[str]:
@@ -98,9 +102,10 @@ class ForwardDifferences:
     value, so a parameter that starts at 0 (no offset, no damping) would never move. The residual
     at the point itself is kept from the call least squares has just made."""
 
-    def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP, perturbing=None):
+    def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP, perturbing=None, counter=None):
         self.fun, self.hi, self.h = fun, hi, h
         self.perturbing = perturbing or nullcontext
+        self.counter = counter
         self._last = (None, None)
 
     def residual(self, u: np.ndarray) -> np.ndarray:
@@ -111,19 +116,22 @@ class ForwardDifferences:
     def jacobian(self, u: np.ndarray) -> np.ndarray:
         f0 = self.residual(u)  # (the last evaluation: least squares asks at the point it has just evaluated)
         with self.perturbing():
-            return forward_columns(self.fun, u, f0, range(len(u)), self.hi, self.h)
+            return forward_columns(self.fun, u, f0, range(len(u)), self.hi, self.h, self.counter)
 
 
-def forward_columns(fun, u: np.ndarray, f0: np.ndarray, idx, hi: np.ndarray, h: float = FD_STEP) -> np.ndarray:
+def forward_columns(fun, u: np.ndarray, f0: np.ndarray, idx, hi: np.ndarray, h: float = FD_STEP,
+                    counter=None) -> np.ndarray:
     """The Jacobian columns of ``fun`` at ``u`` (where it is ``f0``) in the coordinates ``idx``:
-    forward differences of ``h``, backward where that would pass the upper bound ``hi``."""
-    cols = []
+    forward differences of ``h``, backward where that would pass the upper bound ``hi``. The
+    columns are independent simulations: spread over the processes where :mod:`.spread` says so."""
+    steps, points = [], []
     for i in idx:
         step = h if u[i] + h <= hi[i] else -h
         w = u.copy()
         w[i] += step
-        cols.append((fun(w) - f0) / step)
-    return np.column_stack(cols)
+        steps.append(step)
+        points.append(w)
+    return np.column_stack([(z - f0) / step for z, step in zip(evaluate(fun, points, counter), steps)])
 
 
 def map_jacobian(f, v: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -178,11 +186,8 @@ def fit(problem: Problem) -> Solution:
     coords = problem.coords
     fun, lo, hi, scale = scaled(problem)
     has_prior = any(c.prior is not None for c in coords)
-    tried = []
-    for start in problem.starts:
-        x0 = np.array([start[n] for n in problem.names], float)
-        u0 = np.clip(x0, lo, hi) / scale
-        tried.append((float(np.sum(fun(u0) ** 2)), u0))
+    u_starts = [np.clip(np.array([start[n] for n in problem.names], float), lo, hi) / scale for start in problem.starts]
+    tried = [(float(np.sum(z**2)), u0) for z, u0 in zip(evaluate(fun, u_starts, problem.counter), u_starts)]
     start_costs = [c for c, _ in tried]
     first = [0] if problem.carried and tried else []
     # a pinned start is polished whatever its cost against the others: a start at the config's
@@ -203,7 +208,7 @@ def fit(problem: Problem) -> Solution:
             continue
         seen.add(u0.tobytes())
         if move.all():
-            fd = ForwardDifferences(fun, hi / scale, perturbing=problem.perturbing)
+            fd = ForwardDifferences(fun, hi / scale, perturbing=problem.perturbing, counter=problem.counter)
             res = least_squares(fd.residual, u0, jac=fd.jacobian, bounds=(lo / scale, hi / scale),
                                 max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL)
         else:  # the held coordinates stay at this start's values
@@ -212,7 +217,8 @@ def fit(problem: Problem) -> Solution:
                 u[move] = w
                 return fun(u)
 
-            fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing)
+            fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing,
+                                    counter=problem.counter)
             res = least_squares(fd.residual, u0[move], jac=fd.jacobian, bounds=(lo[move] / scale[move], hi[move] / scale[move]),
                                 max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL)
             full = u0.copy()
@@ -274,7 +280,8 @@ def profile_sigmas(problem: Problem, sol: Solution) -> dict[str, float]:
         def fun_i(w, vi=vi):
             return fun(np.insert(w, j, vi / scale[j]))
 
-        fd = ForwardDifferences(fun_i, hi[free] / scale[free], perturbing=problem.perturbing)
+        fd = ForwardDifferences(fun_i, hi[free] / scale[free], perturbing=problem.perturbing,
+                                counter=problem.counter)
         r = least_squares(fd.residual, best[free], jac=fd.jacobian,
                           bounds=(lo[free] / scale[free], hi[free] / scale[free]), max_nfev=PROFILE_NFEV, ftol=FTOL,
                           xtol=XTOL)
