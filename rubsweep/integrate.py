@@ -547,6 +547,16 @@ def _rotate(c, s, d):
     return c * cd - s * sd, s * cd + c * sd
 
 
+@njit(cache=True)
+def profile_rows(s, prof_tau):
+    """The sample rows a run of :func:`run_profile` over ``prof_tau`` with settings ``s`` can write."""
+    h = s[S_H]
+    n_steps = int(math.ceil((prof_tau[-1] - prof_tau[0]) / h))
+    if s[S_SAMPLE_DT] > 0.0:
+        return int(n_steps * h / s[S_SAMPLE_DT]) + 2
+    return n_steps // int(s[S_SAMPLE_EVERY]) + 2
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     """Integrate through a piecewise-linear speed profile Omega(tau) with the state carried along.
@@ -566,6 +576,19 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     have N_COLS_PROFILE columns (tau, X, Y, X', Y', contact,
     stick, Omega, theta mod 2 pi).
     """
+    samples = np.empty((profile_rows(s, prof_tau), N_COLS_PROFILE))
+    status, n_s, y_end, theta_end = run_profile_into(samples, p, y0, s, prof_tau, prof_om, theta0, prof_theta)
+    return status, samples[:n_s], y_end, theta_end
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def run_profile_into(samples, p, y0, s, prof_tau, prof_om, theta0, prof_theta):
+    """:func:`run_profile` writing its samples into the rows of ``samples`` (at most as many as it
+    has: :func:`profile_rows` says how many the run needs), a buffer kept between runs: a recording's
+    samples (a million at 25.6 kHz) are then neither allocated nor copied at every simulation.
+    Returns ``(status, rows written, y_end, theta_end)``."""
+    if samples.shape[0] < profile_rows(s, prof_tau):
+        raise ValueError("run_profile_into: fewer sample rows than profile_rows asks for")
     follow = len(prof_theta) == len(prof_tau)
     shift = theta0 - prof_theta[0] if follow else 0.0
     q = _unpack(p)
@@ -578,10 +601,6 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     n_steps = int(math.ceil((prof_tau[-1] - prof_tau[0]) / h))
     dense_dt = s[S_SAMPLE_DT]
     dense = dense_dt > 0.0
-    if dense:
-        samples = np.empty((int(n_steps * h / dense_dt) + 2, N_COLS_PROFILE))
-    else:
-        samples = np.empty((n_steps // every + 2, N_COLS_PROFILE))
     t_next = prof_tau[0]
     if len(y0) >= 8:  # a mounted stator's state carried on (a continued run, a shooting map)
         z = State(y0[0], y0[1], y0[2], y0[3], y0[4], y0[5], y0[6], y0[7])
@@ -634,7 +653,7 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
                 _store_profile(samples[n_s], t_next, (t_next - tau) / h, h, z0, z, contact, sticking, om0, slope, theta, d_e)
                 n_s += 1
                 t_next = prof_tau[0] + n_s * dense_dt
-        elif i % every == 0:
+        elif i % every == 0:  # (the rows profile_rows counts)
             _store_profile(samples[n_s], tau, 0.0, h, z0, z, contact, sticking, om0, slope, theta, d_e)
             n_s += 1
         theta = th_e
@@ -645,7 +664,7 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
                 status = STATUS_DIVERGED
                 break
     y_end = np.array([z.x, z.y, z.vx, z.vy, z.u, z.v, z.vu, z.vv])
-    return status, samples[:n_s], y_end, theta % (2.0 * math.pi)
+    return status, n_s, y_end, theta % (2.0 * math.pi)
 
 
 @njit(cache=True, fastmath=FASTMATH)

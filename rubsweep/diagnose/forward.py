@@ -50,6 +50,7 @@ class Simulator:
         # chord start of the next evaluations a parameter's step away (a fit's Jacobian columns)
         self.orbits: dict = {}
         self.chord = False
+        self._samples = None  # the buffer the kernel writes a whole record's samples into (_run)
         t = run.t
         w_fast = self.rig.omega0 * math.sqrt(1.0 + self.rig.ks_N_per_m / self.rig.kb_N_per_m)
         pls, kind = segments(t, run.speed, w_fast)
@@ -130,7 +131,27 @@ class Simulator:
 
         p = pack(m, float(prof_om[0]))
         shift = theta0 - float(self.theta_prof[0])
-        parts, a, y = [], 0, np.asarray(y0, float)
+        a, y = 0, np.asarray(y0, float)
+        # the samples go into one buffer, each segment's after the last: kept between simulations
+        # of the whole record (40 s at 25.6 kHz: 9 MB that were allocated, touched and copied at each)
+        whole = n_samples is None
+
+        def run(tau, om, theta, s):
+            """The kernel over ``tau`` from sample ``a``: its status, samples and end state."""
+            if not whole:
+                status, samples, y_end, _ = K.run_profile(p, y, s, tau, om, theta, self.theta_prof[a:a + len(tau)])
+                return status, samples, y_end
+            rows = a + K.profile_rows(s, tau)
+            if self._samples is None or len(self._samples) < rows:
+                grown = np.empty((max(rows, len(self.t_rel) + 8), K.N_COLS_PROFILE))
+                if self._samples is not None:
+                    grown[:a] = self._samples[:a]
+                self._samples = grown
+            status, got, y_end, _ = K.run_profile_into(self._samples[a:], p, y, s, tau, om, theta,
+                                                       self.theta_prof[a:a + len(tau)])
+            return status, self._samples[a:a + got], y_end
+
+        parts = []  # the record's samples before sample a (runs of part of it)
         for c, (j, revs, rate) in enumerate(self.compared.joins):
             if j >= end - 1:
                 break
@@ -141,16 +162,19 @@ class Simulator:
             if not dense:
                 tau[-1] -= 1e-6 * h  # the segment ends on sample j - 1's step, whatever the round-off of its length
             s, n_steps = steps(tau)
-            status, samples, y_end, _ = K.run_profile(p, y, s, tau, prof_om[a:j], float(self.theta_prof[a] + shift),
-                                                      self.theta_prof[a:j])
+            status, samples, y_end = run(tau, prof_om[a:j], float(self.theta_prof[a] + shift), s)
             self.kernel_steps += n_steps
             if status == K.STATUS_DIVERGED or len(samples) < j - 1 - a:
-                parts.append(samples)
-                return np.concatenate(parts)
-            last = np.zeros((1, samples.shape[1]))
-            last[0, K.C_X], last[0, K.C_Y] = y_end[0], y_end[1]
-            parts += [samples[:j - 1 - a], last]
-            win = self.windows.get(len(parts) // 2 - 1) if feats is not None else None  # two parts per cut
+                return self._samples[:a + len(samples)] if whole else np.concatenate(parts + [samples])
+            # sample j - 1 is the state at the cut
+            if whole:
+                self._samples[j - 1] = 0.0
+                self._samples[j - 1, K.C_X], self._samples[j - 1, K.C_Y] = y_end[0], y_end[1]
+            else:
+                last = np.zeros((1, samples.shape[1]))
+                last[0, K.C_X], last[0, K.C_Y] = y_end[0], y_end[1]
+                parts += [samples[:j - 1 - a], last]
+            win = self.windows.get(c) if feats is not None else None
             rev = Revolution(p, rate / w0, float(self.theta_prof[j] + shift), h, r_div, feats if win else None)
             y_end = rev.lead_in(y_end, float(self.theta_prof[j] - self.theta_prof[j - 1]))  # at its own angle: no kick
             # (a start state's runs, n_samples before the first cut, never get here)
@@ -164,17 +188,17 @@ class Simulator:
             self.carried[how] += 1
             a = j
         s, n_steps = steps(prof_tau[a:])
-        _, samples, _, _ = K.run_profile(p, y, s, prof_tau[a:], prof_om[a:], float(self.theta_prof[a] + shift),
-                                         self.theta_prof[a:end])
+        _, samples, _ = run(prof_tau[a:], prof_om[a:], float(self.theta_prof[a] + shift), s)
         self.kernel_steps += n_steps
-        parts.append(samples)
-        return np.concatenate(parts) if len(parts) > 1 else samples
+        if whole:
+            return self._samples[:a + len(samples)]
+        return np.concatenate(parts + [samples]) if parts else samples
 
     # what stays in the process that read the recording: the recording as given, at its full rate,
     # and its shaft angle (the setup's two windows, the friction and discovery read them; a fit on a
     # worker reads only the compared part). A 40 s recording at 25.6 kHz pickled 55 MB into every
     # screen and fit sent to a worker, and its screens took 4x the short recording's time.
-    LOCAL = ("original", "theta_original")
+    LOCAL = ("original", "theta_original", "_samples")  # (and the samples buffer: each process has its own)
 
     def __getstate__(self):
         return {k: (None if k in self.LOCAL else v) for k, v in self.__dict__.items()}
