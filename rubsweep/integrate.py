@@ -557,7 +557,6 @@ def profile_rows(s, prof_tau):
     return n_steps // int(s[S_SAMPLE_EVERY]) + 2
 
 
-@njit(cache=True, fastmath=FASTMATH)
 def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     """Integrate through a piecewise-linear speed profile Omega(tau) with the state carried along.
 
@@ -576,6 +575,8 @@ def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     have N_COLS_PROFILE columns (tau, X, Y, X', Y', contact,
     stick, Omega, theta mod 2 pi).
     """
+    # (a Python function around the compiled one: compiled together, LLVM had reordered the
+    # fast-math arithmetic of a run into a fresh array, and its samples differed in the last bits)
     samples = np.empty((profile_rows(s, prof_tau), N_COLS_PROFILE))
     status, n_s, y_end, theta_end = run_profile_into(samples, p, y0, s, prof_tau, prof_om, theta0, prof_theta)
     return status, samples[:n_s], y_end, theta_end

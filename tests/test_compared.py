@@ -210,6 +210,26 @@ def test_a_clipped_recording_is_compared_whole(long_dwells):
     assert not Diagnosis(clipped, CFG).sim.compared.cuts
 
 
+def test_the_samples_buffer_holds_what_fresh_arrays_would(long_dwells):
+    """A whole record's run writes its segments into the simulator's kept buffer (the state at each
+    cut in the row before it); the same run asked for the first n samples goes through fresh arrays
+    and their concatenation. Bit for bit the same samples, and the buffer, reused by a run of
+    another model in between, leaves nothing of that run in the next."""
+    from rubsweep import integrate as K
+
+    d = Diagnosis(long_dwells, CFG)
+    sim = d.sim
+    assert sim.compared.joins  # the dwells are cut: segments and carries
+    m = RIG.model(0.12)
+    y0 = sim.start_state(RIG, m)
+    theta0 = float(sim.theta[0])
+    fresh = sim._run(RIG, m, y0, theta0, sim.n)[:sim.n, [K.C_X, K.C_Y]]
+    first = sim._run(RIG, m, y0, theta0)[:sim.n, [K.C_X, K.C_Y]].copy()
+    sim._run(RIG, RIG.model(0.3), y0, theta0)  # another model through the same buffer
+    again = sim._run(RIG, m, y0, theta0)[:sim.n, [K.C_X, K.C_Y]]
+    assert np.array_equal(fresh, first) and np.array_equal(first, again)
+
+
 def test_a_diagnosis_sent_to_a_worker_leaves_the_full_rate_recording_behind(long_dwells):
     """What joblib sends to a worker (cloudpickle) holds the compared part, not the recording as
     given: fewer bytes than the recording alone, and the same model through the compared samples
