@@ -48,12 +48,14 @@ def test_a_fit_spread_over_two_processes_ends_where_it_ends_here():
     """A curve fit whose residual carries a large array (shared with the workers as a file once,
     not pickled at every hand-over): the same optimum to the last bit, spread or not; and the
     shared array cannot be changed in place while it is shared (the workers' copy would then
-    differ silently)."""
+    differ silently); one that was read-only before stays so."""
     t = np.linspace(0.0, 1.0, SHARED_BYTES // 8 * 2).copy()  # twice the size that goes as a file (its own data)
     data = np.exp(-3.0 * t) * np.cos(20.0 * t + 0.3)
+    weight = np.full(len(t), 100.0)
+    weight.flags.writeable = False  # read-only before the stage: so it stays
 
     def residual(v):
-        return (np.exp(-v["a"] * t) * np.cos(v["w"] * t + v["p"]) - data) / 0.01, None
+        return (np.exp(-v["a"] * t) * np.cos(v["w"] * t + v["p"]) - data) * weight, None
 
     coords = [Coord("a", 0.0, 10.0, 1.0), Coord("w", 10.0, 30.0, 1.0), Coord("p", -1.0, 1.0, 0.1)]
     starts = [{"a": a, "w": w, "p": 0.0} for a in (1.0, 5.0) for w in (18.0, 22.0)]
@@ -67,6 +69,7 @@ def test_a_fit_spread_over_two_processes_ends_where_it_ends_here():
         with pytest.raises(ValueError):
             t[0] = 1.0  # shared with the workers: read-only
     t[0] = 0.0  # writable again once the stage is over
+    assert not weight.flags.writeable
     assert spread.values == here.values
     assert spread.values["w"] == pytest.approx(20.0, abs=1e-3)
 

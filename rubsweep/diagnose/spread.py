@@ -40,16 +40,23 @@ class _Stage:
     def __init__(self, parallel, folder: str):
         self.parallel, self.folder = parallel, folder
         self.token = uuid.uuid4().hex
-        self.shared: dict[int, tuple[str, np.ndarray]] = {}  # id -> (file, the array, kept alive)
+        # id -> (file, the array (kept alive, so that its id is not reused), whether it was writeable)
+        self.shared: dict[int, tuple[str, np.ndarray, bool]] = {}
 
     def key(self, a: np.ndarray) -> str:
         got = self.shared.get(id(a))
         if got is None:
             path = os.path.join(self.folder, f"{len(self.shared)}.npy")
             np.save(path, a, allow_pickle=False)
+            got = self.shared[id(a)] = (path, a, bool(a.flags.writeable))
             a.flags.writeable = False
-            got = self.shared[id(a)] = (path, a)
         return got[0]
+
+    def release(self) -> None:
+        """The shared arrays as they were before the stage (writeable where they were)."""
+        for _, a, writeable in self.shared.values():
+            if writeable:
+                a.flags.writeable = True
 
     def dumps(self, obj) -> bytes:
         import cloudpickle
@@ -82,8 +89,7 @@ def spreading(jobs: int):
         try:
             yield
         finally:
-            for _, a in _stage.shared.values():
-                a.flags.writeable = True
+            _stage.release()
             _stage = None
 
 
