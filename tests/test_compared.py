@@ -211,10 +211,10 @@ def test_a_clipped_recording_is_compared_whole(long_dwells):
 
 
 def test_the_samples_buffer_holds_what_fresh_arrays_would(long_dwells):
-    """A whole record's run writes its segments into the simulator's kept buffer (the state at each
-    cut in the row before it); the same run asked for the first n samples goes through fresh arrays
-    and their concatenation. Bit for bit the same samples, and the buffer, reused by a run of
-    another model in between, leaves nothing of that run in the next."""
+    """A simulation writes its segments into the simulator's kept buffer (the state at each cut in
+    the row before it); the same run not kept goes into an array of its own. Bit for bit the same
+    samples, and the buffer, reused by a run of another model in between, leaves nothing of that
+    run in the next."""
     from rubsweep import integrate as K
 
     d = Diagnosis(long_dwells, CFG)
@@ -223,10 +223,10 @@ def test_the_samples_buffer_holds_what_fresh_arrays_would(long_dwells):
     m = RIG.model(0.12)
     y0 = sim.start_state(RIG, m)
     theta0 = float(sim.theta[0])
-    fresh = sim._run(RIG, m, y0, theta0, sim.n)[:sim.n, [K.C_X, K.C_Y]]
-    first = sim._run(RIG, m, y0, theta0)[:sim.n, [K.C_X, K.C_Y]].copy()
-    sim._run(RIG, RIG.model(0.3), y0, theta0)  # another model through the same buffer
-    again = sim._run(RIG, m, y0, theta0)[:sim.n, [K.C_X, K.C_Y]]
+    fresh = sim._run(RIG, m, y0, theta0)[:sim.n, [K.C_X, K.C_Y]]
+    first = sim._run(RIG, m, y0, theta0, kept=True)[:sim.n, [K.C_X, K.C_Y]].copy()
+    sim._run(RIG, RIG.model(0.3), y0, theta0, kept=True)  # another model through the same buffer
+    again = sim._run(RIG, m, y0, theta0, kept=True)[:sim.n, [K.C_X, K.C_Y]]
     assert np.array_equal(fresh, first) and np.array_equal(first, again)
 
 

@@ -61,7 +61,7 @@ ADEQUACY_TEST = (f"chi^2 <= dof + {ADEQUATE_SIGMAS:g} sqrt(2 dof), dof = noise_c
                  "adding two independent noise realisations of the recording's level to the model's own simulation")
 
 
-def _fit(d: Diagnosis, names: tuple[str, ...], parts: list[Fit], nominal: Fit, grid: bool = True) -> tuple[Fit, float]:
+def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], grid: bool = True) -> tuple[Fit, float]:
     """One candidate's fit (a candidate that cannot be fitted is reported, not fatal), its seconds,
     evaluations and kernel steps."""
     t0 = time.perf_counter()
@@ -84,10 +84,11 @@ def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True)
     if len(tasks) == 1 and jobs > 1:
         # one fit: here, its starts and Jacobian columns spread over the processes (diagnose.spread),
         # rather than on one worker while the others wait
+        (names, parts), = tasks
         with spreading(jobs):
-            done = [_fit(d, *tasks[0], nominal=nominal, grid=grid)]
+            done = [_fit(d, names, nominal, parts, grid)]
     else:
-        done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, parts, nominal, grid)
+        done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, nominal, parts, grid)
                                                                        for names, parts in tasks)
     fits = []
     for fit, sec, evals, steps in done:

@@ -102,14 +102,17 @@ class Simulator:
             out.append((p[-1], p[-2]))
         return np.array([out[0][0], out[1][0], out[0][1], out[1][1]])
 
-    def _run(self, rig, m: Model, y0: np.ndarray, theta0: float, n_samples: int | None = None, feats=None):
+    def _run(self, rig, m: Model, y0: np.ndarray, theta0: float, n_samples: int | None = None, feats=None,
+             kept: bool = False):
         """The kernel through the recording's speed profile (the first n_samples of it), sampled at
         the recording's times: dimensionless samples. At each cut of the compared record the state
         is carried over the revolutions left out by the map of one revolution (shooting.carry): the
         steady half of the dwell starts where the whole dwell would have brought the model. With
         ``feats`` (x, y (dimensionless), theta -> the AVERAGED features, m), the features' means
         over the left-out revolutions inside the recording's steady window of each trimmed dwell
-        are kept in ``self.cut_features`` (dwell -> (features, seconds)), for the two windows."""
+        are kept in ``self.cut_features`` (dwell -> (features, seconds)), for the two windows.
+        ``kept``: the samples go into the simulator's own buffer, kept between simulations (a view
+        of it is returned: read it before the next kept run), else into an array of this run's."""
         w0 = rig.omega0
         end = len(self.t_rel) if n_samples is None else min(n_samples + 1, len(self.t_rel))
         prof_tau = self.t_rel[:end] * w0
@@ -132,26 +135,24 @@ class Simulator:
         p = pack(m, float(prof_om[0]))
         shift = theta0 - float(self.theta_prof[0])
         a, y = 0, np.asarray(y0, float)
-        # the samples go into one buffer, each segment's after the last: kept between simulations
-        # of the whole record (40 s at 25.6 kHz: 9 MB that were allocated, touched and copied at each)
-        whole = n_samples is None
+        # the samples go into one buffer, each segment's after the last; a simulation's is kept
+        # between simulations (40 s at 25.6 kHz: 9 MB that were allocated, touched and copied at each)
+        buf = self._samples if kept else None
 
         def run(tau, om, theta, s):
-            """The kernel over ``tau`` from sample ``a``: its status, samples and end state."""
-            if not whole:
-                status, samples, y_end, _ = K.run_profile(p, y, s, tau, om, theta, self.theta_prof[a:a + len(tau)])
-                return status, samples, y_end
+            """The kernel over ``tau`` into the buffer from sample ``a``: status, rows written, end state."""
+            nonlocal buf
             rows = a + K.profile_rows(s, tau)
-            if self._samples is None or len(self._samples) < rows:
-                grown = np.empty((max(rows, len(self.t_rel) + 8), K.N_COLS_PROFILE))
-                if self._samples is not None:
-                    grown[:a] = self._samples[:a]
-                self._samples = grown
-            status, got, y_end, _ = K.run_profile_into(self._samples[a:], p, y, s, tau, om, theta,
-                                                       self.theta_prof[a:a + len(tau)])
-            return status, self._samples[a:a + got], y_end
+            if buf is None or len(buf) < rows:
+                grown = np.empty((max(rows, (len(self.t_rel) if kept else end) + 8), K.N_COLS_PROFILE))
+                if buf is not None:
+                    grown[:a] = buf[:a]
+                buf = grown
+                if kept:
+                    self._samples = grown
+            status, got, y_end, _ = K.run_profile_into(buf[a:], p, y, s, tau, om, theta, self.theta_prof[a:a + len(tau)])
+            return status, got, y_end
 
-        parts = []  # the record's samples before sample a (runs of part of it)
         for c, (j, revs, rate) in enumerate(self.compared.joins):
             if j >= end - 1:
                 break
@@ -162,18 +163,12 @@ class Simulator:
             if not dense:
                 tau[-1] -= 1e-6 * h  # the segment ends on sample j - 1's step, whatever the round-off of its length
             s, n_steps = steps(tau)
-            status, samples, y_end = run(tau, prof_om[a:j], float(self.theta_prof[a] + shift), s)
+            status, got, y_end = run(tau, prof_om[a:j], float(self.theta_prof[a] + shift), s)
             self.kernel_steps += n_steps
-            if status == K.STATUS_DIVERGED or len(samples) < j - 1 - a:
-                return self._samples[:a + len(samples)] if whole else np.concatenate(parts + [samples])
-            # sample j - 1 is the state at the cut
-            if whole:
-                self._samples[j - 1] = 0.0
-                self._samples[j - 1, K.C_X], self._samples[j - 1, K.C_Y] = y_end[0], y_end[1]
-            else:
-                last = np.zeros((1, samples.shape[1]))
-                last[0, K.C_X], last[0, K.C_Y] = y_end[0], y_end[1]
-                parts += [samples[:j - 1 - a], last]
+            if status == K.STATUS_DIVERGED or got < j - 1 - a:
+                return buf[:a + got]
+            buf[j - 1] = 0.0  # sample j - 1 is the state at the cut
+            buf[j - 1, K.C_X], buf[j - 1, K.C_Y] = y_end[0], y_end[1]
             win = self.windows.get(c) if feats is not None else None
             rev = Revolution(p, rate / w0, float(self.theta_prof[j] + shift), h, r_div, feats if win else None)
             y_end = rev.lead_in(y_end, float(self.theta_prof[j] - self.theta_prof[j - 1]))  # at its own angle: no kick
@@ -188,11 +183,9 @@ class Simulator:
             self.carried[how] += 1
             a = j
         s, n_steps = steps(prof_tau[a:])
-        _, samples, _ = run(prof_tau[a:], prof_om[a:], float(self.theta_prof[a] + shift), s)
+        _, got, _ = run(prof_tau[a:], prof_om[a:], float(self.theta_prof[a] + shift), s)
         self.kernel_steps += n_steps
-        if whole:
-            return self._samples[:a + len(samples)]
-        return np.concatenate(parts + [samples]) if parts else samples
+        return buf[:a + got]
 
     # what stays in the process that read the recording: the recording as given, at its full rate,
     # and its shaft angle (the setup's two windows, the friction and discovery read them; a fit on a
@@ -266,7 +259,8 @@ class Simulator:
                 xs, ys = effect.measure(xs, ys, th, params)
             return averaged(xs, ys, th)
 
-        samples = self._run(rig, m, y0, float(self.theta[0] + dphase), n_end, feats if clean and self.windows else None)
+        samples = self._run(rig, m, y0, float(self.theta[0] + dphase), n_end, feats if clean and self.windows else None,
+                            kept=True)
         n = self.n
         x, y = samples[:n, K.C_X] * e, samples[:n, K.C_Y] * e
         if len(x) < n:
