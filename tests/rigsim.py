@@ -13,6 +13,7 @@ Only numpy, scipy and the rig's numbers are used here: none of rubsweep's code.
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -84,8 +85,10 @@ class Rig:
         return self.mu
 
     def rhs(self, t, s, prof_t, prof_w):
-        x, y, vx, vy, th = s
-        k = min(max(np.searchsorted(prof_t, t, side="right") - 1, 0), len(prof_t) - 2)
+        # Python floats and a bisection on lists: the same IEEE arithmetic as on numpy's scalars, in
+        # a third of the time (a 6 s recording is 180,000 calls)
+        x, y, vx, vy, th = s.tolist()
+        k = min(max(bisect.bisect_right(prof_t, t) - 1, 0), len(prof_t) - 2)
         dw = (prof_w[k + 1] - prof_w[k]) / (prof_t[k + 1] - prof_t[k])
         w = prof_w[k] + dw * (t - prof_t[k])
         a = th + self.phase
@@ -125,7 +128,7 @@ def record(rig: Rig, prof_t, prof_w, *, fs_hz: float = 10_000.0, noise_m: float 
     n = int(math.floor(prof_t[-1] * fs_hz)) + 1
     t = np.arange(n) / fs_hz
     sol = solve_ivp(rig.rhs, (0.0, t[-1]), [0.0, 0.0, 0.0, 0.0, 0.0], method="RK45", t_eval=t, rtol=rtol,
-                    atol=[1e-12, 1e-12, 1e-9, 1e-9, 1e-9], max_step=2e-4, args=(prof_t, prof_w))
+                    atol=[1e-12, 1e-12, 1e-9, 1e-9, 1e-9], max_step=2e-4, args=(prof_t.tolist(), prof_w.tolist()))
     if sol.status != 0:
         raise RuntimeError(sol.message)
     x, y, th = sol.y[0], sol.y[1], sol.y[4]

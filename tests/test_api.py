@@ -119,6 +119,7 @@ def test_diagnose_is_rubsweep_diagnose(tmp_path):
     assert rs.load_config(fixed).effects == rs.load_config(tmp_path / "fixed.toml").effects
     page = rep._repr_html_()
     assert page.startswith("<iframe srcdoc=") and "Verdict: side_load" in rep.html()
+    assert rep.html() is rep.html()  # drawn once: a notebook's display and a save draw nothing again
     figs = rep.figures()
     assert figs and all(f.get_size_inches()[0] > 3 for f in figs)
     with pytest.raises(rs.InputError, match="not an effect of the catalogue"):

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import re
 from dataclasses import replace
+from types import SimpleNamespace
 
 import pyarrow as pa
 import pytest
@@ -239,10 +240,11 @@ def test_the_daq_clips_what_the_probe_sees_whatever_order_a_model_names_them():
     from rubsweep.diagnose.candidates import lookup
 
     d = Diagnosis(rig_recording(RIG, {}, seed=3)[0], CFG)
-    nominal = d.nominal()
-    ctx = d.context(nominal)
+    # the nominal model at the config's calibration, not fitted: what is asserted is the chain's order
+    at = {c.name: 0.0 for c in d.cal_coords()} | {"mu": d.mu0, "dphase": 0.0}
+    ctx = d.context(SimpleNamespace(sim=d.sim.simulate(d.rig, d.rig.model(d.mu0)), mu=d.mu0, values=at))
     limit = 0.9 * float(max(abs(d.run.x).max(), abs(d.run.y).max()))
-    v = dict(nominal.values, **{"probe_runout.amplitude_m": 8e-6, "probe_runout.phase_deg": 40.0,
+    v = dict(at, **{"probe_runout.amplitude_m": 8e-6, "probe_runout.phase_deg": 40.0,
                                  "probe_clipping.limit_m": limit})
     out = []
     for names in (("probe_clipping", "probe_runout"), ("probe_runout", "probe_clipping")):

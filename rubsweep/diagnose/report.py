@@ -75,6 +75,7 @@ class Report:
     # the screen of the candidates before the full fits (diagnose.screen): each model's achieved and
     # predicted gain over the model it extends, and whether it was fitted in full
     screen: list = field(default_factory=list)
+    _page: tuple | None = field(default=None, init=False, repr=False, compare=False)  # (name, html): drawn once
 
     def __post_init__(self):
         if not isinstance(self.verdict, Verdict):
@@ -102,11 +103,15 @@ class Report:
         return plot.diagnosis_figures(self.figure_data, None if outdir is None else Path(outdir), title=title)
 
     def html(self) -> str:
-        """The report page of ``--html``: one self-contained HTML document."""
+        """The report page of ``--html``: one self-contained HTML document. Drawn once (its
+        figures take seconds) and kept: a notebook shows it, and saving it draws nothing again."""
         from ..report_html import render
         from pathlib import Path
 
-        return render(self, Path(self.source).name if self.source else "recording")
+        name = Path(self.source).name if self.source else "recording"
+        if self._page is None or self._page[0] != name:
+            self._page = (name, render(self, name))
+        return self._page[1]
 
     def _repr_html_(self) -> str:
         """Jupyter: the same page, in a frame of its own so that its styles stay in it."""
