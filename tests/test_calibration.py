@@ -30,7 +30,12 @@ RIG = CFG.rig
 
 
 def rig_recording(rig=RIG, effects=None, plan="stepped", seed=11):
-    prof = rigsim.stepped_plan_si(RIG.omega0) if plan == "stepped" else rigsim.run_up_si(*plan)
+    if plan == "stepped":
+        prof = rigsim.stepped_plan_si(RIG.omega0)
+    elif plan == "short":  # three 0.2 s dwells: where no fit is asked for
+        prof = rigsim.stepped_plan_si(RIG.omega0, speeds=(0.3, 0.5, 0.6), holds=(0.2,) * 3)
+    else:
+        prof = rigsim.run_up_si(*plan)
     cols = rigsim.record(rigsim.from_config_rig(rig, effects or {}), *prof, seed=seed)
     return RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta={"units": "SI"}, path="<rig>", speed=cols["speed"],
                    keyphasor=cols["keyphasor"]), cols
@@ -239,7 +244,7 @@ def test_the_daq_clips_what_the_probe_sees_whatever_order_a_model_names_them():
     from rubsweep.diagnose import Diagnosis
     from rubsweep.diagnose.candidates import lookup
 
-    d = Diagnosis(rig_recording(RIG, {}, seed=3)[0], CFG)
+    d = Diagnosis(rig_recording(RIG, {}, plan="short", seed=3)[0], CFG)
     # the nominal model at the config's calibration, not fitted: what is asserted is the chain's order
     at = {c.name: 0.0 for c in d.cal_coords()} | {"mu": d.mu0, "dphase": 0.0}
     ctx = d.context(SimpleNamespace(sim=d.sim.simulate(d.rig, d.rig.model(d.mu0)), mu=d.mu0, values=at))
