@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from rubsweep import config
+from rubsweep.catalogue import lookup
 from rubsweep.diagnose import Diagnosis
 from rubsweep.diagnose.compared import COMPARE_PER_PERIOD, STEADY_REVS, decimation, kept_halves, settled
-from rubsweep.diagnose.features import Plateau
+from rubsweep.diagnose.features import J, Plateau
 from rubsweep.io import RunData
 from rubsweep.synth import recording, stepped_plan
 
@@ -197,6 +198,45 @@ def test_a_dwell_that_changes_is_not_cut():
     a = settled(still.real + rng.normal(0, 1e-6, len(t)), still.imag + rng.normal(0, 1e-6, len(t)), theta, p, nh,
                 1 / fs, 1e-6, 1e-4)
     assert a / fs < 0.3
+
+
+def test_an_orbit_held_off_centre_is_synchronous_and_settled():
+    """A 60 um circle 400 um off centre (a side load's orbit) is a period-1 orbit: synchronous, and
+    settled from its start in windows of no whole number of revolutions (the radius' 1X must not
+    read as a change); the same circle whirling backward about that centre is not synchronous."""
+    from rubsweep.diagnose.compared import _window
+
+    fs, w = 10_000.0, 200.0
+    t = np.arange(int(3.0 * fs)) / fs
+    theta = w * t
+    rng = np.random.default_rng(5)
+    c = 4e-4 * np.exp(1j * 0.7)
+    nh = int(5.3 * 2 * math.pi / w * fs)  # 5.3 revolutions
+    p = Plateau(len(t) // 2, len(t), w, 0)
+    for sign, sync in ((1, True), (-1, False)):
+        z = c + 6e-5 * np.exp(1j * sign * theta)
+        x, y = z.real + rng.normal(0, 1e-6, len(t)), z.imag + rng.normal(0, 1e-6, len(t))
+        assert _window(x, y, theta, len(t) - nh, len(t), 1 / fs, w)[5] is sync
+        if sync:
+            assert settled(x, y, theta, p, nh, 1 / fs, 1e-6, 7e-4) / fs < 0.3
+
+
+def test_a_side_loaded_test_is_trimmed_and_the_truth_explains_it():
+    """Dwells whose orbit a side load holds far off centre are cut like any synchronous dwell (they
+    were compared whole), and the rig that made the recording, carried over the cuts, still
+    explains the compared record to the noise."""
+    tau, om = stepped_plan(RIG, speeds=(0.15, 0.25), holds_s=2.0)
+    cols, meta = recording(RIG.model(0.12), RIG, tau, om, effect="side_load", params={"force_N": 6.0, "angle_deg": 30.0},
+                           seed=6, fs_hz=10_000.0)
+    run = _run(cols, meta)
+    d = Diagnosis(run, CFG)
+    f1 = np.hypot(d.rec[:, J["fwd1_re"]], d.rec[:, J["fwd1_im"]])
+    centre = np.hypot(d.rec[:, J["dc_x"]], d.rec[:, J["dc_y"]])
+    assert np.all(centre > 2 * f1)  # held off centre: the old test (1X over the mean radius) said not synchronous
+    assert len(d.sim.compared.cuts) == 2
+    m = lookup("side_load").apply(RIG.model(0.12), RIG, {"force_N": 6.0, "angle_deg": 30.0})
+    z, _ = d.residual(RIG, m)
+    assert np.sum(z**2) / len(z) < 2.0
 
 
 def test_a_clipped_recording_is_compared_whole(long_dwells):

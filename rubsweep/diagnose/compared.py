@@ -136,7 +136,12 @@ def kept_halves(rig, speed: float) -> tuple[float, float]:
 
 def _window(x, y, theta, a, b, dt, speed):
     """r_mean, forward and backward 1X (complex, Hann-weighted), the smoothed radius maximum and the whirl
-    frequency (multiples of the speed) of samples a .. b, and whether the orbit is synchronous."""
+    frequency (multiples of the speed) of samples a .. b, and whether the orbit is synchronous: its
+    forward 1X carries QUASI_PERIODIC of the power of the orbit about the origin, or of its motion
+    about its own centre (a side load or an offset stator holds a period-1 orbit hundreds of um
+    off the bore's centre, its 1X circle a tenth of that: synchronous all the same, and carried
+    over a cut by its periodic orbit like any other; wide seed 106 case 2 had seven such dwells of
+    3.5 s compared whole)."""
     z = x[a:b] + 1j * y[a:b]
     r = np.abs(z)
     hann = np.hanning(b - a)  # Hann-weighted: a window of no whole number of revolutions leaks
@@ -146,8 +151,13 @@ def _window(x, y, theta, a, b, dt, speed):
     rmax = float(np.max(np.convolve(r, np.ones(k) / k, mode="valid")))
     freq, amp = full_spectrum(np.arange(b - a) * dt, z, fast=True)
     whirl = strongest_line(freq, amp) / speed if len(amp) else 1.0
-    rmean = float(np.mean(r))
-    return rmean, f1, b1, rmax, whirl, abs(f1) ** 2 >= QUASI_PERIODIC * rmean**2
+    # Hann-weighted too: an orbit off centre has a 1X in its radius, which a plain mean over no whole
+    # number of revolutions does not average out (+-5 um from window to window of 5 revolutions, for
+    # a 60 um circle 400 um off centre, where 2 um would say the dwell has not settled)
+    rmean = float(np.sum(r * hann) / np.sum(hann))
+    motion = float(np.mean(np.abs(z - np.mean(z)) ** 2))  # the orbit's power about its centre
+    sync = abs(f1) ** 2 >= QUASI_PERIODIC * rmean**2 or abs(f1) ** 2 >= QUASI_PERIODIC * motion
+    return rmean, f1, b1, rmax, whirl, sync
 
 
 def grows(x, y, p: Plateau, nh: int) -> bool:
