@@ -12,7 +12,7 @@ from rubsweep import config
 from rubsweep.catalogue import lookup
 from rubsweep.diagnose import Diagnosis
 from rubsweep.diagnose.compared import COMPARE_PER_PERIOD, STEADY_REVS, decimation, kept_halves, settled
-from rubsweep.diagnose.features import J, Plateau
+from rubsweep.diagnose.features import QP_SIGMA, J, Plateau
 from rubsweep.io import RunData
 from rubsweep.synth import recording, stepped_plan
 
@@ -234,6 +234,10 @@ def test_a_side_loaded_test_is_trimmed_and_the_truth_explains_it():
     centre = np.hypot(d.rec[:, J["dc_x"]], d.rec[:, J["dc_y"]])
     assert np.all(centre > 2 * f1)  # held off centre: the old test (1X over the mean radius) said not synchronous
     assert len(d.sim.compared.cuts) == 2
+    # and its features count sample by sample, as a synchronous orbit's: not widened to QP_SIGMA of
+    # the mean radius as a beat's or a whirl's would be
+    assert d.synchronous().all()
+    assert np.all(d.sig[:, J["r_mean"]] < 0.2 * QP_SIGMA * d.rec[:, J["r_mean"]])
     m = lookup("side_load").apply(RIG.model(0.12), RIG, {"force_N": 6.0, "angle_deg": 30.0})
     z, _ = d.residual(RIG, m)
     assert np.sum(z**2) / len(z) < 2.0

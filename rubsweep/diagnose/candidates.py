@@ -27,7 +27,8 @@ from ..config import Config, Model
 from ..catalogue import lookup
 from ..effects import Coord, Effect, free_receptance, measuring_order
 from ..errors import InputError
-from .features import AVERAGED, QUASI_PERIODIC, SATURATED, UNLOCKED, J, FeatureTable, angle_means, clip_level, sigmas, unlocked_share
+from .features import (AVERAGED, SATURATED, UNLOCKED, J, FeatureTable, angle_means, carries_1x, clip_level, motion_power,
+                       sigmas, unlocked_share)
 from .costs import charge, counted
 from .fit import N_POLISH, Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
@@ -254,8 +255,9 @@ class Diagnosis:
         rng = np.random.default_rng(NOISE_SEED)
         self.noise_xy = self.noise * rng.standard_normal((2, len(run.t)))
         self.unlocked = unlocked_share(run.x, run.y, self.sim.theta, self.sim.pls, self.noise)
+        self.motion = motion_power(run.x, run.y, self.sim.pls, self.noise)  # about each orbit's centre
         self.sig = sigmas(self.sim.pls, self.noise, r0, self.sim.ts, self.rec, self.unlocked,
-                          run.extra.get("phase_sigma"), self.long_n, self.features.rivals(run.x, run.y))
+                          run.extra.get("phase_sigma"), self.long_n, self.features.rivals(run.x, run.y), self.motion)
         self.friction = measured_friction(self.original, cfg)
         # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
         # and fastest plateau in contact (or of all plateaus, if none is)
@@ -618,7 +620,7 @@ class Diagnosis:
     def synchronous(self) -> np.ndarray:
         """The plateaus whose recorded orbit is synchronous (forward 1X carries the power)."""
         f1sq = self.rec[:, J["fwd1_re"]] ** 2 + self.rec[:, J["fwd1_im"]] ** 2
-        return (f1sq >= QUASI_PERIODIC * self.rec[:, J["r_mean"]] ** 2) & (self.unlocked <= UNLOCKED)
+        return carries_1x(f1sq, self.rec[:, J["r_mean"]], self.motion) & (self.unlocked <= UNLOCKED)
 
     @functools.cached_property
     def linear_start(self) -> dict[str, float] | None:

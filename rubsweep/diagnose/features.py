@@ -350,6 +350,28 @@ TIE_WIDTH = 0.5
 UNLOCKED = 0.02  # RMS of the orbit not locked to the shaft above this share of the mean radius: not synchronous
 
 
+def carries_1x(f1sq, r_mean, motion=None):
+    """Whether an orbit's forward 1X (of power ``f1sq``, m^2) carries QUASI_PERIODIC of its power:
+    about the origin (``r_mean`` squared), or about its own centre (``motion``, the mean of
+    |z - mean z|^2, where given). A side load or an offset stator holds a period-1 orbit hundreds
+    of um off the bore's centre, its 1X circle a fraction of its mean radius: synchronous all the
+    same, its averages as steady as a centred orbit's."""
+    ok = np.asarray(f1sq) >= QUASI_PERIODIC * np.asarray(r_mean) ** 2
+    if motion is not None:
+        ok = ok | (np.asarray(f1sq) >= QUASI_PERIODIC * np.asarray(motion))
+    return ok
+
+
+def motion_power(x: np.ndarray, y: np.ndarray, pls: list[Plateau], noise: float) -> np.ndarray:
+    """Per plateau, the power of the recorded orbit about its own centre over its steady part,
+    mean |z - mean z|^2 (m^2), the noise's 2 noise^2 taken out."""
+    out = np.zeros(len(pls))
+    for k, p in enumerate(pls):
+        z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
+        out[k] = max(float(np.mean(np.abs(z - np.mean(z)) ** 2)) - 2.0 * noise**2, 0.0) if len(z) else 0.0
+    return out
+
+
 def unlocked_share(x: np.ndarray, y: np.ndarray, theta: np.ndarray, pls: list[Plateau], noise: float) -> np.ndarray:
     """Per plateau, the RMS of the orbit that is not locked to the shaft (the orbit less its
     shaft-locked part, the harmonics -8X .. 8X of the shaft angle, with the noise taken out), as a
@@ -368,15 +390,16 @@ def unlocked_share(x: np.ndarray, y: np.ndarray, theta: np.ndarray, pls: list[Pl
 
 def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarray,
            unlocked: np.ndarray | None = None, phase_sigma: np.ndarray | None = None,
-           long_n: dict | None = None, rivals: np.ndarray | None = None) -> np.ndarray:
+           long_n: dict | None = None, rivals: np.ndarray | None = None, motion: np.ndarray | None = None) -> np.ndarray:
     """Uncertainty of each feature: the noise of two independent realisations (the recording's and
     the one the simulation is measured with) over the plateau's samples, plus the model floor.
     On a plateau whose recorded orbit is not synchronous (partial rub, backward whirl, dry whip),
     the averages over a finite window depend on where in its beat or whirl the window falls, which
     a tiny parameter change moves: every length feature there gets QP_SIGMA of the mean radius, and
     the plateau counts by its regime and rough size rather than sample by sample. Not synchronous:
-    forward 1X under QUASI_PERIODIC of the power, or more than UNLOCKED of the orbit not locked
-    to the shaft (:func:`unlocked_share`). Where the recording says how well its shaft angle is
+    forward 1X under QUASI_PERIODIC of the power (about the origin, and about the orbit's centre
+    where ``motion`` gives its power there: :func:`carries_1x`), or more than UNLOCKED of the orbit
+    not locked to the shaft (:func:`unlocked_share`). Where the recording says how well its shaft angle is
     known (``phase_sigma``, rad, of a keyphasor-only rig file), a shaft-locked phasor of order q
     gains q |phasor| phase_sigma in quadrature. ``long_n``: plateau -> samples of the recording's
     window of its AVERAGED features, where it is read over two windows (a trimmed dwell, compared
@@ -411,7 +434,8 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
                 for part in ("re", "im"):
                     out[k, J[f"{name}_{part}"]] = math.hypot(out[k, J[f"{name}_{part}"]], q * amp * d)
         f1sq = rec[k, J["fwd1_re"]] ** 2 + rec[k, J["fwd1_im"]] ** 2
-        if f1sq < QUASI_PERIODIC * rec[k, J["r_mean"]] ** 2 or (unlocked is not None and unlocked[k] > UNLOCKED):
+        if (not carries_1x(f1sq, rec[k, J["r_mean"]], None if motion is None else motion[k])
+                or (unlocked is not None and unlocked[k] > UNLOCKED)):
             out[k, LENGTHS] = np.maximum(out[k, LENGTHS], QP_SIGMA * rec[k, J["r_mean"]])
             out[k, J["contact_fraction"]] = max(out[k, J["contact_fraction"]], QP_CONTACT)
     return out
