@@ -50,7 +50,7 @@ import numpy as np
 
 from ..spectrum import full_spectrum, strongest_line
 from ..speedrun import sample_step
-from .features import FLOOR, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau, carries_1x, smoothed_max
+from .features import FLOOR, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau, carries_1x, orbit_power, smoothed_max
 
 COMPARE_PER_PERIOD = 40  # samples per period of the fastest motion the features read
 TRIM_OVER = 1.5  # a dwell is trimmed where it is longer than this many times what it keeps
@@ -155,8 +155,8 @@ def _window(x, y, theta, a, b, dt, speed):
     # number of revolutions does not average out (+-5 um from window to window of 5 revolutions, for
     # a 60 um circle 400 um off centre, where 2 um would say the dwell has not settled)
     rmean = float(np.sum(r * hann) / np.sum(hann))
-    motion = float(np.mean(np.abs(z - np.mean(z)) ** 2))  # the orbit's power about its centre
-    return rmean, f1, b1, rmax, whirl, bool(carries_1x(abs(f1) ** 2, rmean, motion))
+    # (the noise left in: a window trims only where the 1X carries the noise's power too)
+    return rmean, f1, b1, rmax, whirl, bool(carries_1x(abs(f1) ** 2, rmean, orbit_power(z)))
 
 
 def grows(x, y, p: Plateau, nh: int) -> bool:

@@ -362,14 +362,15 @@ def carries_1x(f1sq, r_mean, motion=None):
     return ok
 
 
+def orbit_power(z: np.ndarray, noise: float = 0.0) -> float:
+    """The power of an orbit z = x + iy about its own centre, mean |z - mean z|^2 (m^2), with the
+    noise's 2 noise^2 taken out (0 for no samples)."""
+    return max(float(np.mean(np.abs(z - np.mean(z)) ** 2)) - 2.0 * noise**2, 0.0) if len(z) else 0.0
+
+
 def motion_power(x: np.ndarray, y: np.ndarray, pls: list[Plateau], noise: float) -> np.ndarray:
-    """Per plateau, the power of the recorded orbit about its own centre over its steady part,
-    mean |z - mean z|^2 (m^2), the noise's 2 noise^2 taken out."""
-    out = np.zeros(len(pls))
-    for k, p in enumerate(pls):
-        z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
-        out[k] = max(float(np.mean(np.abs(z - np.mean(z)) ** 2)) - 2.0 * noise**2, 0.0) if len(z) else 0.0
-    return out
+    """Per plateau, :func:`orbit_power` of the recorded orbit over its steady part."""
+    return np.array([orbit_power(x[p.i0:p.i1] + 1j * y[p.i0:p.i1], noise) for p in pls], float)
 
 
 def unlocked_share(x: np.ndarray, y: np.ndarray, theta: np.ndarray, pls: list[Plateau], noise: float) -> np.ndarray:
