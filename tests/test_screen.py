@@ -52,7 +52,8 @@ def test_a_report_s_screen_splits_into_fitted_and_left_out():
     assert screened({}) == ([], [], None)
 
 
-def _pair_stage(monkeypatch, screens: dict, fitted_costs: dict, best1_cost: float = 100.0, adequate_at: float = 0.0):
+def _pair_stage(monkeypatch, screens: dict, fitted_costs: dict, best1_cost: float = 100.0, adequate_at: float = 0.0,
+                candidates=("a", "b", "c", "d", "e")):
     """_pairs with the screens and the full fits replaced by tables (name -> (achieved, predicted)
     cost, name -> cost after a full fit; a model is adequate below ``adequate_at``): the order
     in which the pairs are fitted in full, stage by stage."""
@@ -74,7 +75,7 @@ def _pair_stage(monkeypatch, screens: dict, fitted_costs: dict, best1_cost: floa
 
     monkeypatch.setattr(dg, "_screened", fake_screened)
     monkeypatch.setattr(dg, "_fit_all", fake_fit_all)
-    _, screened_pairs = dg._pairs(None, best1, [best1, b, c], [best1, b, c], ("a", "b", "c", "d", "e"), best1, 1, None,
+    _, screened_pairs = dg._pairs(None, best1, [best1, b, c], [best1, b, c], candidates, best1, 1, None,
                                   None, lambda line: None)
     fitted = sorted(name for wave in waves for name in wave)
     assert sorted(s.name for s in screened_pairs if s.fitted) == fitted  # each pair fitted is marked so
@@ -113,3 +114,65 @@ def test_a_fit_whose_friction_law_replaced_mu_gives_its_coulomb_level_as_a_start
     assert as_base(law)["mu"] == 0.111 and as_base(law)["cal.zeta"] == 0.1
     coulomb = Fit(("side_load",), mu=0.12, values={"mu": 0.125, "cal.zeta": 0.1})
     assert as_base(coulomb)["mu"] == 0.125
+
+
+def test_where_no_screened_pair_reaches_the_noise_the_others_are_fitted_most_promising_first(monkeypatch):
+    """The pairs the screen chose (a+b, a+c) leave more than the noise (adequate only below about
+    23), and none of the others promises to come within AMBIGUOUS of them. Of those, a+f promises
+    most, and reaches the noise: the fallback stops there, on one process after one fit. a+g, a+e,
+    a+d (promises 92-99.5) and b+c are never fitted, and are marked so."""
+    screens = {("a", "b"): (80.0, 50.0), ("a", "c"): (90.0, 88.0), ("a", "d"): (99.0, 99.5), ("a", "e"): (99.0, 97.0),
+               ("a", "f"): (99.0, 90.0), ("a", "g"): (99.0, 92.0), ("b", "c"): (400.0, 400.0)}
+    costs = {"a+b": 75.0, "a+c": 85.0, "a+d": 99.0, "a+e": 96.0, "a+f": 20.0, "a+g": 21.0, "b+c": 300.0}
+    waves = _pair_stage(monkeypatch, screens, costs, adequate_at=10.0, candidates=tuple("abcdefg"))
+    assert 75.0 + AMBIGUOUS < 90.0
+    assert waves == [["a+b", "a+c"], ["a+f"]]
+
+
+def test_the_fallback_fits_in_rounds_that_double_until_one_reaches_the_noise(monkeypatch):
+    """Seven models in order of promise, on two processes: rounds of 2, 4, ... The fifth reaches
+    the noise: the rounds are [1, 2], [3, 4, 5, 6], and the seventh is left."""
+    dg = importlib.import_module("rubsweep.diagnose")
+    from rubsweep.diagnose.candidates import Fit
+
+    rounds = []
+
+    def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True):
+        rounds.append([names[0] for names, _ in tasks])
+        return [Fit(names, chi2=10.0 if names[0] == "m5" else 1000.0, n=100, noise_chi2=20.0, solution=object())
+                for names, _ in tasks]
+
+    monkeypatch.setattr(dg, "_fit_all", fake_fit_all)
+    tasks = [((f"m{i}",), []) for i in range(1, 8)]
+    fits, left = dg._fit_until_adequate(None, 2, tasks, None, None, None)
+    assert rounds == [["m1", "m2"], ["m3", "m4", "m5", "m6"]]
+    assert [t[0][0] for t in left] == ["m7"] and len(fits) == 6
+    rounds.clear()
+    fits, left = dg._fit_until_adequate(None, 2, tasks[:4] + tasks[5:], None, None, None)  # none reaches the noise
+    assert rounds == [["m1", "m2"], ["m3", "m4", "m6", "m7"]] and left == [] and len(fits) == 6
+
+
+def test_the_candidates_the_screen_left_out_are_fitted_most_promising_first_then_those_that_could_tie(monkeypatch):
+    """Nothing the screen chose (a, b) reached the noise. Of the four it left out, c promises most
+    and reaches the noise (cost 20, adequate below about 23): on one process the fallback stops
+    there. e's promise (25) comes within AMBIGUOUS of c: fitted after it, as it could still tie or
+    win; d and f (promises 40 and 500) never are, and are not marked fitted."""
+    dg = importlib.import_module("rubsweep.diagnose")
+    from rubsweep.diagnose.candidates import Fit
+
+    rounds = []
+    costs = {"c": 20.0, "d": 30.0, "e": 22.0, "f": 900.0}
+
+    def fake_fit_all(d, jobs, tasks, nominal, progress, costs_, grid=True):
+        rounds.append([names[0] for names, _ in tasks])
+        return [Fit(names, chi2=costs[names[0]], n=100, noise_chi2=10.0, solution=object()) for names, _ in tasks]
+
+    monkeypatch.setattr(dg, "_fit_all", fake_fit_all)
+    screens = [_s("a", 900.0, 50.0), _s("b", 950.0, 60.0), _s("c", 990.0, 24.0), _s("d", 990.0, 40.0),
+               _s("e", 995.0, 25.0), _s("f", 999.0, 500.0)]
+    for s in screens[:2]:
+        s.fitted = True
+    fits = dg._other_singles(None, 1, ["d", "f", "c", "e"], screens, None, None, None, lambda line: None)
+    assert 25.0 < 20.0 + AMBIGUOUS < 40.0
+    assert rounds == [["c"], ["e"]] and [f.effects[0] for f in fits] == ["c", "e"]
+    assert [s.effects[0] for s in screens if s.fitted] == ["a", "b", "c", "e"]

@@ -102,6 +102,45 @@ def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True)
     return sorted(fits, key=lambda f: order.index(f.effects))  # the finishing order is not repeatable
 
 
+def _fit_until_adequate(d, jobs, tasks, nominal, progress, costs: Costs) -> tuple[list[Fit], list]:
+    """The fits of ``tasks`` (in order of promise, the most promising first) in rounds, until a
+    round brings a model that reaches the noise: the fits, and the tasks left. The first round has
+    one fit per process, each next one twice the last (so that where nothing reaches the noise, the
+    rounds cost little more than one: the processes idle only at each round's end).
+
+    The fallbacks' order. Where nothing the screen chose reaches the noise, the screen's ranking
+    was wrong for this recording, but it is still the best guess of where the truth is: the right
+    pair of blind seed 21 case 11 came first in promise of the seven it had left, and every one was
+    fitted (58 s) where a round of two had found it."""
+    fits, i, step = [], 0, max(jobs, 1)
+    while i < len(tasks):
+        fits += _fit_all(d, jobs, tasks[i:i + step], nominal, progress, costs)
+        i, step = i + step, 2 * step
+        if any(f.adequate for f in fits if not f.error):
+            break
+    return fits, tasks[i:]
+
+
+def _other_singles(d, jobs, rest, screens, nominal, progress, costs: Costs, say) -> list[Fit]:
+    """The fits of the candidates ``rest`` the screen left out, where none it chose reaches the
+    noise: the most promising first (:func:`_fit_until_adequate`), and, where one reaches it, those
+    whose promise comes within AMBIGUOUS of it (they could still tie with it or beat it); the
+    screens of those fitted are marked so."""
+    promise = {s.effects[-1]: s for s in screens}
+    rest = sorted(rest, key=lambda e: (promise[e].error is None, promise[e].predicted) if e in promise else (False, -math.inf))
+    fits, left = _fit_until_adequate(d, jobs, [((e,), []) for e in rest], nominal, progress, costs)
+    if left:
+        bar = min(f.cost for f in fits if not f.error and f.adequate) + AMBIGUOUS
+        close = [names for names, _ in left if names[0] not in promise or promise[names[0]].predicted < bar]
+        if close:
+            say(f"{len(close)} more candidates could still win: fitting them in full")
+            fits += _fit_all(d, jobs, [(names, []) for names in close], nominal, progress, costs)
+    done = {f.effects[0] for f in fits}
+    for s in screens:
+        s.fitted = s.fitted or s.effects[-1] in done
+    return fits
+
+
 def _gain(base: Fit, fit: Fit, n: int) -> float:
     return base.bic(n) - fit.bic(n) if math.isfinite(fit.chi2) else -math.inf
 
@@ -197,8 +236,10 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
        and within AMBIGUOUS of the best pair fitted (a tie is reported; a runout with a 19-sigma
        contact damping was named runout + Stribeck at 1.13 when the pair with the contact damping
        was not fitted, blind seed 7 case 24);
-    3. where no model fitted reaches the noise, every other pair (the verdict is then the one a
-       thorough diagnosis gives).
+    3. where no model fitted reaches the noise, the other pairs, the most promising first, in
+       rounds, until one does (:func:`_fit_until_adequate`; those that could tie with it passed
+       step 2's bar already): where none does, every pair is fitted, and the verdict is the one a
+       thorough diagnosis gives.
 
     ``thorough`` fits every pair. Returns the pairs fitted and the pair screens."""
     from .screen import survivors
@@ -231,10 +272,17 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
     if close:
         say(f"{len(close)} more pairs could still win: fitting them in full")
         pairs += fit_in_full(close)
-    rest = [s for s in second if not s.fitted]
+    rest = sorted((s for s in second if not s.fitted), key=lambda s: (s.error is None, s.predicted))
     if rest and not best1.adequate and not any(p.adequate for p in pairs if not p.error):
-        say(f"no pair fitted reaches the noise: fitting the other {len(rest)} pairs in full as well")
-        pairs += fit_in_full(rest)
+        say(f"no pair fitted reaches the noise: fitting the other {len(rest)} pairs in full, the most promising "
+            f"first, {max(jobs, 1)} at a time, until one does")
+        for s in rest:
+            s.fitted = True
+        more, left = _fit_until_adequate(d, jobs, [(s.effects, [alone[e] for e in s.effects if e in alone]) for s in rest],
+                                         nominal, progress, costs)
+        pairs += more
+        for s in rest[len(rest) - len(left):]:  # (those that could tie with a pair were fitted above)
+            s.fitted = False
     return pairs, second
 
 
@@ -289,15 +337,15 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     rest = [e for e in candidates if e not in fitted]  # what the screen left unfitted
     if rest and not nominal.adequate and not any(f.adequate for f in singles if not f.error):
         # the screen is a shortcut only to a model that reaches the noise: where none of the fitted
-        # ones does, every other candidate is fitted in full before anything else is tried, so that
-        # the verdict is the one a thorough diagnosis gives (held-out blind seed 12: a stator mount
-        # the screen ranked third, and a runout beside clipping, were otherwise never fitted)
-        say(f"no screened model reaches the noise: fitting the other {len(rest)} candidates in full as well")
+        # ones does, the other candidates are fitted in full before anything else is tried, until
+        # one does (and then those that could tie with it), so that the verdict is the one a
+        # thorough diagnosis gives (held-out blind seed 12: a stator mount the screen ranked third,
+        # and a runout beside clipping, were otherwise never fitted)
+        say(f"no screened model reaches the noise: fitting the other {len(rest)} candidates in full, the most "
+            f"promising first, until one does")
         costs.stage = "singles"
-        singles += _fit_all(d, jobs, [((e,), []) for e in rest], nominal, progress, costs)
+        singles += _other_singles(d, jobs, rest, screens, nominal, progress, costs, say)
         singles.sort(key=lambda f: list(candidates).index(f.effects[0]))
-        for s_ in screens:
-            s_.fitted = True
     ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
     best1 = ranked[0] if ranked else None
     pairs = []
@@ -317,12 +365,18 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         # (every single, not only the top ones: a runout whose own fit failed ranked below a
         # Stribeck law, and the pair of the two, near the runout alone, was named; a single outside
         # the top is refitted where its pair also beats the best single)
+        # (and only where the pair's point, its other effect switched off, is better for the single
+        # than its own fit: otherwise the pair's gain is the other effect's, as every pair of an
+        # anisotropy beside each other effect was below those others, blind seed 21 case 11, whose
+        # seven refits from there, 22 s, each ended where it started)
         redo = []
         for a in ranked:
             bar = a.cost if a in top else min(a.cost, best1.cost)
             below = [p for p in pairs if not p.error and a.effects[0] in p.effects and p.cost < bar - REFIT_BELOW]
             if below:
-                redo.append((a.effects, [min(below, key=lambda p: p.cost)]))
+                p = min(below, key=lambda p: p.cost)
+                if d.cost_at_part(a.effects, nominal, p) < a.cost - REFIT_BELOW:
+                    redo.append((a.effects, [p]))
         if redo:
             costs.stage = "refits"
             again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, costs, grid=False)}

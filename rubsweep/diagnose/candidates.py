@@ -715,34 +715,17 @@ class Diagnosis:
         effects = tuple(lookup(n) for n in names)
         ctx = self.context(nominal)
         base = {k: v for k, v in nominal.values.items()}
-        own = {e.name: [c.name for c in e.coordinates(ctx)] for e in effects}
         owns_mu = any(e.owns_mu for e in effects)
         starts, nested = [], None
-
-        def start(values: dict, fill: dict) -> dict:
-            """base values with the effects' coordinates from ``fill`` (effect -> tuple or dict)."""
-            s = {k: v for k, v in values.items() if k.startswith(CAL) or k == "dphase"}
-            if not owns_mu:
-                s["mu"] = values.get("mu", nominal.mu)
-            for e in effects:
-                f = fill[e.name]
-                for i, c in enumerate(own[e.name]):
-                    s[f"{e.name}.{c}"] = f[c] if isinstance(f, dict) else f[i]
-            return s
-
+        start = self._starter(effects, ctx, nominal)
         nulls = {e.name: e.nested(ctx) for e in effects}
         if all(v is not None for v in nulls.values()):
             nested = len(starts)
             starts.append(start(base, nulls))
         for p in parts:  # a fit of a model with one of these effects: start from it, the other vanishing
-            fill = {}
-            for e in effects:
-                if e.name in p.effects:
-                    fill[e.name] = under(p.values, e.name)
-                else:
-                    fill[e.name] = nulls[e.name]
-            if all(v is not None for v in fill.values()):
-                starts.append(start(as_base(p), fill))
+            s = self._from_part(effects, ctx, nominal, p)
+            if s is not None:
+                starts.append(s)
         # the calibration, mu and phase of the nominal fit, and the config's own calibration: a
         # nominal fit may have bent the calibration to imitate an effect
         config_cal = dict({k: 0.0 for k in base if k.startswith(CAL)}, mu=nominal.mu, dphase=nominal.dphase)
@@ -818,6 +801,48 @@ class Diagnosis:
             for b in (base, config_cal):
                 starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
         return self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned))
+
+    def _starter(self, effects: tuple[Effect, ...], ctx, nominal: Fit):
+        """start(values, fill): a start of the model with ``effects``: the calibration and phase of
+        ``values`` (mu too, where no effect owns it), each effect's coordinates from ``fill``
+        (effect -> tuple or dict)."""
+        own = {e.name: [c.name for c in e.coordinates(ctx)] for e in effects}
+        owns_mu = any(e.owns_mu for e in effects)
+
+        def start(values: dict, fill: dict) -> dict:
+            s = {k: v for k, v in values.items() if k.startswith(CAL) or k == "dphase"}
+            if not owns_mu:
+                s["mu"] = values.get("mu", nominal.mu)
+            for e in effects:
+                f = fill[e.name]
+                for i, c in enumerate(own[e.name]):
+                    s[f"{e.name}.{c}"] = f[c] if isinstance(f, dict) else f[i]
+            return s
+
+        return start
+
+    def _from_part(self, effects: tuple[Effect, ...], ctx, nominal: Fit, part: Fit) -> dict | None:
+        """The start of the model with ``effects`` at the point of ``part`` (a fit of a model that
+        shares effects with it), the effects ``part`` lacks at their null (None: one has none)."""
+        fill = {e.name: under(part.values, e.name) if e.name in part.effects else e.nested(ctx) for e in effects}
+        if any(v is None for v in fill.values()):
+            return None
+        return self._starter(effects, ctx, nominal)(as_base(part), fill)
+
+    def cost_at_part(self, names: tuple[str, ...], nominal: Fit, part: Fit) -> float:
+        """The cost (chi^2 and priors) of the model ``names`` at the point of ``part``, a fit of a
+        model containing it, its other effects switched off: one simulation. Where a pair's point
+        costs a single it contains more than the single's own fit, the pair's gain over that single
+        is its other effect's, and a refit of the single from there has nothing to find."""
+        effects = tuple(lookup(n) for n in names)
+        ctx = self.context(nominal)
+        s = self._from_part(effects, ctx, nominal, part)
+        if s is None:
+            return math.inf
+        prob = self.problem(effects, ctx, [s])
+        z, _ = prob.residual(s)
+        v = np.array([s[n] for n in prob.names])
+        return float(np.sum(z**2) + np.sum(prob.prior_residual(v) ** 2))
 
     def renominal(self, nominal: Fit, fits: list[Fit]) -> Fit | None:
         """The nominal model refitted from the calibration, mu and phase that the fits of models

@@ -27,6 +27,13 @@ PROFILE_NFEV = 10
 # moves by under 0.01: nothing, against the noise), or the step by less than XTOL of a coordinate's natural size
 FTOL = 1e-4
 XTOL = 1e-5
+# least squares scales each coordinate by its Jacobian column (More's scaling, updated as it goes),
+# so that its trust region follows the cost's valleys: a calibration of ln ratios, a phase and a
+# runout of micrometres have sensitivities decades apart, and the natural sizes alone left a 4.5 um
+# runout's fit crawling along the valley of eccentricity, damping and phase until the step fell
+# under XTOL (blind seed 21 case 8: reduced chi^2 5.97 alone, every other candidate fitted in
+# full after it, 120 s; with this scaling 1.09, 48 s)
+X_SCALE = "jac"
 
 
 @dataclass
@@ -210,7 +217,7 @@ def fit(problem: Problem) -> Solution:
         if move.all():
             fd = ForwardDifferences(fun, hi / scale, perturbing=problem.perturbing, counter=problem.counter)
             res = least_squares(fd.residual, u0, jac=fd.jacobian, bounds=(lo / scale, hi / scale),
-                                max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL)
+                                max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL, x_scale=X_SCALE)
         else:  # the held coordinates stay at this start's values
             def fun_m(w, u0=u0):
                 u = u0.copy()
@@ -220,7 +227,7 @@ def fit(problem: Problem) -> Solution:
             fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing,
                                     counter=problem.counter)
             res = least_squares(fd.residual, u0[move], jac=fd.jacobian, bounds=(lo[move] / scale[move], hi[move] / scale[move]),
-                                max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL)
+                                max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL, x_scale=X_SCALE)
             full = u0.copy()
             full[move] = res.x
             jac = np.zeros((res.jac.shape[0], len(u0)))
@@ -284,7 +291,7 @@ def profile_sigmas(problem: Problem, sol: Solution) -> dict[str, float]:
                                 counter=problem.counter)
         r = least_squares(fd.residual, best[free], jac=fd.jacobian,
                           bounds=(lo[free] / scale[free], hi[free] / scale[free]), max_nfev=PROFILE_NFEV, ftol=FTOL,
-                          xtol=XTOL)
+                          xtol=XTOL, x_scale=X_SCALE)
         if 2 * r.cost - sol.cost <= PROFILE_CHI2:
             w = np.insert(r.x, j, vi / scale[j]) * scale
             sd = np.maximum(sd, np.abs(flat(w[keep]) - ref) / 2.0)
