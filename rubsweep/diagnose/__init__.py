@@ -275,7 +275,7 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
     rest = sorted((s for s in second if not s.fitted), key=lambda s: (s.error is None, s.predicted))
     if rest and not best1.adequate and not any(p.adequate for p in pairs if not p.error):
         say(f"no pair fitted reaches the noise: fitting the other {len(rest)} pairs in full, the most promising "
-            f"first, {max(jobs, 1)} at a time, until one does")
+            f"first, until one does")
         for s in rest:
             s.fitted = True
         more, left = _fit_until_adequate(d, jobs, [(s.effects, [alone[e] for e in s.effects if e in alone]) for s in rest],
