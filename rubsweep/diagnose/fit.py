@@ -27,13 +27,12 @@ PROFILE_NFEV = 10
 # moves by under 0.01: nothing, against the noise), or the step by less than XTOL of a coordinate's natural size
 FTOL = 1e-4
 XTOL = 1e-5
-# least squares scales each coordinate by its Jacobian column (More's scaling, updated as it goes),
-# so that its trust region follows the cost's valleys: a calibration of ln ratios, a phase and a
-# runout of micrometres have sensitivities decades apart, and the natural sizes alone left a 4.5 um
-# runout's fit crawling along the valley of eccentricity, damping and phase until the step fell
-# under XTOL (blind seed 21 case 8: reduced chi^2 5.97 alone, every other candidate fitted in
-# full after it, 120 s; with this scaling 1.09, 48 s)
-X_SCALE = "jac"
+# least squares in the natural sizes of the coordinates (scipy's "trf" default, x_scale = 1). More's
+# scaling by the Jacobian's columns (x_scale = "jac") was tried at stop 34 and taken out: it took a
+# 4.5 um runout's own fit from reduced chi^2 5.97 to 1.09 (blind seed 21 case 8, 120 -> 48 s, the
+# same verdict), but left a 2.1 N side load on a 0.7 kg rig at 3.3, where the natural sizes reach
+# 0.60, and the verdict went from side_load to unexplained (held-out wide seed 109 case 2)
+X_SCALE = 1.0
 
 
 @dataclass
