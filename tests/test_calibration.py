@@ -235,13 +235,6 @@ def test_a_runout_is_fitted_from_its_estimate_on_the_free_plateaus():
     assert p["amplitude_m"] == pytest.approx(5.808e-6, rel=0.05)
     assert abs((p["phase_deg"] - 108.28 + 180) % 360 - 180) < 3.0
     assert f.mu == pytest.approx(0.1113, rel=0.03)
-    # the cost of a model at the point of a fit containing it (what decides whether a single is
-    # refitted from a pair's point): at the fit's own point, the fit's cost; with the runout
-    # switched off there, a miss by far more than strong evidence (the runout is seen)
-    from rubsweep.diagnose import BIC_SIGNIFICANT
-
-    assert d.cost_at_part(("probe_runout",), nominal, f) == pytest.approx(f.cost, rel=1e-9)
-    assert d.cost_at_part((), nominal, f) > f.cost + BIC_SIGNIFICANT
 
 
 def test_the_daq_clips_what_the_probe_sees_whatever_order_a_model_names_them():

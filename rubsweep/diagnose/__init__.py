@@ -365,18 +365,16 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         # (every single, not only the top ones: a runout whose own fit failed ranked below a
         # Stribeck law, and the pair of the two, near the runout alone, was named; a single outside
         # the top is refitted where its pair also beats the best single)
-        # (and only where the pair's point, its other effect switched off, is better for the single
-        # than its own fit: otherwise the pair's gain is the other effect's, as every pair of an
-        # anisotropy beside each other effect was below those others, blind seed 21 case 11, whose
-        # seven refits from there, 22 s, each ended where it started)
+        # (even where the pair's point, its other effect switched off, costs the single more than
+        # its own fit: least squares descends from there into the basin the pair found, as a
+        # runout's did from a pair with a Stribeck law, blind seed 21 case 8, which a rule
+        # refitting only from a cheaper point left `unexplained`)
         redo = []
         for a in ranked:
             bar = a.cost if a in top else min(a.cost, best1.cost)
             below = [p for p in pairs if not p.error and a.effects[0] in p.effects and p.cost < bar - REFIT_BELOW]
             if below:
-                p = min(below, key=lambda p: p.cost)
-                if d.cost_at_part(a.effects, nominal, p) < a.cost - REFIT_BELOW:
-                    redo.append((a.effects, [p]))
+                redo.append((a.effects, [min(below, key=lambda p: p.cost)]))
         if redo:
             costs.stage = "refits"
             again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, costs, grid=False)}

@@ -829,21 +829,6 @@ class Diagnosis:
             return None
         return self._starter(effects, ctx, nominal)(as_base(part), fill)
 
-    def cost_at_part(self, names: tuple[str, ...], nominal: Fit, part: Fit) -> float:
-        """The cost (chi^2 and priors) of the model ``names`` at the point of ``part``, a fit of a
-        model containing it, its other effects switched off: one simulation. Where a pair's point
-        costs a single it contains more than the single's own fit, the pair's gain over that single
-        is its other effect's, and a refit of the single from there has nothing to find."""
-        effects = tuple(lookup(n) for n in names)
-        ctx = self.context(nominal)
-        s = self._from_part(effects, ctx, nominal, part)
-        if s is None:
-            return math.inf
-        prob = self.problem(effects, ctx, [s])
-        z, _ = prob.residual(s)
-        v = np.array([s[n] for n in prob.names])
-        return float(np.sum(z**2) + np.sum(prob.prior_residual(v) ** 2))
-
     def renominal(self, nominal: Fit, fits: list[Fit]) -> Fit | None:
         """The nominal model refitted from the calibration, mu and phase that the fits of models
         containing it reached (their effects switched off): each such model contains the nominal
