@@ -121,13 +121,19 @@ def _fit_until_adequate(d, jobs, tasks, nominal, progress, costs: Costs) -> tupl
     return fits, tasks[i:]
 
 
+def _promise(s) -> tuple:
+    """The fallbacks' order of a screen (None: not screened): failed screens first (they are always
+    fitted), then by the cost the screen predicted, lowest first."""
+    return (False, -math.inf) if s is None else (s.error is None, s.predicted)
+
+
 def _other_singles(d, jobs, rest, screens, nominal, progress, costs: Costs, say) -> list[Fit]:
     """The fits of the candidates ``rest`` the screen left out, where none it chose reaches the
     noise: the most promising first (:func:`_fit_until_adequate`), and, where one reaches it, those
     whose promise comes within AMBIGUOUS of it (they could still tie with it or beat it); the
     screens of those fitted are marked so."""
     promise = {s.effects[-1]: s for s in screens}
-    rest = sorted(rest, key=lambda e: (promise[e].error is None, promise[e].predicted) if e in promise else (False, -math.inf))
+    rest = sorted(rest, key=lambda e: _promise(promise.get(e)))
     fits, left = _fit_until_adequate(d, jobs, [((e,), []) for e in rest], nominal, progress, costs)
     if left:
         bar = min(f.cost for f in fits if not f.error and f.adequate) + AMBIGUOUS
@@ -272,7 +278,7 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
     if close:
         say(f"{len(close)} more pairs could still win: fitting them in full")
         pairs += fit_in_full(close)
-    rest = sorted((s for s in second if not s.fitted), key=lambda s: (s.error is None, s.predicted))
+    rest = sorted((s for s in second if not s.fitted), key=_promise)
     if rest and not best1.adequate and not any(p.adequate for p in pairs if not p.error):
         say(f"no pair fitted reaches the noise: fitting the other {len(rest)} pairs in full, the most promising "
             f"first, until one does")
