@@ -101,6 +101,7 @@ def small_recording(path: Path) -> Path:
     return path
 
 
+@pytest.mark.slow  # two end-to-end diagnoses (12 s)
 def test_diagnose_is_rubsweep_diagnose(tmp_path):
     rec = small_recording(tmp_path / "rec.parquet")
     out = cli("diagnose", rec, "--config", RIG_CFG, "--effects", "side_load", "--jobs", 1, "--json", tmp_path / "r.json",

@@ -31,6 +31,7 @@ def test_the_paper_map_notebook():
     assert any("image/png" in o.get("data", {}) for c in nb.cells for o in c.get("outputs", []))
 
 
+@pytest.mark.slow  # a diagnosis of a rig file in a notebook's kernel (12 s)
 def test_the_rig_file_notebook_names_the_side_load():
     nb, out = run("rig_file_diagnosis.ipynb")
     assert "('side_load'" in out and "force_N" in out
