@@ -557,6 +557,14 @@ def profile_rows(s, prof_tau):
     return n_steps // int(s[S_SAMPLE_EVERY]) + 2
 
 
+def writable(a: np.ndarray) -> np.ndarray:
+    """``a``, or a copy of it where it is read-only: numba compiles a kernel once more for each
+    read-only argument, and the arrays a process pool hands its workers (joblib's memory maps, a
+    spread stage's shared files: diagnose.spread) are read-only. On a cold cache that second
+    compilation of the profile kernel took 48 s of a first diagnosis (119 s against 35 s warm)."""
+    return a if a.flags.writeable else np.array(a)
+
+
 def run_profile(p, y0, s, prof_tau, prof_om, theta0, prof_theta):
     """Integrate through a piecewise-linear speed profile Omega(tau) with the state carried along.
 

@@ -48,6 +48,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..integrate import writable
 from ..spectrum import full_spectrum, strongest_line
 from ..speedrun import sample_step
 from .features import FLOOR, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau, carries_1x, orbit_power, smoothed_max
@@ -166,6 +167,7 @@ def grows(x, y, p: Plateau, nh: int) -> bool:
     nh = max(min(nh, (p.i1 - p.i0) // 2), SMOOTH)
     if p.i1 - p.i0 < 2 * nh:
         return False
+    x, y = writable(x), writable(y)  # (a file's columns can be read-only)
     return smoothed_max(x, y, p.i1 - nh, p.i1) > GROWS * smoothed_max(x, y, p.i0, p.i0 + nh)
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..integrate import writable
 from ..spectrum import full_spectrum, rival_line, strongest_line
 
 PLATEAU_TOL = 0.003  # relative speed variation within a plateau
@@ -154,8 +155,8 @@ class FeatureTable:
     def __call__(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         out = np.zeros((len(self.pls), len(FEATURES)))
         top = max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - self.tol
-        _segment_features(np.ascontiguousarray(x, float), np.ascontiguousarray(y, float), self.cos, self.sin, self.seg,
-                          self.speed, self.r0, self.rd, top, self.dt, out)
+        _segment_features(*(writable(np.ascontiguousarray(a, float)) for a in (x, y, self.cos, self.sin)),
+                          writable(self.seg), writable(self.speed), self.r0, self.rd, top, self.dt, out)
         for k, p in enumerate(self.pls):
             if not self.whirl:
                 out[k, J["whirl_frequency"]] = 1.0
@@ -286,7 +287,7 @@ def averaged(x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """The AVERAGED features (fwd1, bwd1, fwd2, bwd2 as re, im; dc_x, dc_y, r_mean) of samples x, y
     (m) at shaft angles ``theta`` (rad), as :func:`_segment_features` gives them for a window."""
     out = np.empty(len(AVERAGED))
-    _averaged(np.ascontiguousarray(x, float), np.ascontiguousarray(y, float), np.ascontiguousarray(theta, float), out)
+    _averaged(*(writable(np.ascontiguousarray(a, float)) for a in (x, y, theta)), out)
     return out
 
 
@@ -335,7 +336,7 @@ def angle_means(x: np.ndarray, y: np.ndarray, theta: np.ndarray, windows: list[t
         c, s = cos_sin if cos_sin is not None else (np.cos(theta), np.sin(theta))
         first = np.array([w[0] for w in windows], dtype=np.int64)
         revs = np.array([w[1] for w in windows], dtype=np.int64)
-        _angle_means(np.ascontiguousarray(x, float), np.ascontiguousarray(y, float), theta, c, s, first, revs, out)
+        _angle_means(*(writable(np.ascontiguousarray(a, float)) for a in (x, y, theta, c, s)), first, revs, out)
     return out
 
 

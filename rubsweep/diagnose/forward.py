@@ -150,7 +150,8 @@ class Simulator:
                 buf = grown
                 if kept:
                     self._samples = grown
-            status, got, y_end, _ = K.run_profile_into(buf[a:], p, y, s, tau, om, theta, self.theta_prof[a:a + len(tau)])
+            status, got, y_end, _ = K.run_profile_into(buf[a:], p, y, s, tau, om, theta,
+                                                        K.writable(self.theta_prof[a:a + len(tau)]))
             return status, got, y_end
 
         for c, (j, revs, rate) in enumerate(self.compared.joins):
