@@ -80,3 +80,30 @@ def test_without_a_pool_nothing_is_spread():
     seen = []
     assert evaluate(lambda u: seen.append(float(u[0])) or u * 2, [np.array([1.0]), np.array([2.0])]) == [2.0, 4.0]
     assert seen == [1.0, 2.0]
+
+
+def test_read_only_arrays_are_simulated_by_the_kernels_compiled_for_writable_ones():
+    """A worker's arrays (joblib's memory maps, a spread stage's shared files) are read-only, and
+    numba compiles a kernel once more for each read-only argument (48 s for the profile kernel on
+    a cold cache): the kernels see writable copies, and the residual is the same to the last bit."""
+    from numba import types
+
+    from rubsweep import integrate as K
+    from rubsweep.diagnose import features as F
+
+    rig = CFG.rig
+    cols, meta = recording(rig.model(0.12), rig, *stepped_plan(rig), seed=5)
+    run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta=meta, path="<rec>", speed=cols["speed"],
+                  keyphasor=cols["keyphasor"])
+    d = Diagnosis(run, CFG)
+    m = rig.model(0.12)
+    here, _ = d.residual(rig, m)
+    for a in (d.sim.theta_prof, d.sim.theta, d.features.cos, d.features.sin, d.features.seg, d.features.speed,
+              d.run.x, d.run.y):
+        a.flags.writeable = False
+    again, _ = d.residual(rig, m)
+    assert np.array_equal(here, again)
+    for kernel in (K.run_profile_into, F._segment_features, F._angle_means, F._averaged):
+        assert kernel.signatures
+        for sig in kernel.signatures:
+            assert not [t for t in sig if isinstance(t, types.Array) and not t.mutable], (kernel.__name__, sig)
