@@ -33,6 +33,14 @@ XTOL = 1e-5
 # same verdict), but left a 2.1 N side load on a 0.7 kg rig at 3.3, where the natural sizes reach
 # 0.60, and the verdict went from side_load to unexplained (held-out wide seed 109 case 2)
 X_SCALE = 1.0
+# a least-squares run stopped by its evaluation cap (scipy's status 0), not by its tolerances, has
+# not converged: where it was still descending (its best cost fell over the last quarter of its
+# evaluations by more than CONTINUE_GAIN of itself, and by more than one unit of chi^2) it is run
+# again from where it stopped, up to CONTINUE times (a stator mount's own fit, capped at 15
+# evaluations, had stopped at chi^2 557 on its way to 33.5, which only a pair's refit then found:
+# blind seed 23 case 10, 236 s)
+CONTINUE = 3
+CONTINUE_GAIN = 0.01
 
 
 @dataclass
@@ -113,11 +121,22 @@ class ForwardDifferences:
         self.perturbing = perturbing or nullcontext
         self.counter = counter
         self._last = (None, None)
+        self.costs: list[float] = []  # the cost at each point least squares asked for, in order
 
     def residual(self, u: np.ndarray) -> np.ndarray:
         if self._last[0] != u.tobytes():
             self._last = (u.tobytes(), self.fun(u))
+            self.costs.append(float(np.sum(self._last[1] ** 2)))
         return self._last[1]
+
+    def descending(self) -> bool:
+        """Whether the best cost fell over the last quarter of the evaluations by more than
+        CONTINUE_GAIN of itself and one unit of chi^2 (a run its cap stopped on its way down)."""
+        if len(self.costs) < 4:
+            return False
+        best = np.minimum.accumulate(self.costs)
+        before, now = float(best[(3 * len(best)) // 4 - 1]), float(best[-1])
+        return before - now > max(CONTINUE_GAIN * now, 1.0)
 
     def jacobian(self, u: np.ndarray) -> np.ndarray:
         f0 = self.residual(u)  # (the last evaluation: least squares asks at the point it has just evaluated)
@@ -179,6 +198,21 @@ def scaled(problem: Problem):
     return fun, lo, hi, scale
 
 
+def _until_converged(fd: ForwardDifferences, u0: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_nfev: int):
+    """Least squares from ``u0`` (in the scaled coordinates) with ``fd``'s residuals and Jacobian,
+    run again from where it stopped while its evaluation cap stops it on its way down (CONTINUE)."""
+    from scipy.optimize import least_squares
+
+    res = None
+    for _ in range(1 + CONTINUE):
+        fd.costs = []
+        res = least_squares(fd.residual, u0 if res is None else res.x, jac=fd.jacobian, bounds=(lo, hi),
+                            max_nfev=max_nfev, ftol=FTOL, xtol=XTOL, x_scale=X_SCALE)
+        if res.status != 0 or not fd.descending():
+            break
+    return res
+
+
 def fit(problem: Problem) -> Solution:
     """The cost at every start, then least squares from the n_polish best and the pinned ones; the
     reported values' 1-sigma from the fit's covariance (nuisance coordinates marginalised) through
@@ -215,8 +249,7 @@ def fit(problem: Problem) -> Solution:
         seen.add(u0.tobytes())
         if move.all():
             fd = ForwardDifferences(fun, hi / scale, perturbing=problem.perturbing, counter=problem.counter)
-            res = least_squares(fd.residual, u0, jac=fd.jacobian, bounds=(lo / scale, hi / scale),
-                                max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL, x_scale=X_SCALE)
+            res = _until_converged(fd, u0, lo / scale, hi / scale, problem.max_nfev)
         else:  # the held coordinates stay at this start's values
             def fun_m(w, u0=u0):
                 u = u0.copy()
@@ -225,8 +258,7 @@ def fit(problem: Problem) -> Solution:
 
             fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing,
                                     counter=problem.counter)
-            res = least_squares(fd.residual, u0[move], jac=fd.jacobian, bounds=(lo[move] / scale[move], hi[move] / scale[move]),
-                                max_nfev=problem.max_nfev, ftol=FTOL, xtol=XTOL, x_scale=X_SCALE)
+            res = _until_converged(fd, u0[move], lo[move] / scale[move], hi[move] / scale[move], problem.max_nfev)
             full = u0.copy()
             full[move] = res.x
             jac = np.zeros((res.jac.shape[0], len(u0)))
