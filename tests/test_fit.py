@@ -36,3 +36,38 @@ def test_a_pinned_start_is_polished_whatever_its_start_cost(pinned, deep):
                    [{"x": 0.2}, {"x": -0.3}, {"x": 5.4}], max_nfev=50, n_polish=2, pinned=pinned)
     sol = fit(prob)
     assert (sol.chi2 < 1e-6 and abs(sol.values["x"] - 5.0) < 1e-3) if deep else (sol.chi2 == pytest.approx(1.0, abs=1e-4))
+
+
+def _banana(v) -> tuple[np.ndarray, None]:
+    """Rosenbrock's valley as residuals (in units of a few sigma): its minimum, cost 0, at x = y = 1,
+    reached from (-1.2, 1) along a curved valley in many small steps (25 evaluations)."""
+    return 3.0 * np.array([10.0 * (v["y"] - v["x"] ** 2), 1.0 - v["x"]]), None
+
+
+def test_a_run_its_evaluation_cap_stops_on_its_way_down_is_run_again_until_it_converges():
+    """Capped at 10 evaluations, one least-squares run stops in the valley far from its end; run
+    again from where it stopped while it is still descending, it reaches the minimum. A run that
+    converges within its cap is not run again (the linear problem: one run, a handful of calls)."""
+    coords = [Coord("x", -5.0, 5.0, 1.0), Coord("y", -5.0, 5.0, 1.0)]
+    one = least_squares_once(coords, max_nfev=10)
+    assert one > 1.0  # one capped run does not get there
+    prob = Problem(coords, _banana, lambda v: dict(v), [{"x": -1.2, "y": 1.0}], max_nfev=10, n_polish=1)
+    sol = fit(prob)
+    assert sol.chi2 < 1e-6 and abs(sol.values["x"] - 1.0) < 1e-3 and abs(sol.values["y"] - 1.0) < 1e-3
+    calls = []
+
+    def line(v):
+        calls.append(1)
+        return np.array([v["x"] - 0.3, 2.0 * (v["y"] + 0.1)]), None
+
+    sol = fit(Problem(coords, line, lambda v: dict(v), [{"x": 0.0, "y": 0.0}], max_nfev=10, n_polish=1))
+    assert sol.chi2 < 1e-12 and len(calls) <= 1 + 10 * 3 + 3  # start, one run (with its Jacobians), the final
+
+
+def least_squares_once(coords, max_nfev: int) -> float:
+    """The cost one capped least-squares run reaches on the valley (scipy's, as the fitter calls it)."""
+    from scipy.optimize import least_squares
+
+    res = least_squares(lambda u: _banana({"x": u[0], "y": u[1]})[0], np.array([-1.2, 1.0]),
+                        bounds=([-5.0, -5.0], [5.0, 5.0]), max_nfev=max_nfev)
+    return 2.0 * res.cost
