@@ -221,8 +221,6 @@ def fit(problem: Problem) -> Solution:
     The optimiser works on v / scale (each coordinate in its natural size: metres of a clearance,
     newtons, N/m of the shaft), so that its finite-difference steps mean the same everywhere.
     """
-    from scipy.optimize import least_squares
-
     coords = problem.coords
     fun, lo, hi, scale = scaled(problem)
     has_prior = any(c.prior is not None for c in coords)
