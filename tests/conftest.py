@@ -1,4 +1,10 @@
-"""Shared fixtures: the paper's model and reference facts (read from ../shared when present)."""
+"""Shared fixtures: the paper's model and reference facts (read from ../shared when present).
+
+The end-to-end diagnoses run on one process (``jobs=1``) but for one
+(test_concealed_effect_is_named, which keeps the fits side by side and the spread stages): the
+suite's two workers fill the two cores already, and there a diagnosis on two processes spent
+20-40% more CPU for the same numbers (the side-load CLI diagnosis: 32-38 s of CPU against 26-28 s).
+"""
 
 from __future__ import annotations
 
@@ -18,14 +24,17 @@ OMEGA0 = 571.1883  # rad/s, Table 2 of the paper
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_sessionstart(session):
-    """The two kernels compiled side by side before any test, one process each (a fresh clone
+    """The kernels compiled side by side before any test, two processes (a fresh clone
     has no numba cache: one after the other they take twice as long), before pytest-xdist starts
     its workers; the workers then load them from numba's cache."""
     if os.environ.get("PYTEST_XDIST_WORKER"):
         return
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
-    procs = [subprocess.Popen([sys.executable, "-c", f"from rubsweep.simulate import warm; warm({k!r})"], env=env)
-             for k in ("steady", "profile")]
+    # the feature kernels (4 s) beside the profile kernel (28 s), the shorter of the two
+    code = {"steady": "from rubsweep.simulate import warm; warm('steady')",
+            "profile": "from rubsweep.simulate import warm; warm('profile'); "
+                       "from rubsweep.diagnose.features import warm; warm()"}
+    procs = [subprocess.Popen([sys.executable, "-c", c], env=env) for c in code.values()]
     for p in procs:
         p.wait()
 

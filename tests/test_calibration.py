@@ -94,7 +94,7 @@ def test_a_recording_that_escapes_is_refused_in_one_line():
 
 
 def _diagnose(run):
-    return diagnose(run, CFG, jobs=2).to_dict()
+    return diagnose(run, CFG, jobs=1).to_dict()  # one process: see tests/conftest.py
 
 
 @pytest.mark.slow
@@ -156,7 +156,7 @@ def run_up(tmp_path_factory):
     write(pa.table(cols), {"units": "SI"}, rec)
     out, fixed = tmp / "report.json", tmp / "rig_fitted.toml"
     r = runner.invoke(app, ["diagnose", str(rec), "--config", str(CFGP), "--json", str(out), "--corrected-config", str(fixed),
-                            "--effects", "side_load,stator_offset"])
+                            "--effects", "side_load,stator_offset", "--jobs", "1"])
     return r, json.loads(out.read_text()) if out.exists() else None, fixed
 
 

@@ -159,7 +159,8 @@ def test_ctrl_c_then_resume(tmp_path):
     import time
 
     cfg = tmp_path / "grid.toml"
-    cfg.write_text(PAPER.read_text().replace("num = 27", "num = 60"))
+    # parts of 8 runs: three are written within a second of the start, and 1,080 runs are left to resume
+    cfg.write_text(PAPER.read_text().replace("num = 27", "num = 30").replace("[sweep]", "[solver]\nchunk_size = 8\n\n[sweep]"))
     out = tmp_path / "map.parquet"
     parts = tmp_path / "map.parquet.parts"
     # as from a terminal: a test run in the background (nohup ... &) starts with SIGINT ignored, which
@@ -180,7 +181,7 @@ def test_ctrl_c_then_resume(tmp_path):
     assert r.returncode == 0, r.stderr
     t = pq.read_table(out)
     keys = set(zip(t["omega"].to_pylist(), t["mu"].to_pylist(), t["ic"].to_pylist()))
-    assert len(t) == len(keys) == 60 * 9 * 4
+    assert len(t) == len(keys) == 30 * 9 * 4
 
 
 @pytest.mark.slow

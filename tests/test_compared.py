@@ -151,6 +151,21 @@ def test_the_truth_explains_the_compared_record_to_the_noise(long_dwells):
     assert np.sum(zw**2) / len(zw) < 2.0
 
 
+def test_the_warm_up_compiles_the_feature_kernels_the_diagnosis_calls(long_dwells):
+    """features.warm compiles each feature kernel for the argument types a diagnosis passes: a
+    diagnosis after it (trimmed dwells: every kernel) adds no signature, so a process warmed by it
+    compiles nothing more (tests/conftest.py warms them before the suite)."""
+    from rubsweep.diagnose import features as F
+
+    F.warm()
+    kernels = (F._segment_features, F._angle_means, F._averaged, F.smoothed_max)
+    before = [set(k.signatures) for k in kernels]
+    d = Diagnosis(long_dwells, CFG)
+    d.residual(RIG, RIG.model(0.12))
+    assert [set(k.signatures) for k in kernels] == before
+    assert all(len(b) == 1 for b in before)
+
+
 def test_two_windows_read_the_model_over_the_recording_s_steady_window():
     """A trimmed dwell's averaged features (phasors, orbit centre, mean radius) are the recording's
     over its whole steady half against the model's over the same revolutions: the left-out ones

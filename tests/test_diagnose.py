@@ -137,7 +137,7 @@ def test_cli_synth_diagnose_json_plots_and_html(tmp_path):
     assert b"side_load" not in (t.schema.metadata or {}).get(b"rubsweep", b"")  # the truth is not in it
     rj, page = tmp_path / "report.json", tmp_path / "report.html"
     r = runner.invoke(app, ["diagnose", str(out), "--config", str(cfgp), "--json", str(rj), "--plots", str(tmp_path / "fig"),
-                            "--html", str(page), "--jobs", "2", "--effects", "side_load,stator_offset"])
+                            "--html", str(page), "--jobs", "1", "--effects", "side_load,stator_offset"])
     assert r.exit_code == 0, r.output
     report = json.loads(rj.read_text())
     v = report["verdict"]

@@ -302,7 +302,7 @@ def test_a_hardening_support_is_discovered(tmp_path, candidates):
     through the full simulation (adequate), k3 within 15%, its formula in words; the corrected
     config carries it and `rubsweep map` reads it."""
     run = _rec("support_cubic", {"k3_N_per_m3": 1.3e12})
-    rep = diagnose(run, CFG, jobs=2, candidates=candidates)
+    rep = diagnose(run, CFG, jobs=1, candidates=candidates)
     d = public(rep)
     v = d["verdict"]
     assert v["effect"] == "discovered", v["sentence"]

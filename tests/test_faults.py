@@ -32,7 +32,9 @@ def _map(cfg, out, *extra):
 
 def test_sigkill_three_times_then_resume_equals_uninterrupted(tmp_path):
     cfg = tmp_path / "grid.toml"
-    text = PAPER.read_text().replace("num = 27", "num = 30")
+    # 720 runs in parts of 8: the first attempt is killed within 0.8 s of its first part, the
+    # others (parts already there) within 0.8 s of their start
+    text = PAPER.read_text().replace("num = 27", "num = 20")
     cfg.write_text(text.replace("[sweep]", "[solver]\nchunk_size = 8\n\n[sweep]"))
     ref = tmp_path / "ref.parquet"
     r = subprocess.run(_map(cfg, ref), capture_output=True, text=True, timeout=600)
@@ -58,5 +60,5 @@ def test_sigkill_three_times_then_resume_equals_uninterrupted(tmp_path):
     r = subprocess.run(_map(cfg, out, "--resume"), capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     got = rows(out)
-    assert len({(g["omega"], g["mu"], g["ic"]) for g in got}) == len(got) == 30 * 9 * 4
+    assert len({(g["omega"], g["mu"], g["ic"]) for g in got}) == len(got) == 20 * 9 * 4
     assert got == rows(ref)

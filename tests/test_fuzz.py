@@ -29,9 +29,11 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("fuzz")]
 
 runner = CliRunner()
 CASES = {"config": 0, "file": 0}
-FUZZ_SETTINGS = settings(max_examples=120, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+FUZZ_SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
 # a run file's case is six commands, two of them plots (0.6 s a case): fewer of them, the same derandomised draws
-FILE_SETTINGS = settings(FUZZ_SETTINGS, max_examples=50)
+# (120 configs and 50 run files took 34 s of CI's 2 x 300 s at stop 35; half of them since)
+FILE_SETTINGS = settings(FUZZ_SETTINGS, max_examples=25)
+INGEST_SETTINGS = settings(FUZZ_SETTINGS, max_examples=120)  # a channel description is cheap to read (3 s for all)
 
 
 def check(args, outputs):
@@ -312,7 +314,7 @@ def small_rig_file(tmp_path_factory):
     return raw, R.channels_toml("csv")
 
 
-@FUZZ_SETTINGS
+@INGEST_SETTINGS
 @given(edits=st.lists(st.tuples(st.sampled_from(CHANNEL_KEYS), junk_values), min_size=1, max_size=3),
        drop=st.lists(st.sampled_from(CHANNEL_KEYS), max_size=2))
 def test_fuzz_ingest_channels(tmp_path_factory, small_rig_file, edits, drop):
@@ -355,4 +357,4 @@ def test_fuzz_case_count():
     """Runs after the fuzz tests (file order): they ran their cases."""
     print(f"fuzz cases: {CASES['config']} configs x 3 commands, {CASES['file']} run files x 6 commands, "
           f"{CASES['ingest']} channel descriptions")
-    assert CASES["config"] >= 100 and CASES["file"] >= 40 and CASES["ingest"] >= 100
+    assert CASES["config"] >= 50 and CASES["file"] >= 20 and CASES["ingest"] >= 100

@@ -87,7 +87,7 @@ def test_diagnosis_of_the_ingested_rig_file_equals_the_original(tmp_path, origin
     out = tmp_path / "rep.json"
     # among the effects that a wrong probe angle, frame or keyphasor could pass for (a shifted
     # orbit, a shaft-locked error): what is asserted is the ingest, not the catalogue
-    r = runner.invoke(app, ["diagnose", str(raw), "--channels", str(ch), "--config", cfgp, "--json", str(out), "--jobs", "2",
+    r = runner.invoke(app, ["diagnose", str(raw), "--channels", str(ch), "--config", cfgp, "--json", str(out), "--jobs", "1",
                             "--effects", "side_load,probe_runout"])
     assert r.exit_code == 0, r.output
     v = json.loads(out.read_text())["verdict"]

@@ -441,3 +441,17 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
             out[k, LENGTHS] = np.maximum(out[k, LENGTHS], QP_SIGMA * rec[k, J["r_mean"]])
             out[k, J["contact_fraction"]] = max(out[k, J["contact_fraction"]], QP_CONTACT)
     return out
+
+
+def warm() -> None:
+    """Compile the feature kernels now, for the argument types the diagnosis passes (or load them
+    from numba's cache), as :func:`rubsweep.simulate.warm` does the simulation kernels: every
+    process that runs a diagnosis otherwise compiles them at its first one (4 s)."""
+    from numba import types
+
+    a1, a2 = types.float64[::1], types.float64[:, ::1]
+    i1, i2, f, i = types.int64[::1], types.int64[:, ::1], types.float64, types.int64
+    _segment_features.compile((a1, a1, a1, a1, i2, a1, f, f, f, f, a2))
+    _angle_means.compile((a1, a1, a1, a1, a1, i1, i1, a2))
+    _averaged.compile((a1, a1, a1, a1))
+    smoothed_max.compile((a1, a1, i, i))
