@@ -71,3 +71,53 @@ def least_squares_once(coords, max_nfev: int) -> float:
     res = least_squares(lambda u: _banana({"x": u[0], "y": u[1]})[0], np.array([-1.2, 1.0]),
                         bounds=([-5.0, -5.0], [5.0, 5.0]), max_nfev=max_nfev)
     return 2.0 * res.cost
+
+
+def _two_regimes(v):
+    """A cost with a basin (minimum 0 at x = 1) and, past x = 4, a far regime: chi^2 22,500 at
+    least, along Rosenbrock's valley about x = 7 (a start there, at 44,000, crawls along it and
+    never sees the basin: it cannot fall even 2-fold)."""
+    x, y = v["x"], v["y"]
+    if x < 4.0:
+        return np.array([x - 1.0, 0.5 * (x - 1.0) * y, 0.0]), None
+    return np.array([150.0, *(10.0 * _banana({"x": x - 6.0, "y": y})[0])]), None
+
+
+def test_a_run_stuck_far_above_its_fits_best_is_abandoned_and_one_that_falls_fast_is_not():
+    """A run from the far regime's plateau, after the basin's run reached ~0, is abandoned within
+    STUCK_EVALS evaluations (alone it crawls for many more); the fit's result is the basin's. A run
+    that starts as far above but falls (into a valley whose minimum is the global one) is run to
+    its end and wins."""
+    from rubsweep.diagnose import fit as F
+
+    coords = [Coord("x", -5.0, 40.0, 1.0), Coord("y", -5.0, 5.0, 1.0)]
+    calls = []
+
+    def counted(v):
+        calls.append(v["x"])
+        return _two_regimes(v)
+
+    far = {"x": 4.8, "y": 1.0}
+    alone = fit(Problem(coords, counted, lambda v: dict(v), [far], max_nfev=40, n_polish=1))
+    # its start, and each evaluation least squares asks for with the Jacobian's columns there
+    abandoned_by = 1 + F.STUCK_EVALS * (1 + len(coords))
+    assert alone.chi2 > 2e4 and len(calls) > abandoned_by  # alone it crawls along the far valley
+    calls.clear()
+    prob = Problem(coords, counted, lambda v: dict(v), [far, {"x": 0.5, "y": 0.2}], max_nfev=40, n_polish=2)
+    sol = fit(prob)
+    assert sol.chi2 < 1e-8 and prob.abandoned == 1
+    on_plateau = [x for x in calls if x >= 4.0]
+    assert len(on_plateau) <= abandoned_by
+
+    def falls(v):
+        # a shallow basin at x = -2 (chi^2 6.25) and, past x = 4, Rosenbrock's valley again, its
+        # minimum (0) the global one: from chi^2 2e6 least squares falls 8-fold in its first six
+        # evaluations (still 40,000 times the basin's), then crawls along the valley to the end
+        x, y = v["x"], v["y"]
+        if x < 4.0:
+            return np.array([x + 2.0, 2.5, 0.0]), None
+        return np.array([0.0, *(100.0 * _banana({"x": x - 6.0, "y": y})[0])]), None
+
+    prob = Problem(coords, falls, lambda v: dict(v), [{"x": -2.1, "y": 0.0}, far], max_nfev=40, n_polish=2)
+    sol = fit(prob)
+    assert prob.abandoned == 0 and sol.chi2 < 1e-6 and abs(sol.values["x"] - 7.0) < 1e-3

@@ -41,6 +41,23 @@ X_SCALE = 1.0
 # blind seed 23 case 10, 236 s)
 CONTINUE = 3
 CONTINUE_GAIN = 0.01
+# a run from a start in a far regime is stuck there: after STUCK_EVALS evaluations its best cost is
+# still more than STUCK_ABOVE times the best an earlier run of the same fit reached, and has not
+# fallen STUCK_FALL-fold from its start. It is abandoned; the polishes run cheapest start first, so
+# that best is known early. Measured on traced diagnoses (blind seeds 21-23 and the side-load CLI
+# case): such runs (starts at chi^2 1e12, where the others reach 54 or 2.5e4) took 1-10 s of
+# 27-164 s and none would have won. The runs that won from far above had fallen faster: a stator
+# mount's own fit 11-fold by its second evaluation (3.6e8 -> 34.7 in the end, blind seed 23 case
+# 10), a runout's from 1.4e12 by 1e4-fold by its third; Rosenbrock's valley from 2e6 falls 8-fold
+# in six (tests/test_fit.py). A looser bar (10-fold) saved up to twice as much on these cases and
+# was not taken: a crawl along a valley can fall that slowly and still win
+STUCK_EVALS = 6
+STUCK_ABOVE = 1000.0
+STUCK_FALL = 2.0
+
+
+class Abandoned(Exception):
+    """A least-squares run stuck far above its fit's best (STUCK_EVALS)."""
 
 
 @dataclass
@@ -68,6 +85,7 @@ class Problem:
     # what counts the simulations (``evaluations``, ``kernel_steps``): those :mod:`.spread` runs on
     # another process are added to it
     counter: object = None
+    abandoned: int = 0  # least-squares runs abandoned as stuck (STUCK_EVALS)
 
     @property
     def names(self) -> list[str]:
@@ -116,10 +134,12 @@ class ForwardDifferences:
     value, so a parameter that starts at 0 (no offset, no damping) would never move. The residual
     at the point itself is kept from the call least squares has just made."""
 
-    def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP, perturbing=None, counter=None):
+    def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP, perturbing=None, counter=None,
+                 best: float | None = None):
         self.fun, self.hi, self.h = fun, hi, h
         self.perturbing = perturbing or nullcontext
         self.counter = counter
+        self.best = best  # the best cost an earlier run of the fit reached (None: this is the first)
         self._last = (None, None)
         self.costs: list[float] = []  # the cost at each point least squares asked for, in order
 
@@ -127,7 +147,16 @@ class ForwardDifferences:
         if self._last[0] != u.tobytes():
             self._last = (u.tobytes(), self.fun(u))
             self.costs.append(float(np.sum(self._last[1] ** 2)))
+            if self.stuck():
+                raise Abandoned
         return self._last[1]
+
+    def stuck(self) -> bool:
+        """Whether this run crawls far above the fit's best (STUCK_EVALS)."""
+        if self.best is None or len(self.costs) < STUCK_EVALS:
+            return False
+        low = min(self.costs)
+        return low > STUCK_ABOVE * max(self.best, 1.0) and low > self.costs[0] / STUCK_FALL
 
     def descending(self) -> bool:
         """Whether the best cost fell over the last quarter of the evaluations by more than
@@ -233,7 +262,8 @@ def fit(problem: Problem) -> Solution:
     # one in the effect's basin
     always = first + [i for i in problem.pinned if i not in first and i < len(tried)]
     rest = sorted((tried[i] for i in range(len(tried)) if i not in always), key=lambda cu: cu[0])
-    polish = [tried[i] for i in always] + rest[:max(problem.n_polish - len(first), 0)]
+    # cheapest start first, so that a later run stuck far above what it reached is known (STUCK_EVALS)
+    polish = sorted([tried[i] for i in always] + rest[:max(problem.n_polish - len(first), 0)], key=lambda cu: cu[0])
     best = None
     move = np.array([c.name not in problem.hold for c in coords])
     seen = set()
@@ -245,18 +275,26 @@ def fit(problem: Problem) -> Solution:
         if u0.tobytes() in seen:
             continue
         seen.add(u0.tobytes())
-        if move.all():
-            fd = ForwardDifferences(fun, hi / scale, perturbing=problem.perturbing, counter=problem.counter)
-            res = _until_converged(fd, u0, lo / scale, hi / scale, problem.max_nfev)
-        else:  # the held coordinates stay at this start's values
-            def fun_m(w, u0=u0):
-                u = u0.copy()
-                u[move] = w
-                return fun(u)
+        reached = None if best is None else 2.0 * best.cost
+        try:
+            if move.all():
+                fd = ForwardDifferences(fun, hi / scale, perturbing=problem.perturbing, counter=problem.counter,
+                                        best=reached)
+                res = _until_converged(fd, u0, lo / scale, hi / scale, problem.max_nfev)
+            else:  # the held coordinates stay at this start's values
+                def fun_m(w, u0=u0):
+                    u = u0.copy()
+                    u[move] = w
+                    return fun(u)
 
-            fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing,
-                                    counter=problem.counter)
-            res = _until_converged(fd, u0[move], lo[move] / scale[move], hi[move] / scale[move], problem.max_nfev)
+                fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing,
+                                        counter=problem.counter, best=reached)
+                res = _until_converged(fd, u0[move], lo[move] / scale[move], hi[move] / scale[move],
+                                       problem.max_nfev)
+        except Abandoned:
+            problem.abandoned += 1
+            continue
+        if not move.all():
             full = u0.copy()
             full[move] = res.x
             jac = np.zeros((res.jac.shape[0], len(u0)))
