@@ -2,7 +2,7 @@
 
 Every case must end with exit code 0 or 2; exit 2 with one line naming the problem, never a
 traceback, and never an output file left behind. The number of cases run is printed and
-asserted (see README).
+asserted (test_fuzz_case_count).
 """
 
 from __future__ import annotations
