@@ -31,10 +31,9 @@ def pytest_sessionstart(session):
         return
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
     # the feature kernels (4 s) beside the profile kernel (28 s), the shorter of the two
-    code = {"steady": "from rubsweep.simulate import warm; warm('steady')",
-            "profile": "from rubsweep.simulate import warm; warm('profile'); "
-                       "from rubsweep.diagnose.features import warm; warm()"}
-    procs = [subprocess.Popen([sys.executable, "-c", c], env=env) for c in code.values()]
+    code = ("from rubsweep.simulate import warm; warm('steady')",
+            "from rubsweep.simulate import warm; warm('profile'); from rubsweep.diagnose.features import warm; warm()")
+    procs = [subprocess.Popen([sys.executable, "-c", c], env=env) for c in code]
     for p in procs:
         p.wait()
 

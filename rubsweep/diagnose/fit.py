@@ -276,30 +276,24 @@ def fit(problem: Problem) -> Solution:
             continue
         seen.add(u0.tobytes())
         reached = None if best is None else 2.0 * best.cost
-        try:
-            if move.all():
-                fd = ForwardDifferences(fun, hi / scale, perturbing=problem.perturbing, counter=problem.counter,
-                                        best=reached)
-                res = _until_converged(fd, u0, lo / scale, hi / scale, problem.max_nfev)
-            else:  # the held coordinates stay at this start's values
-                def fun_m(w, u0=u0):
-                    u = u0.copy()
-                    u[move] = w
-                    return fun(u)
 
-                fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing,
-                                        counter=problem.counter, best=reached)
-                res = _until_converged(fd, u0[move], lo[move] / scale[move], hi[move] / scale[move],
-                                       problem.max_nfev)
+        def fun_m(w, u0=u0):  # the held coordinates stay at this start's values
+            u = u0.copy()
+            u[move] = w
+            return fun(u)
+
+        fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing, counter=problem.counter,
+                                best=reached)
+        try:
+            res = _until_converged(fd, u0[move], lo[move] / scale[move], hi[move] / scale[move], problem.max_nfev)
         except Abandoned:
             problem.abandoned += 1
             continue
-        if not move.all():
-            full = u0.copy()
-            full[move] = res.x
-            jac = np.zeros((res.jac.shape[0], len(u0)))
-            jac[:, move] = res.jac
-            res.x, res.jac = full, jac
+        full = u0.copy()
+        full[move] = res.x
+        jac = np.zeros((res.jac.shape[0], len(u0)))
+        jac[:, move] = res.jac
+        res.x, res.jac = full, jac
         if best is None or res.cost < best.cost:
             best = res
     v = best.x * scale
