@@ -83,6 +83,16 @@ def _two_regimes(v):
     return np.array([150.0, *(10.0 * _banana({"x": x - 6.0, "y": y})[0])]), None
 
 
+def _falls(v):
+    """A shallow basin at x = -2 (chi^2 6.25) and, past x = 4, Rosenbrock's valley again, its
+    minimum (0) the global one: from chi^2 2e6 least squares falls 8-fold in its first six
+    evaluations (still 40,000 times the basin's), then crawls along the valley to the end."""
+    x, y = v["x"], v["y"]
+    if x < 4.0:
+        return np.array([x + 2.0, 2.5, 0.0]), None
+    return np.array([0.0, *(100.0 * _banana({"x": x - 6.0, "y": y})[0])]), None
+
+
 def test_a_run_stuck_far_above_its_fits_best_is_abandoned_and_one_that_falls_fast_is_not():
     """A run from the far regime's plateau, after the basin's run reached ~0, is abandoned within
     STUCK_EVALS evaluations (alone it crawls for many more); the fit's result is the basin's. A run
@@ -109,15 +119,39 @@ def test_a_run_stuck_far_above_its_fits_best_is_abandoned_and_one_that_falls_fas
     on_plateau = [x for x in calls if x >= 4.0]
     assert len(on_plateau) <= abandoned_by
 
-    def falls(v):
-        # a shallow basin at x = -2 (chi^2 6.25) and, past x = 4, Rosenbrock's valley again, its
-        # minimum (0) the global one: from chi^2 2e6 least squares falls 8-fold in its first six
-        # evaluations (still 40,000 times the basin's), then crawls along the valley to the end
-        x, y = v["x"], v["y"]
-        if x < 4.0:
-            return np.array([x + 2.0, 2.5, 0.0]), None
-        return np.array([0.0, *(100.0 * _banana({"x": x - 6.0, "y": y})[0])]), None
+    prob = Problem(coords, _falls, lambda v: dict(v), [{"x": -2.1, "y": 0.0}, far], max_nfev=40, n_polish=2)
+    sol = fit(prob)
+    assert prob.abandoned == 0 and sol.chi2 < 1e-6 and abs(sol.values["x"] - 7.0) < 1e-3
 
-    prob = Problem(coords, falls, lambda v: dict(v), [{"x": -2.1, "y": 0.0}, far], max_nfev=40, n_polish=2)
+
+def test_a_fit_whose_runs_are_stuck_far_above_a_model_it_must_beat_ends_at_its_lowest_point():
+    """``beat``: the cost of a model fitted before (chi^2 1). Every run of a fit started only in
+    the far regime (chi^2 >= 22,500) is abandoned within STUCK_EVALS evaluations, and the fit
+    ends at the lowest point they reached, with its covariance; without ``beat`` the same fit crawls on.
+    A fit that falls fast from as far above (Rosenbrock's valley, 8-fold in six evaluations) is
+    not abandoned, and reaches its minimum."""
+    from rubsweep.diagnose import fit as F
+
+    coords = [Coord("x", -5.0, 40.0, 1.0), Coord("y", -5.0, 5.0, 1.0)]
+    calls = []
+
+    def counted(v):
+        calls.append(v["x"])
+        return _two_regimes(v)
+
+    starts = [{"x": 4.8, "y": 1.0}, {"x": 4.75, "y": 1.1}]
+    start_cost = min(float(np.sum(_two_regimes(s)[0] ** 2)) for s in starts)
+    prob = Problem(coords, counted, lambda v: dict(v), starts, max_nfev=40, n_polish=2, beat=1.0)
+    sol = fit(prob)
+    assert prob.abandoned == 2
+    assert 22_500 <= sol.chi2 <= start_cost and all(math.isfinite(s) for s in sol.sigma.values())
+    # the starts, each run's evaluations with their Jacobians, and the Jacobian at the lowest point
+    assert len(calls) <= len(starts) + 2 * F.STUCK_EVALS * (1 + len(coords)) + (1 + len(coords)) + 1
+    n_abandoned = len(calls)
+    calls.clear()
+    fit(Problem(coords, counted, lambda v: dict(v), starts, max_nfev=40, n_polish=2))
+    assert len(calls) > n_abandoned  # without a model to beat, each run crawls on
+
+    prob = Problem(coords, _falls, lambda v: dict(v), [{"x": 4.8, "y": 1.0}], max_nfev=40, n_polish=1, beat=1.0)
     sol = fit(prob)
     assert prob.abandoned == 0 and sol.chi2 < 1e-6 and abs(sol.values["x"] - 7.0) < 1e-3

@@ -69,7 +69,7 @@ def _pair_stage(monkeypatch, screens: dict, fitted_costs: dict, best1_cost: floa
     def fake_screened(d, tasks, nominal, jobs, costs, stage):
         return [Screened(base.effects + (e,), *screens[(base.effects[0], e)], 5, base.cost) for base, e in tasks]
 
-    def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True):
+    def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True, beat=None):
         waves.append(sorted("+".join(names) for names, _ in tasks))
         return [fit(names, fitted_costs["+".join(names)]) for names, _ in tasks]
 
@@ -137,7 +137,7 @@ def test_the_fallback_fits_in_rounds_that_double_until_one_reaches_the_noise(mon
 
     rounds = []
 
-    def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True):
+    def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True, beat=None):
         rounds.append([names[0] for names, _ in tasks])
         return [Fit(names, chi2=10.0 if names[0] == "m5" else 1000.0, n=100, noise_chi2=20.0, solution=object())
                 for names, _ in tasks]
@@ -163,7 +163,7 @@ def test_the_candidates_the_screen_left_out_are_fitted_most_promising_first_then
     rounds = []
     costs = {"c": 20.0, "d": 30.0, "e": 22.0, "f": 900.0}
 
-    def fake_fit_all(d, jobs, tasks, nominal, progress, costs_, grid=True):
+    def fake_fit_all(d, jobs, tasks, nominal, progress, costs_, grid=True, beat=None):
         rounds.append([names[0] for names, _ in tasks])
         return [Fit(names, chi2=costs[names[0]], n=100, noise_chi2=10.0, solution=object()) for names, _ in tasks]
 

@@ -61,12 +61,13 @@ ADEQUACY_TEST = (f"chi^2 <= dof + {ADEQUATE_SIGMAS:g} sqrt(2 dof), dof = noise_c
                  "adding two independent noise realisations of the recording's level to the model's own simulation")
 
 
-def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], grid: bool = True) -> tuple[Fit, float]:
+def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], grid: bool = True,
+         beat: float | None = None) -> tuple[Fit, float]:
     """One candidate's fit (a candidate that cannot be fitted is reported, not fatal), its seconds,
     evaluations and kernel steps."""
     t0 = time.perf_counter()
     try:
-        fit, evals, steps = counted(d.sim, d.candidate, names, nominal, parts, grid)
+        fit, evals, steps = counted(d.sim, d.candidate, names, nominal, parts, grid, beat)
     except InputError:
         raise
     except Exception as exc:
@@ -74,9 +75,11 @@ def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], g
     return fit, time.perf_counter() - t0, evals, steps
 
 
-def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True) -> list[Fit]:
+def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True, beat=None) -> list[Fit]:
     """The fits of ``tasks`` ((effects, parts) pairs) side by side on ``jobs`` processes, their costs
-    added to ``costs`` under its current stage."""
+    added to ``costs`` under its current stage. ``beat``: the cost each must come near to matter
+    (a number, or effects -> number; :data:`.fit.STUCK_EVALS`)."""
+    bar = beat.get if isinstance(beat, dict) else (lambda names: beat)
     from joblib import Parallel, delayed
 
     tasks = sorted(tasks, key=lambda t: not slow(t[0]))  # the slowest first
@@ -86,9 +89,10 @@ def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True)
         # rather than on one worker while the others wait
         (names, parts), = tasks
         with spreading(jobs):
-            done = [_fit(d, names, nominal, parts, grid)]
+            done = [_fit(d, names, nominal, parts, grid, bar(names))]
     else:
-        done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, nominal, parts, grid)
+        done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, nominal, parts, grid,
+                                                                                    bar(names))
                                                                        for names, parts in tasks)
     fits = []
     for fit, sec, evals, steps in done:
@@ -102,7 +106,8 @@ def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True)
     return sorted(fits, key=lambda f: order.index(f.effects))  # the finishing order is not repeatable
 
 
-def _fit_until_adequate(d, jobs, tasks, nominal, progress, costs: Costs) -> tuple[list[Fit], list]:
+def _fit_until_adequate(d, jobs, tasks, nominal, progress, costs: Costs,
+                        best: float = math.inf) -> tuple[list[Fit], list]:
     """The fits of ``tasks`` (in order of promise, the most promising first) in rounds, until a
     round brings a model that reaches the noise: the fits, and the tasks left. The first round has
     one fit per process, each next one twice the last (so that where nothing reaches the noise, the
@@ -111,10 +116,15 @@ def _fit_until_adequate(d, jobs, tasks, nominal, progress, costs: Costs) -> tupl
     The fallbacks' order. Where nothing the screen chose reaches the noise, the screen's ranking
     was wrong for this recording, but it is still the best guess of where the truth is: the right
     pair of blind seed 21 case 11 came first in promise of the seven it had left, and every one was
-    fitted (58 s) where a round of two had found it."""
+    fitted (58 s) where a round of two had found it.
+
+    ``best``: the cost of the best model fitted before (here it has not reached the noise). A
+    fit's run stuck far above the best model so far is abandoned (:data:`.fit.STUCK_EVALS`): such
+    a model cannot reach the noise from there."""
     fits, i, step = [], 0, max(jobs, 1)
     while i < len(tasks):
-        fits += _fit_all(d, jobs, tasks[i:i + step], nominal, progress, costs)
+        best = min([best] + [f.cost for f in fits if not f.error])
+        fits += _fit_all(d, jobs, tasks[i:i + step], nominal, progress, costs, beat=best)
         i, step = i + step, 2 * step
         if any(f.adequate for f in fits if not f.error):
             break
@@ -127,20 +137,20 @@ def _promise(s) -> tuple:
     return (False, -math.inf) if s is None else (s.error is None, s.predicted)
 
 
-def _other_singles(d, jobs, rest, screens, nominal, progress, costs: Costs, say) -> list[Fit]:
+def _other_singles(d, jobs, rest, screens, nominal, progress, costs: Costs, say, best: float = math.inf) -> list[Fit]:
     """The fits of the candidates ``rest`` the screen left out, where none it chose reaches the
     noise: the most promising first (:func:`_fit_until_adequate`), and, where one reaches it, those
     whose promise comes within AMBIGUOUS of it (they could still tie with it or beat it); the
-    screens of those fitted are marked so."""
+    screens of those fitted are marked so. ``best``: the cost of the best model fitted so far."""
     promise = {s.effects[-1]: s for s in screens}
     rest = sorted(rest, key=lambda e: _promise(promise.get(e)))
-    fits, left = _fit_until_adequate(d, jobs, [((e,), []) for e in rest], nominal, progress, costs)
+    fits, left = _fit_until_adequate(d, jobs, [((e,), []) for e in rest], nominal, progress, costs, best)
     if left:
         bar = min(f.cost for f in fits if not f.error and f.adequate) + AMBIGUOUS
         close = [names for names, _ in left if names[0] not in promise or promise[names[0]].predicted < bar]
         if close:
             say(f"{len(close)} more candidates could still win: fitting them in full")
-            fits += _fit_all(d, jobs, [(names, []) for names in close], nominal, progress, costs)
+            fits += _fit_all(d, jobs, [(names, []) for names in close], nominal, progress, costs, beat=bar - AMBIGUOUS)
     done = {f.effects[0] for f in fits}
     for s in screens:
         s.fitted = s.fitted or s.effects[-1] in done
@@ -284,8 +294,9 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
             f"first, until one does")
         for s in rest:
             s.fitted = True
+        so_far = min([best1.cost] + [p.cost for p in pairs if not p.error])
         more, left = _fit_until_adequate(d, jobs, [(s.effects, [alone[e] for e in s.effects if e in alone]) for s in rest],
-                                         nominal, progress, costs)
+                                         nominal, progress, costs, so_far)
         pairs += more
         for s in rest[len(rest) - len(left):]:  # (those that could tie with a pair were fitted above)
             s.fitted = False
@@ -350,7 +361,8 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         say(f"no screened model reaches the noise: fitting the other {len(rest)} candidates in full, the most "
             f"promising first, until one does")
         costs.stage = "singles"
-        singles += _other_singles(d, jobs, rest, screens, nominal, progress, costs, say)
+        singles += _other_singles(d, jobs, rest, screens, nominal, progress, costs, say,
+                                  min([nominal.cost] + [f.cost for f in singles if not f.error]))
         singles.sort(key=lambda f: list(candidates).index(f.effects[0]))
     ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
     best1 = ranked[0] if ranked else None
@@ -375,15 +387,19 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         # its own fit: least squares descends from there into the basin the pair found, as a
         # runout's did from a pair with a Stribeck law, blind seed 21 case 8, which a rule
         # refitting only from a cheaper point left `unexplained`)
-        redo = []
+        # (a run of such a refit stuck far above the pair is abandoned, fit.STUCK_EVALS: the single
+        # cannot come near the pair from there)
+        redo, near = [], {}
         for a in ranked:
             bar = a.cost if a in top else min(a.cost, best1.cost)
             below = [p for p in pairs if not p.error and a.effects[0] in p.effects and p.cost < bar - REFIT_BELOW]
             if below:
-                redo.append((a.effects, [min(below, key=lambda p: p.cost)]))
+                pair = min(below, key=lambda p: p.cost)
+                redo.append((a.effects, [pair]))
+                near[a.effects] = pair.cost
         if redo:
             costs.stage = "refits"
-            again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, costs, grid=False)}
+            again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, costs, grid=False, beat=near)}
             singles = [again[f.effects] if f.effects in again and again[f.effects].cost < f.cost else f for f in singles]
             ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
             best1 = ranked[0]

@@ -513,11 +513,12 @@ class Diagnosis:
                        n_polish=n_polish, perturbing=self.sim.perturbing, counter=self.sim)
 
     def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None, staged: bool = True,
-             pinned: tuple[int, ...] = ()) -> Fit:
+             pinned: tuple[int, ...] = (), beat: float | None = None) -> Fit:
         """Fit the model with effects ``names`` from ``starts`` (``nested``: the index of the start
         that is the nominal fit it contains; ``pinned``: starts polished and carried through every
         stage whatever their cost, an effect's estimate at the config's calibration). Staged: the plateaus of :meth:`stages` first, each stage's best point
-        a start of the next, then all plateaus."""
+        a start of the next, then all plateaus. ``beat``: the cost the fit must come near to matter
+        (:data:`.fit.STUCK_EVALS`; a stage's cost, over fewer plateaus, is below the whole's)."""
         effects = tuple(lookup(n) for n in names)
         carried = False
         # the nested start as given: the stages move every start, so the last fit evaluates it
@@ -536,7 +537,7 @@ class Diagnosis:
                 self._restrict(rows)
                 try:
                     prob = self.problem(effects, ctx, starts)
-                    prob.carried, prob.pinned = carried, tuple(pinned)
+                    prob.carried, prob.pinned, prob.beat = carried, tuple(pinned), beat
                     # what these plateaus cannot see is held at each start's values
                     prob.hold = frozenset(c.name for c in prob.coords if self._unseen(c.name, effects, rows))
                     sol = fit(prob)
@@ -569,7 +570,7 @@ class Diagnosis:
             if g not in starts:
                 pinned, starts = list(pinned) + [len(starts)], starts + [g]
         prob = self.problem(effects, ctx, starts)
-        prob.carried, prob.pinned = carried, tuple(pinned)
+        prob.carried, prob.pinned, prob.beat = carried, tuple(pinned), beat
         sol = fit(prob)
         return self._result(names, effects, ctx, prob, sol, nested)
 
@@ -705,13 +706,15 @@ class Diagnosis:
         fit.noise_chi2 = self.noise_chi2
         return fit
 
-    def candidate(self, names: tuple[str, ...], nominal: Fit, parts: list[Fit] = (), grid: bool = True) -> Fit:
+    def candidate(self, names: tuple[str, ...], nominal: Fit, parts: list[Fit] = (), grid: bool = True,
+                  beat: float | None = None) -> Fit:
         """A model with one or two effects, calibrated, with mu and the phase. The starts: the
         nested one (the nominal fit, or a part's fit, with the other effect vanishing), the parts'
         own fits, and each effect's grid (over its physical range, or an estimate read off the
         recording) with the nominal fit's calibration and its mu or the rig's, so that a broken
         nominal fit cannot drag every candidate with it (``grid=False``: the nested start and the
-        parts only, to refit from a better nominal fit)."""
+        parts only, to refit from a better nominal fit; ``beat``: the cost it must come near to
+        matter, :meth:`_fit`)."""
         effects = tuple(lookup(n) for n in names)
         ctx = self.context(nominal)
         base = {k: v for k, v in nominal.values.items()}
@@ -800,7 +803,7 @@ class Diagnosis:
         elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
             for b in (base, config_cal):
                 starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
-        return self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned))
+        return self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned), beat=beat)
 
     def _starter(self, effects: tuple[Effect, ...], ctx, nominal: Fit):
         """start(values, fill): a start of the model with ``effects``: the calibration and phase of

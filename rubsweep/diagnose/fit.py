@@ -51,6 +51,10 @@ CONTINUE_GAIN = 0.01
 # 10), a runout's from 1.4e12 by 1e4-fold by its third; Rosenbrock's valley from 2e6 falls 8-fold
 # in six (tests/test_fit.py). A looser bar (10-fold) saved up to twice as much on these cases and
 # was not taken: a crawl along a valley can fall that slowly and still win
+# The same bar holds against a cost from outside the fit that the fit must come near to matter
+# (``Problem.beat``): a candidate the screen left out, fitted because no model reaches the noise,
+# against the best model fitted so far; a single refitted from a pair's point, against the pair.
+# Where every run of such a fit is abandoned, the fit ends at the lowest point its runs reached.
 STUCK_EVALS = 6
 STUCK_ABOVE = 1000.0
 STUCK_FALL = 2.0
@@ -86,6 +90,8 @@ class Problem:
     # another process are added to it
     counter: object = None
     abandoned: int = 0  # least-squares runs abandoned as stuck (STUCK_EVALS)
+    # a cost from outside the fit that a run must come near to matter (STUCK_EVALS; None: none)
+    beat: float | None = None
 
     @property
     def names(self) -> list[str]:
@@ -139,14 +145,17 @@ class ForwardDifferences:
         self.fun, self.hi, self.h = fun, hi, h
         self.perturbing = perturbing or nullcontext
         self.counter = counter
-        self.best = best  # the best cost an earlier run of the fit reached (None: this is the first)
+        self.best = best  # the cost a run must come near (None: none, this is the fit's first run)
         self._last = (None, None)
         self.costs: list[float] = []  # the cost at each point least squares asked for, in order
+        self.lowest = (np.inf, None)  # the lowest cost seen, and its point (a run abandoned leaves it)
 
     def residual(self, u: np.ndarray) -> np.ndarray:
         if self._last[0] != u.tobytes():
             self._last = (u.tobytes(), self.fun(u))
             self.costs.append(float(np.sum(self._last[1] ** 2)))
+            if self.costs[-1] < self.lowest[0]:
+                self.lowest = (self.costs[-1], u.copy())
             if self.stuck():
                 raise Abandoned
         return self._last[1]
@@ -242,6 +251,19 @@ def _until_converged(fd: ForwardDifferences, u0: np.ndarray, lo: np.ndarray, hi:
     return res
 
 
+def _unheld(res, w, jac_m, u0, move, cost=None):
+    """A least-squares result (or a point) in every coordinate: the held ones at the start's values."""
+    from types import SimpleNamespace
+
+    full = u0.copy()
+    full[move] = w
+    jac = np.zeros((jac_m.shape[0], len(u0)))
+    jac[:, move] = jac_m
+    out = res if res is not None else SimpleNamespace(cost=cost)
+    out.x, out.jac = full, jac
+    return out
+
+
 def fit(problem: Problem) -> Solution:
     """The cost at every start, then least squares from the n_polish best and the pinned ones; the
     reported values' 1-sigma from the fit's covariance (nuisance coordinates marginalised) through
@@ -265,6 +287,7 @@ def fit(problem: Problem) -> Solution:
     # cheapest start first, so that a later run stuck far above what it reached is known (STUCK_EVALS)
     polish = sorted([tried[i] for i in always] + rest[:max(problem.n_polish - len(first), 0)], key=lambda cu: cu[0])
     best = None
+    lowest = (np.inf, None, None, None)  # the lowest point of the runs abandoned: cost, point, residuals, start
     move = np.array([c.name not in problem.hold for c in coords])
     seen = set()
     for _, u0 in polish:
@@ -275,7 +298,8 @@ def fit(problem: Problem) -> Solution:
         if u0.tobytes() in seen:
             continue
         seen.add(u0.tobytes())
-        reached = None if best is None else 2.0 * best.cost
+        bars = ([] if best is None else [2.0 * best.cost]) + ([] if problem.beat is None else [problem.beat])
+        reached = min(bars, default=None)
 
         def fun_m(w, u0=u0):  # the held coordinates stay at this start's values
             u = u0.copy()
@@ -288,14 +312,16 @@ def fit(problem: Problem) -> Solution:
             res = _until_converged(fd, u0[move], lo[move] / scale[move], hi[move] / scale[move], problem.max_nfev)
         except Abandoned:
             problem.abandoned += 1
+            if fd.lowest[0] < lowest[0]:
+                lowest = (*fd.lowest, fd, u0)
             continue
-        full = u0.copy()
-        full[move] = res.x
-        jac = np.zeros((res.jac.shape[0], len(u0)))
-        jac[:, move] = res.jac
-        res.x, res.jac = full, jac
         if best is None or res.cost < best.cost:
-            best = res
+            best = _unheld(res, res.x, res.jac, u0, move)
+    if lowest[1] is not None and (best is None or lowest[0] < 2.0 * best.cost):
+        # every run abandoned (problem.beat), or one abandoned below those that ended: the lowest point reached
+        _, w, fd, u0 = lowest
+        fd.best = None
+        best = _unheld(None, w, fd.jacobian(w), u0, move, cost=0.5 * lowest[0])
     v = best.x * scale
     values = problem.values(v)
     z, sim = problem.residual(values)
