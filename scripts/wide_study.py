@@ -21,7 +21,7 @@ Right and wrong as in blind_study.py; the table is also given by each axis (samp
 noise, mass, clearance, critical speed), with seconds per diagnosis (``--fit-jobs`` processes
 each, ``--jobs`` cases side by side).
 
-    python scripts/wide_study.py --seed 100 --per-class 2 --jobs 2 [--json out.json] [--markdown]
+    python scripts/wide_study.py --seed 100 --per-class 2 --jobs 2 [--json out.json] [--markdown] [--cache DIR]
 
 Keep a held-out seed: tune on one seed, report another.
 """
@@ -118,6 +118,31 @@ def _config(rig: Rig) -> config.Config:
     return config.from_dict({"rig": {k: v for k, v in rig.to_dict().items() if v is not None}}, "<wide study>")
 
 
+def _recording(case: dict, plan) -> dict:
+    """The case's recording by the independent simulator, kept in ``case["cache"]`` (a folder) where
+    given: a 30 s test at 51.2 kHz takes rigsim half an hour, and a comparison of two codes on the
+    same seed need not make it twice. Keyed by everything the recording depends on."""
+    import hashlib
+
+    def make():
+        return rigsim.record(rigsim.from_config_rig(case["rig"], case["effects"]), *plan, fs_hz=case["fs"],
+                             seed=case["seed"], noise_m=case["noise"])
+
+    if not case.get("cache"):
+        return make()
+    key = repr((case["rig"], case["effects"], case["fs"], case["dwell"], case["noise"], case["seed"],
+                [np.asarray(p).tolist() for p in plan]))
+    f = Path(case["cache"]) / f"wide_{hashlib.sha1(key.encode()).hexdigest()[:16]}.npz"
+    if not f.exists():
+        cols = make()
+        f.parent.mkdir(parents=True, exist_ok=True)
+        part = f.with_suffix(".part.npz")
+        np.savez(part, **cols)
+        part.replace(f)  # whole or not at all: an interrupted study leaves no half-written recording
+    with np.load(f) as c:
+        return {k: c[k] for k in c.files}
+
+
 def run_case(case: dict, jobs: int = 1) -> dict:
     from rubsweep.diagnose import Diagnosis, diagnose
     from rubsweep.io import RunData
@@ -125,8 +150,7 @@ def run_case(case: dict, jobs: int = 1) -> dict:
     rig, w1 = case["rig"], math.sqrt(case["nominal"].ks_N_per_m / case["nominal"].mass_kg)
     plan = rigsim.stepped_plan_si(w1, speeds=SPEEDS, holds=(case["dwell"],) * len(SPEEDS))
     t0 = time.perf_counter()
-    cols = rigsim.record(rigsim.from_config_rig(rig, case["effects"]), *plan, fs_hz=case["fs"], seed=case["seed"],
-                         noise_m=case["noise"])
+    cols = _recording(case, plan)
     made = time.perf_counter() - t0
     cfg = _config(case["nominal"])  # the engineer's config: never the truth
     run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta={"units": "SI"}, path="<wide>", speed=cols["speed"],
@@ -232,11 +256,13 @@ def main() -> None:
     ap.add_argument("--json", default="")
     ap.add_argument("--thorough", action="store_true", help="fit every candidate in full: what the screen would have dropped")
     ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--cache", default="", help="a folder to keep the recordings in between runs (rigsim is slow at 51.2 kHz)")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     cases = [draw_case(rng, k, c) for k, c in enumerate(c for _ in range(args.per_class) for c in CLASSES)]
     for c in cases:
         c["thorough"] = args.thorough
+        c["cache"] = args.cache
     results, wall = B.run_all(cases, run_case, args)
     print(report(results, args.seed, wall, args.markdown))
 

@@ -88,6 +88,7 @@ class Fit:
     error: str | None = None
     noise_chi2: float | None = None  # the chi^2 noise alone gives on these features (Diagnosis.noise_reference)
     solution: Solution | None = field(repr=False, default=None)  # the fitter's own result
+    abandoned: int = 0  # least-squares runs abandoned as stuck far above a better model (fit.STUCK_EVALS)
 
     @property
     def name(self) -> str:
@@ -520,7 +521,7 @@ class Diagnosis:
         a start of the next, then all plateaus. ``beat``: the cost the fit must come near to matter
         (:data:`.fit.STUCK_EVALS`; a stage's cost, over fewer plateaus, is below the whole's)."""
         effects = tuple(lookup(n) for n in names)
-        carried = False
+        carried, abandoned = False, 0
         # the nested start as given: the stages move every start, so the last fit evaluates it
         # again as it was, and the model never ends above the one it contains
         contained = dict(starts[nested]) if nested is not None else None
@@ -543,6 +544,7 @@ class Diagnosis:
                     sol = fit(prob)
                 finally:
                     self._restrict(None)
+                abandoned += prob.abandoned
                 if prob.hold:
                     # every start takes what these plateaus determined, and keeps its own held coordinates
                     starts = [dict(s0, **{k: v for k, v in sol.values.items() if k not in prob.hold}) for s0 in starts]
@@ -572,7 +574,9 @@ class Diagnosis:
         prob = self.problem(effects, ctx, starts)
         prob.carried, prob.pinned, prob.beat = carried, tuple(pinned), beat
         sol = fit(prob)
-        return self._result(names, effects, ctx, prob, sol, nested)
+        out = self._result(names, effects, ctx, prob, sol, nested)
+        out.abandoned = abandoned + prob.abandoned
+        return out
 
     def _result(self, names, effects, ctx, prob: Problem, sol: Solution, nested) -> Fit:
         rep, sd = sol.reported, sol.sigma
