@@ -71,20 +71,21 @@ class SpeedRun:
         return pa.table(cols), meta
 
 
-# samples closer than this share of the physics' step are taken between its steps (dense output);
-# further apart, each is a whole number of steps (a 10 kHz recording's 100 us samples, on the paper
-# rig's 100.8 us step: one step each, no interpolation, 0.8% more steps)
+# samples are taken between the physics' steps (dense output) where a whole number of steps per
+# sample would be shorter than this share of the physics' step: samples closer than it, or samples
+# 1.4 steps apart, which whole steps would take in two of 0.7 (a 10 kHz recording's 100 us samples,
+# on the paper rig's 100.8 us step: one step each, no interpolation, 0.8% more steps)
 DENSE_BELOW = 0.9
 
 
 def sample_step(h: float, sample_dt: float, dense: bool = False) -> tuple[float, int, bool]:
     """The kernel's step for samples ``sample_dt`` apart where the physics asks for steps of at
     most ``h`` (both tau, or both s): a whole number of steps per sample, (sample_dt / n, n,
-    False); or, ``dense`` and the samples closer than DENSE_BELOW h, steps of h with the samples
+    False); or, ``dense`` and those steps shorter than DENSE_BELOW h, steps of h with the samples
     taken between them (integrate.run_profile's S_SAMPLE_DT), (h, 1, True)."""
-    if dense and sample_dt < DENSE_BELOW * h:
-        return h, 1, True
     every = max(1, math.ceil(sample_dt / h))
+    if dense and sample_dt / every < DENSE_BELOW * h:
+        return h, 1, True
     return sample_dt / every, every, False
 
 
