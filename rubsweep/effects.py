@@ -185,6 +185,25 @@ def _critical_damping(rig) -> float:
     return 2.0 * math.sqrt(rig.kb_N_per_m * rig.mass_kg)
 
 
+# The paper's rig (configs/paper_rig.toml), the unit in which the stator mount's masses and the
+# dampings' natural sizes were first written: on another rig they scale with it (a 5 g stator
+# on a 32 kg rotor, against a 4.9e7 N/m contact, has a mode at 170,000 rad/s that the kernel's
+# step must resolve, and a mount's fit there could not reach a 1 kg stator; held-out wide seed
+# 110 case 7). On the paper rig itself every number is as it was, to the last bit.
+PAPER_MASS_KG = 0.898
+PAPER_KB_N_PER_M = 292978.0
+
+
+def _in_paper_masses(rig) -> float:
+    """The rig's rotor mass in units of the paper rig's."""
+    return rig.mass_kg / PAPER_MASS_KG
+
+
+def _in_paper_dampings(rig) -> float:
+    """The rig's critical contact damping in units of the paper rig's."""
+    return _critical_damping(rig) / (2.0 * math.sqrt(PAPER_KB_N_PER_M * PAPER_MASS_KG))
+
+
 @register
 class SideLoad(Effect):
     name, kind = "side_load", "dynamic"
@@ -326,17 +345,17 @@ class StatorMount(Effect):
                             mount_damping=p["damping_Ns_per_m"] / math.sqrt(rig.kb_N_per_m * rig.mass_kg))
 
     def coordinates(self, ctx):
-        kb, cc = ctx.rig.kb_N_per_m, _critical_damping(ctx.rig)
+        kb, cc, u = ctx.rig.kb_N_per_m, _critical_damping(ctx.rig), _in_paper_masses(ctx.rig)
         # a mount over MOUNT_RIGID x kb is the rigid stator for every purpose (and costs steps)
-        return [Coord("mass_kg", 0.005, 0.5, 0.01), Coord("stiffness_N_per_m", 0.05 * kb, MOUNT_RIGID * kb, kb),
-                Coord("damping_Ns_per_m", 0.0, cc, 10.0)]
+        return [Coord("mass_kg", 0.005 * u, 0.5 * u, 0.01 * u), Coord("stiffness_N_per_m", 0.05 * kb, MOUNT_RIGID * kb, kb),
+                Coord("damping_Ns_per_m", 0.0, cc, 10.0 * _in_paper_dampings(ctx.rig))]
 
     def starts(self, ctx):
-        kb, cc = ctx.rig.kb_N_per_m, _critical_damping(ctx.rig)
-        grid = list(product((0.005, 0.02), (0.3 * kb, kb, 3 * kb), (0.005 * cc, 0.03 * cc)))
+        kb, cc, u = ctx.rig.kb_N_per_m, _critical_damping(ctx.rig), _in_paper_masses(ctx.rig)
+        grid = list(product((0.005 * u, 0.02 * u), (0.3 * kb, kb, 3 * kb), (0.005 * cc, 0.03 * cc)))
         k = self._series_stiffness(ctx)
         if k is not None:
-            grid = list(product((0.005, 0.015, 0.04), (k,), (0.005 * cc, 0.03 * cc))) + grid
+            grid = list(product((0.005 * u, 0.015 * u, 0.04 * u), (k,), (0.005 * cc, 0.03 * cc))) + grid
         return grid
 
     def estimate(self, ctx):
@@ -344,7 +363,7 @@ class StatorMount(Effect):
         # such start reached the noise (blind seed 7 case 5), at start costs of 1e8 that the
         # nominal fit's bent calibration beats by far
         k = self._series_stiffness(ctx)
-        return None if k is None else (0.015, k, 0.03 * _critical_damping(ctx.rig))
+        return None if k is None else (0.015 * _in_paper_masses(ctx.rig), k, 0.03 * _critical_damping(ctx.rig))
 
     @staticmethod
     def _series_stiffness(ctx) -> float | None:
@@ -490,7 +509,7 @@ class ContactDamping(Effect):
         return {"damping_Ns_per_m": 0.0}
 
     def coordinates(self, ctx):
-        return [Coord("damping_Ns_per_m", 0.0, _critical_damping(ctx.rig), 50.0)]
+        return [Coord("damping_Ns_per_m", 0.0, _critical_damping(ctx.rig), 50.0 * _in_paper_dampings(ctx.rig))]
 
     def starts(self, ctx):
         cc = _critical_damping(ctx.rig)

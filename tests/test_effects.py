@@ -151,3 +151,33 @@ def test_a_stribeck_law_that_does_not_fall_is_coulomb(mu, sigma, flat):
     why = CATALOGUE["stribeck_friction"].indistinct(extra, 3.0)
     assert (why is not None and "Coulomb" in why) if flat else why is None
     assert CATALOGUE["side_load"].indistinct({}, 3.0) is None
+
+
+@pytest.mark.parametrize("name", ["stator_mount", "contact_damping"])
+def test_a_similar_rig_is_searched_in_the_same_dimensionless_terms(name):
+    """A rig 36 times the paper's in mass and in both stiffnesses has the same natural frequencies
+    and the same dimensionless model: the stator's mass ratio, the mount's stiffness over kb, the
+    dampings over sqrt(kb m). An effect's fit must search the same dimensionless ranges from the
+    same dimensionless starts there, with the same natural sizes (its finite differences and steps
+    mean the same); before, a mount's masses were grams whatever the rotor, and on a 32 kg rotor
+    its 5 g stator's mode was 100 times faster than the rotor's (and a 1 kg stator out of reach)."""
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    s = 36.0
+    big = replace(RIG, mass_kg=RIG.mass_kg * s, ks_N_per_m=RIG.ks_N_per_m * s, kb_N_per_m=RIG.kb_N_per_m * s)
+    eff = CATALOGUE[name]
+
+    def groups(rig):
+        def unit(c):  # each coordinate's dimensionless unit on this rig
+            return {"mass_kg": rig.mass_kg, "stiffness_N_per_m": rig.kb_N_per_m,
+                    "damping_Ns_per_m": math.sqrt(rig.kb_N_per_m * rig.mass_kg)}[c]
+
+        ctx = SimpleNamespace(rig=rig, nominal_calibration={"kb_N_per_m": math.log(0.7)})
+        coords = eff.coordinates(ctx)
+        bounds = [(c.lo / unit(c.name), c.hi / unit(c.name), c.scale / unit(c.name)) for c in coords]
+        starts = [tuple(v / unit(c.name) for v, c in zip(g, coords)) for g in eff.starts(ctx)]
+        return np.array(bounds), np.array(starts)
+
+    (b0, s0), (b1, s1) = groups(RIG), groups(big)
+    assert np.allclose(b0, b1, rtol=1e-12) and np.allclose(s0, s1, rtol=1e-12)
