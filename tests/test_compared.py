@@ -48,21 +48,21 @@ def test_decimation_keeps_enough_samples_per_period():
     assert decimation(51_200.0, W_FAST, 0.9 * RIG.omega0) >= 6
 
 
-def test_the_kernel_takes_the_physics_steps_and_the_fewest_samples_that_resolve_the_features():
+def test_the_kernel_takes_the_physics_steps_and_keeps_the_samples_that_cost_it_nothing():
     """Samples 1.4 physics steps apart are taken between steps of the physics' length (whole steps
-    would be two of 0.7, 43% more); samples one step apart are one whole step each. So at 51.2 kHz
-    on a rig whose physics asks for 41.8 us steps (a 32 kg rig at 1340 rad/s, wide seed 110 case 7)
-    the kernel takes 23.9k steps a second at every decimation that resolves the features, and the
-    compared record keeps the fewest samples: the largest of them, not every sample."""
+    would be two of 0.7, 43% more); samples one step apart are one whole step each. The decimation
+    does not give samples away to that: at 51.2 kHz on a rig whose physics asks for 41.8 us steps
+    (a 32 kg rig at 1340 rad/s, wide seed 110 case 7) every sample is kept, sampled between the
+    kernel's 23.9k steps a second (every 3rd would cost as many steps and give away two thirds of
+    the samples each averaged feature is measured on)."""
     from rubsweep.speedrun import sample_step
 
     assert sample_step(1.0, 1.4, dense=True) == (1.0, 1, True)
     assert sample_step(1.0, 1.4) == (0.7, 2, False)
     assert sample_step(1.0, 0.99, dense=True) == (0.99, 1, False)  # 1% more steps, no interpolation
     h, fs, w_fast, top = 4.182e-5, 51_200.0, 1565.0, 1336.3
-    most = decimation(fs, w_fast, top)
-    assert most >= 3 and decimation(fs, w_fast, top, step_s=h) == most
-    assert 1.0 / sample_step(h, most / fs, dense=True)[0] == pytest.approx(1.0 / h)
+    assert decimation(fs, w_fast, top) >= 3 and decimation(fs, w_fast, top, step_s=h) == 1
+    assert 1.0 / sample_step(h, 3 / fs, dense=True)[0] == pytest.approx(1.0 / h)
 
 
 def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells):
@@ -72,11 +72,11 @@ def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells
     d = Diagnosis(long_dwells, CFG)
     c = d.sim.compared
     dt = float(long_dwells.t[1] - long_dwells.t[0])
-    # 12.8 kHz is kept every 2nd sample: its 156 us would take two whole steps of 78 us, but sampled between
-    # the physics' own steps (dense output) they take as few steps as the whole rate does, with half the samples;
+    # 12.8 kHz is kept whole: every 2nd sample would take the kernel two whole steps per sample, as many as now
+    # (the decimation counts whole steps, so that no sample is given away to a tie the dense output makes);
     # every dwell is cut, the two in full annular rub too (0.5 and 0.75 omega0, the second past the Hopf
     # point, but stationary over its 2.5 s): the model is carried over the cut by the map of a revolution
-    assert decimation(1 / dt, W_FAST, 0.75 * RIG.omega0) == 2 and c.step == 2
+    assert decimation(1 / dt, W_FAST, 0.75 * RIG.omega0) == 2 and c.step == 1
     assert [round(cut["speed_rad_s"] / RIG.omega0, 2) for cut in c.cuts] == [0.3, 0.5, 0.75]
     assert c.compared_s == pytest.approx(c.recorded_s - sum(cut["seconds_cut"] for cut in c.cuts), abs=4 * dt)
     full = d.sim.theta_original
