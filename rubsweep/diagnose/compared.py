@@ -50,7 +50,7 @@ import numpy as np
 
 from ..integrate import writable
 from ..spectrum import full_spectrum, strongest_line
-from ..speedrun import DENSE_BELOW
+from ..speedrun import DENSE_BELOW, sample_step
 from .features import FLOOR, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau, carries_1x, orbit_power, smoothed_max
 
 COMPARE_PER_PERIOD = 40  # samples per period of the fastest motion the features read
@@ -131,7 +131,7 @@ def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None 
 
     def steps_per_s(k: int) -> float:
         dt = k / fs
-        return 1.0 / (step_s if dt < DENSE_BELOW * step_s else dt / max(1, math.ceil(dt / step_s)))
+        return 1.0 / (step_s if dt < DENSE_BELOW * step_s else sample_step(step_s, dt)[0])
 
     return min(range(1, most + 1), key=lambda k: (round(steps_per_s(k), 6), -k))
 

@@ -251,17 +251,16 @@ def _until_converged(fd: ForwardDifferences, u0: np.ndarray, lo: np.ndarray, hi:
     return res
 
 
-def _unheld(res, w, jac_m, u0, move, cost=None):
-    """A least-squares result (or a point) in every coordinate: the held ones at the start's values."""
+def _unheld(cost: float, w: np.ndarray, jac_m: np.ndarray, u0: np.ndarray, move: np.ndarray):
+    """A run's end (least squares' cost, 1/2 the sum of squares; its point and Jacobian in the
+    moving coordinates) in every coordinate: the held ones at the start's values."""
     from types import SimpleNamespace
 
-    full = u0.copy()
-    full[move] = w
+    x = u0.copy()
+    x[move] = w
     jac = np.zeros((jac_m.shape[0], len(u0)))
     jac[:, move] = jac_m
-    out = res if res is not None else SimpleNamespace(cost=cost)
-    out.x, out.jac = full, jac
-    return out
+    return SimpleNamespace(cost=cost, x=x, jac=jac)
 
 
 def fit(problem: Problem) -> Solution:
@@ -316,12 +315,12 @@ def fit(problem: Problem) -> Solution:
                 lowest = (*fd.lowest, fd, u0)
             continue
         if best is None or res.cost < best.cost:
-            best = _unheld(res, res.x, res.jac, u0, move)
+            best = _unheld(res.cost, res.x, res.jac, u0, move)
     if lowest[1] is not None and (best is None or lowest[0] < 2.0 * best.cost):
         # every run abandoned (problem.beat), or one abandoned below those that ended: the lowest point reached
         _, w, fd, u0 = lowest
         fd.best = None
-        best = _unheld(None, w, fd.jacobian(w), u0, move, cost=0.5 * lowest[0])
+        best = _unheld(0.5 * lowest[0], w, fd.jacobian(w), u0, move)
     v = best.x * scale
     values = problem.values(v)
     z, sim = problem.residual(values)
