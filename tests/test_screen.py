@@ -97,12 +97,27 @@ def test_pairs_the_screen_lets_through_are_fitted_first_then_those_that_could_st
 def test_where_no_pair_reaches_the_noise_every_pair_is_fitted(monkeypatch):
     """The same screens, but nothing reaches the noise (adequate only below 10): after the
     screened pairs and those that could still win, every other pair is fitted too, as a thorough
-    diagnosis would; an inner pair that promises to beat the best single is fitted first."""
+    diagnosis would; the inner pair that promises to beat the best single is fitted beside those
+    that could still win, as soon as the screened pairs beside the best single leave more than the
+    noise."""
     screens = {("a", "b"): (80.0, 50.0), ("a", "c"): (90.0, 88.0), ("a", "d"): (99.0, 63.0), ("a", "e"): (99.0, 97.0),
                ("b", "c"): (400.0, 40.0)}
     costs = {"a+b": 60.0, "a+c": 85.0, "a+d": 70.0, "a+e": 96.0, "b+c": 300.0}
     waves = _pair_stage(monkeypatch, screens, costs, adequate_at=10.0)
-    assert waves == [["a+b", "a+c", "b+c"], ["a+d"], ["a+e"]]
+    assert waves == [["a+b", "a+c"], ["a+d", "b+c"], ["a+e"]]
+
+
+def test_an_inner_pair_is_fitted_beside_a_pair_that_reaches_the_noise_only_if_it_could_tie_with_it(monkeypatch):
+    """a+b reaches the noise at 60. The inner pair b+c promises 80, below the best single a (100)
+    but not within AMBIGUOUS of a+b: it could never be named over a+b, and is not fitted. Where it
+    promises 62, it could tie, and it is."""
+    screens = {("a", "b"): (80.0, 50.0), ("a", "c"): (90.0, 88.0), ("a", "d"): (99.0, 99.0), ("a", "e"): (99.0, 97.0),
+               ("b", "c"): (400.0, 80.0)}
+    costs = {"a+b": 60.0, "a+c": 85.0, "a+d": 99.0, "a+e": 96.0, "b+c": 300.0}
+    assert 60.0 + AMBIGUOUS < 80.0 < 100.0
+    assert _pair_stage(monkeypatch, screens, costs, adequate_at=61.0) == [["a+b", "a+c"]]
+    screens[("b", "c")] = (400.0, 62.0)
+    assert _pair_stage(monkeypatch, screens, costs, adequate_at=61.0) == [["a+b", "a+c"], ["b+c"]]
 
 
 def test_a_fit_whose_friction_law_replaced_mu_gives_its_coulomb_level_as_a_start():

@@ -248,12 +248,15 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
     full, each from the fits of its singles:
 
     1. beside the best single, the pairs :func:`.screen.survivors` lets through (the PAIR_KEEP
-       that promise most, and those that achieved a share of the best gain), and each pair of the
-       other top singles that promises to beat the best single;
+       that promise most, and those that achieved a share of the best gain);
     2. then every other pair whose promise could still win: BIC_SIGNIFICANT below the best single,
        and within AMBIGUOUS of the best pair fitted (a tie is reported; a runout with a 19-sigma
        contact damping was named runout + Stribeck at 1.13 when the pair with the contact damping
-       was not fitted, blind seed 7 case 24);
+       was not fitted, blind seed 7 case 24), and, where no pair of step 1 reaches the noise, each
+       pair of the other top singles that promises to beat the best single (where one does, such
+       a pair matters only if it could tie with it: a pair of two other effects that could, is the
+       question step 1 has answered; blind seed 28 case 11, a stator mount with a runout, 44 s
+       of work that ended above the mount alone beside a pair at reduced chi^2 0.89);
     3. where no model fitted reaches the noise, the other pairs, the most promising first, in
        rounds, until one does (:func:`_fit_until_adequate`; those that could tie with it passed
        step 2's bar already): where none does, every pair is fitted, and the verdict is the one a
@@ -268,8 +271,6 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
     second = _screened(d, tasks, nominal, jobs, costs, "pair screen")  # every fit ranked has its solution
     beside, within = second[:len(tasks) - len(inner)], second[len(tasks) - len(inner):]
     survivors(beside, keep_min=PAIR_KEEP)
-    for s in within:
-        s.fitted = s.error is not None or s.predicted < best1.cost
     if thorough:
         for s in second:
             s.fitted = True
@@ -287,6 +288,9 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
     # fitted only where it comes within AMBIGUOUS of it (a tie is reported)
     bar = min([best1.cost - BIC_SIGNIFICANT] + [p.cost + AMBIGUOUS for p in pairs if not p.error])
     close = [s for s in second if not s.fitted and s.predicted < bar]
+    reached = any(p.adequate for p in pairs if not p.error)
+    close += [s for s in within if not s.fitted and s not in close and (s.error is not None
+                                                                        or (not reached and s.predicted < best1.cost))]
     if close:
         say(f"{len(close)} more pairs could still win: fitting them in full")
         pairs += fit_in_full(close)
