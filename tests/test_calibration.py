@@ -261,6 +261,31 @@ def test_the_daq_clips_what_the_probe_sees_whatever_order_a_model_names_them():
     assert all(abs(a - b).max() == 0.0 for a, b in zip(*out))
 
 
+def test_a_single_refitted_from_a_pair_beside_the_same_nominal_fit_starts_from_the_pair_alone(monkeypatch):
+    """Reverse nesting refits a single from a pair that ended well below it. Its own fit, beside
+    the same nominal fit, polished its estimates and the nominal start already, and a polish is a
+    function of its start alone, so the refit starts from the pair's point (its other effect at
+    null) and nothing else; beside another nominal fit (``only_parts`` off) it starts from all of
+    them, as before."""
+    from rubsweep.diagnose import Diagnosis
+
+    d = Diagnosis(rig_recording(RIG, {}, plan="short", seed=3)[0], CFG)
+    at = {c.name: 0.0 for c in d.cal_coords()} | {"mu": d.mu0, "dphase": 0.0}
+    nominal = SimpleNamespace(sim=d.sim.simulate(d.rig, d.rig.model(d.mu0)), mu=d.mu0, dphase=0.0, values=at,
+                              cost=100.0)
+    pair = SimpleNamespace(effects=("side_load", "probe_runout"), mu=d.mu0,
+                           values=dict(at, **{"cal.zeta": 0.05, "side_load.force_N": 0.7, "side_load.angle_deg": 30.0,
+                                              "probe_runout.amplitude_m": 4e-6, "probe_runout.phase_deg": 10.0}))
+    seen = []
+    monkeypatch.setattr(d, "_fit", lambda names, ctx, starts, *a, **k: seen.append(starts) or SimpleNamespace())
+    d.candidate(("side_load",), nominal, [pair], grid=False, only_parts=True)
+    d.candidate(("side_load",), nominal, [pair], grid=False)
+    alone, every = seen
+    assert len(alone) == 1 and alone[0]["side_load.force_N"] == 0.7 and alone[0]["cal.zeta"] == 0.05
+    assert not any(k.startswith("probe_runout") for k in alone[0])
+    assert len(every) > 1 and alone[0] in every
+
+
 @pytest.mark.slow
 @pytest.mark.study
 def test_a_runout_beside_clipping_is_named_as_the_pair_from_both_estimates():

@@ -62,12 +62,12 @@ ADEQUACY_TEST = (f"chi^2 <= dof + {ADEQUATE_SIGMAS:g} sqrt(2 dof), dof = noise_c
 
 
 def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], grid: bool = True,
-         beat: float | None = None) -> tuple[Fit, float]:
+         beat: float | None = None, only_parts: bool = False) -> tuple[Fit, float]:
     """One candidate's fit (a candidate that cannot be fitted is reported, not fatal), its seconds,
     evaluations and kernel steps."""
     t0 = time.perf_counter()
     try:
-        fit, evals, steps = counted(d.sim, d.candidate, names, nominal, parts, grid, beat)
+        fit, evals, steps = counted(d.sim, d.candidate, names, nominal, parts, grid, beat, only_parts)
     except InputError:
         raise
     except Exception as exc:
@@ -75,10 +75,12 @@ def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], g
     return fit, time.perf_counter() - t0, evals, steps
 
 
-def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True, beat=None) -> list[Fit]:
+def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True, beat=None,
+             only_parts=frozenset()) -> list[Fit]:
     """The fits of ``tasks`` ((effects, parts) pairs) side by side on ``jobs`` processes, their costs
     added to ``costs`` under its current stage. ``beat``: the cost each must come near to matter
-    (a number, or effects -> number; :data:`.fit.STUCK_EVALS`)."""
+    (a number, or effects -> number; :data:`.fit.STUCK_EVALS`); ``only_parts``: the effects whose
+    fits start from their parts alone (:meth:`.Diagnosis.candidate`)."""
     bar = beat.get if isinstance(beat, dict) else (lambda names: beat)
     from joblib import Parallel, delayed
 
@@ -89,10 +91,10 @@ def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True,
         # rather than on one worker while the others wait
         (names, parts), = tasks
         with spreading(jobs):
-            done = [_fit(d, names, nominal, parts, grid, bar(names))]
+            done = [_fit(d, names, nominal, parts, grid, bar(names), names in only_parts)]
     else:
         done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, nominal, parts, grid,
-                                                                                    bar(names))
+                                                                                    bar(names), names in only_parts)
                                                                        for names, parts in tasks)
     fits = []
     for fit, sec, evals, steps in done:
@@ -395,7 +397,10 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         # refitting only from a cheaper point left `unexplained`)
         # (a run of such a refit stuck far above the pair is abandoned, fit.STUCK_EVALS: the single
         # cannot come near the pair from there)
-        redo, near = [], {}
+        # (from the pair's point alone, where the single was fitted from this nominal fit: its own fit
+        # polished the other starts already, and a polish is a function of its start alone; seed 28
+        # case 11 polished each of its two refits' estimates again, 17 s)
+        redo, near, fresh = [], {}, set()
         for a in ranked:
             bar = a.cost if a in top else min(a.cost, best1.cost)
             below = [p for p in pairs if not p.error and a.effects[0] in p.effects and p.cost < bar - REFIT_BELOW]
@@ -403,9 +408,12 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
                 pair = min(below, key=lambda p: p.cost)
                 redo.append((a.effects, [pair]))
                 near[a.effects] = pair.cost
+                if a.nominal_cost == nominal.cost:
+                    fresh.add(a.effects)
         if redo:
             costs.stage = "refits"
-            again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, costs, grid=False, beat=near)}
+            again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, costs, grid=False, beat=near,
+                                                   only_parts=frozenset(fresh))}
             singles = [again[f.effects] if f.effects in again and again[f.effects].cost < f.cost else f for f in singles]
             ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
             best1 = ranked[0]

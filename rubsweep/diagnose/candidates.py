@@ -89,6 +89,7 @@ class Fit:
     noise_chi2: float | None = None  # the chi^2 noise alone gives on these features (Diagnosis.noise_reference)
     solution: Solution | None = field(repr=False, default=None)  # the fitter's own result
     abandoned: int = 0  # least-squares runs abandoned as stuck far above a better model (fit.STUCK_EVALS)
+    nominal_cost: float | None = None  # the cost of the nominal fit it was fitted beside (its starts came from it)
 
     @property
     def name(self) -> str:
@@ -711,16 +712,22 @@ class Diagnosis:
         return fit
 
     def candidate(self, names: tuple[str, ...], nominal: Fit, parts: list[Fit] = (), grid: bool = True,
-                  beat: float | None = None) -> Fit:
+                  beat: float | None = None, only_parts: bool = False) -> Fit:
         """A model with one or two effects, calibrated, with mu and the phase. The starts: the
         nested one (the nominal fit, or a part's fit, with the other effect vanishing), the parts'
         own fits, and each effect's grid (over its physical range, or an estimate read off the
         recording) with the nominal fit's calibration and its mu or the rig's, so that a broken
         nominal fit cannot drag every candidate with it (``grid=False``: the nested start and the
         parts only, to refit from a better nominal fit; ``beat``: the cost it must come near to
-        matter, :meth:`_fit`)."""
+        matter, :meth:`_fit`; ``only_parts``: from the parts' points alone, a refit whose other starts
+        a fit beside the same nominal fit polished already)."""
         effects = tuple(lookup(n) for n in names)
         ctx = self.context(nominal)
+        from_parts = [s for s in (self._from_part(effects, ctx, nominal, p) for p in parts) if s is not None]
+        if only_parts and from_parts:
+            out = self._fit(names, ctx, from_parts, staged=False, beat=beat)
+            out.nominal_cost = nominal.cost
+            return out
         base = {k: v for k, v in nominal.values.items()}
         owns_mu = any(e.owns_mu for e in effects)
         starts, nested = [], None
@@ -807,7 +814,9 @@ class Diagnosis:
         elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
             for b in (base, config_cal):
                 starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
-        return self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned), beat=beat)
+        out = self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned), beat=beat)
+        out.nominal_cost = nominal.cost
+        return out
 
     def _starter(self, effects: tuple[Effect, ...], ctx, nominal: Fit):
         """start(values, fill): a start of the model with ``effects``: the calibration and phase of
