@@ -155,3 +155,24 @@ def test_a_fit_whose_runs_are_stuck_far_above_a_model_it_must_beat_ends_at_its_l
     prob = Problem(coords, _falls, lambda v: dict(v), [{"x": 4.8, "y": 1.0}], max_nfev=40, n_polish=1, beat=1.0)
     sol = fit(prob)
     assert prob.abandoned == 0 and sol.chi2 < 1e-6 and abs(sol.values["x"] - 7.0) < 1e-3
+
+
+def test_a_run_far_above_must_fall_a_share_of_its_distance_in_decades_to_go_on():
+    """After STUCK_EVALS evaluations, a run a billion times above the bar that has fallen 2.1-fold
+    (blind seed 29 case 8: 4.7e12 -> 2.2e12 against a best of 6.4e4; it crawled on for 29 s and
+    ended above that best) is stuck; Rosenbrock's valley, 8-fold from 2e6 above, is not, nor is a
+    runout that fell 1e4-fold from 1e12; a run 1000 times above that falls 2-fold is not stuck."""
+    from rubsweep.diagnose.fit import STUCK_EVALS, ForwardDifferences
+
+    def stuck(costs, best):
+        fd = ForwardDifferences(None, np.ones(1), best=best)
+        fd.costs = list(costs)
+        return fd.stuck()
+
+    flat = [4.7e12, 4.6e12, 4.2e12, 2.9e12, 2.2e12, 2.2e12]
+    assert len(flat) == STUCK_EVALS
+    assert stuck(flat, 6.354e4)
+    assert not stuck(flat[:-1], 6.354e4)  # (before its sixth evaluation, nothing is decided)
+    assert not stuck([2e6, 1.6e6, 1e6, 6e5, 4e5, 2.5e5], 1.0)
+    assert not stuck([1.4e12, 3e10, 1.4e8, 1.3e8, 1.3e8, 1.3e8], 30.0)
+    assert not stuck([4e6, 3.5e6, 3e6, 2.5e6, 2.2e6, 1.9e6], 1000.0)

@@ -55,9 +55,18 @@ CONTINUE_GAIN = 0.01
 # (``Problem.beat``): a candidate the screen left out, fitted because no model reaches the noise,
 # against the best model fitted so far; a single refitted from a pair's point, against the pair.
 # Where every run of such a fit is abandoned, the fit ends at the lowest point its runs reached.
+# The fall asked for grows with the distance: at least STUCK_SHARE of the way to the bar in
+# decades, so that a run a billion times above the bar does not pass by falling 2.1-fold (blind seed
+# 29 case 8: from 4.7e12 to 2.2e12 in six evaluations, where the fit's best was 6.4e4; it crawled
+# on for 29 s of the diagnosis' 157 and ended above that best). The runs that won from far above
+# had fallen a seventh of the way or more (Rosenbrock's valley, 8-fold from 2e6, 0.14; a stator
+# mount 11-fold from 1e7 times its end by its second evaluation). Thirteen runs of seven traced
+# diagnoses stood over 1000 times above the bar after six evaluations, and none won: seven had
+# fallen 0.00-0.06 of the way (the 2-fold rule let two of them through, 31 s), six 0.13-0.54
 STUCK_EVALS = 6
 STUCK_ABOVE = 1000.0
 STUCK_FALL = 2.0
+STUCK_SHARE = 0.075
 
 
 class Abandoned(Exception):
@@ -164,8 +173,9 @@ class ForwardDifferences:
         """Whether this run crawls far above the fit's best (STUCK_EVALS)."""
         if self.best is None or len(self.costs) < STUCK_EVALS:
             return False
-        low = min(self.costs)
-        return low > STUCK_ABOVE * max(self.best, 1.0) and low > self.costs[0] / STUCK_FALL
+        low, bar = min(self.costs), max(self.best, 1.0)
+        fall = max(STUCK_FALL, (self.costs[0] / bar) ** STUCK_SHARE)
+        return low > STUCK_ABOVE * bar and low > self.costs[0] / fall
 
     def descending(self) -> bool:
         """Whether the best cost fell over the last quarter of the evaluations by more than
