@@ -398,8 +398,8 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         # (a run of such a refit stuck far above the pair is abandoned, fit.STUCK_EVALS: the single
         # cannot come near the pair from there)
         # (from the pair's point alone, where the single was fitted from this nominal fit: its own fit
-        # polished the other starts already, and a polish is a function of its start alone; seed 28
-        # case 11 polished each of its two refits' estimates again, 17 s)
+        # polished the other starts already, and a polish is a function of its start alone; seeds 28 and
+        # 29 case 11 polished their refits' estimates again, 17 s each)
         redo, near, fresh = [], {}, set()
         for a in ranked:
             bar = a.cost if a in top else min(a.cost, best1.cost)

@@ -736,10 +736,7 @@ class Diagnosis:
         if all(v is not None for v in nulls.values()):
             nested = len(starts)
             starts.append(start(base, nulls))
-        for p in parts:  # a fit of a model with one of these effects: start from it, the other vanishing
-            s = self._from_part(effects, ctx, nominal, p)
-            if s is not None:
-                starts.append(s)
+        starts += from_parts  # each fit of a model with one of these effects: from it, the other vanishing
         # the calibration, mu and phase of the nominal fit, and the config's own calibration: a
         # nominal fit may have bent the calibration to imitate an effect
         config_cal = dict({k: 0.0 for k in base if k.startswith(CAL)}, mu=nominal.mu, dphase=nominal.dphase)
