@@ -212,7 +212,8 @@ def _geometric_mean(J: np.ndarray, a: int, b: int) -> np.ndarray:
     return np.linalg.solve(eye - J, np.linalg.matrix_power(J, a) - np.linalg.matrix_power(J, b)) / (b - a)
 
 
-def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None = None, chord=None):
+def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None = None, chord=None,
+          settle: int | None = None, _settled: bool = False):
     """The state ``revs`` revolutions after ``z``, how it was found, and (with the map's ``feats``
     and ``first`` < revs) the features' mean over revolutions first .. revs-1, as the whole dwell
     would have given them (else None). "linear": y* + J^revs (z - y*) about the period-1 orbit,
@@ -223,7 +224,14 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
     revolution, where no orbit is found near z or its transient does not stay small, the map
     itself as the dwell would have run, the features from its samples. ``chord``: a nearby model's
     orbit's (Jacobian, gradient) for Newton (:func:`periodic_orbit`). The orbit gone by is left in
-    ``P.orbit`` (None: none)."""
+    ``P.orbit`` (None: none).
+
+    ``settle`` (revolutions): where no orbit is found near z, the map is integrated this many
+    revolutions (the time a recording's transient is given to settle) and the orbit looked for
+    again; carried by it if found, else "stationary": the motion, of a regime without a period-1
+    orbit there, is taken to go on as it is over the rest (not integrated: over a dwell of
+    seconds that cost as much as the whole recording, for models the recording, settled and
+    synchronous there, already rules out)."""
     z = np.asarray(z, float)[:P.dim]
     P.orbit = None
     if revs <= 0:
@@ -237,7 +245,18 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
 
     orbit = periodic_orbit(P, z, R0, chord=chord)
     if not orbit.found:
-        return integrated()
+        if _settled:  # none after settling either: a motion of another regime, going on as it is
+            return z, "stationary", None
+        if settle is None or revs <= 2 * settle:
+            return integrated()
+        z1, f1 = P.run(z, settle, first if want and first < settle else None)
+        if not np.all(np.isfinite(z1)):
+            return z1, "integrated", None
+        y, how, f2 = carry(P, z1, revs - settle, R0, max(first - settle, 0) if want else None, _settled=True)
+        if f1 is None or f2 is None:
+            return y, how, f2
+        n1, n2 = settle - first, revs - settle
+        return y, how, (n1 * f1 + n2 * f2) / (n1 + n2)
     d = z - orbit.state
     size = float(np.max(np.abs(d[:2])))
     lam = float(np.max(np.abs(orbit.multipliers)))

@@ -106,6 +106,45 @@ def test_past_the_hopf_point_a_small_transient_is_carried_as_it_grows():
     assert how == "integrated"
 
 
+def test_a_transient_newton_misses_is_carried_by_its_orbit_once_it_has_settled():
+    """In full annular rub at 0.59 omega0, a transient as large as the orbit itself (twice its
+    amplitude) is too far for Newton: without ``settle`` all 300 revolutions are integrated. With
+    ``settle`` = 10 (the revolutions a recording's transient was given) the map is integrated
+    those 10, the orbit is found, and the rest is carried by it: where integrating the 300 lands,
+    to 1e-5 of the clearance, for under half the kernel steps."""
+    om = 0.59
+    R = theory.full_annular_radii(PAPER, om)[0]
+    z = _state(theory.full_annular_amplitude(PAPER, om, R) * 2.0, om, 0.3)
+    P = _map(PAPER, om)
+    assert not periodic_orbit(P, z, PAPER.R0).found
+    P = _map(PAPER, om)
+    exact = P(z, 300)
+    whole = P.steps
+    assert carry(_map(PAPER, om), z, 300, PAPER.R0)[1] == "integrated"
+    P = _map(PAPER, om)
+    carried, how, _ = carry(P, z, 300, PAPER.R0, settle=10)
+    assert how == "linear" and np.max(np.abs(carried[:2] - exact[:2])) < 1e-5 * PAPER.R0
+    assert P.steps < 0.5 * whole
+
+
+def test_a_motion_without_a_period_1_orbit_is_taken_as_stationary_after_settling():
+    """Past the Hopf point (0.9 omega0) the rotor whirls in contact, with no period-1 orbit near
+    it before or after settling: its state after the settling revolutions stands for the rest of
+    the cut, still in contact, for a tenth of the kernel steps of integrating the 400."""
+    om = 0.9
+    R = theory.full_annular_radii(PAPER, om)[0]
+    P = _map(PAPER, om)
+    z = P(_state(theory.full_annular_amplitude(PAPER, om, R) * 1.05, om, P.theta0), 300)  # the whirl
+    P = _map(PAPER, om)
+    exact = P(z, 400)
+    whole = P.steps
+    P = _map(PAPER, om)
+    carried, how, _ = carry(P, z, 400, PAPER.R0, settle=10)
+    assert how == "stationary" and P.orbit is None
+    assert math.hypot(*carried[:2]) > PAPER.R0 and math.hypot(*exact[:2]) > PAPER.R0
+    assert P.steps < 0.1 * whole
+
+
 # -- dense output: samples between the kernel's steps --------------------------------------
 
 

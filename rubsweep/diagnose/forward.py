@@ -16,7 +16,7 @@ from ..errors import InputError
 from ..layout import divergence_radius, pack, settings
 from ..shooting import Revolution, carry
 from ..speedrun import profile_step, sample_step
-from .compared import compare
+from .compared import SETTLE_DECAYS, compare
 from .features import averaged, MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, noise_sigma, segments
 
 START_SAMPLES = 300  # samples of the start window (30 ms at 10 kHz: 1.5 periods of the free rotor)
@@ -43,7 +43,7 @@ class Simulator:
         self.cfg, self.rig = cfg, cfg.rig
         self.evaluations = 0  # simulations through the record (diagnose.costs)
         self.kernel_steps = 0  # kernel steps of every run, the start windows' included
-        self.carried = {"linear": 0, "integrated": 0}  # how the model was carried over the record's cuts
+        self.carried = {"linear": 0, "integrated": 0, "stationary": 0}  # how the model was carried over the record's cuts
         self.cut_features: dict = {}  # trimmed dwell -> the model's AVERAGED features over its left-out revolutions
         self.original = run  # the recording as given; self.run is the part compared
         # the orbits each cut's carry went by at the last evaluation not in ``perturbing``: the
@@ -174,8 +174,11 @@ class Simulator:
             rev = Revolution(p, rate / w0, float(self.theta_prof[j] + shift), h, r_div, feats if win else None)
             y_end = rev.lead_in(y_end, float(self.theta_prof[j] - self.theta_prof[j - 1]))  # at its own angle: no kick
             # (a start state's runs, n_samples before the first cut, never get here)
+            # (where no orbit is found, the map is integrated for the time the recording's transient
+            # was given, compared.SETTLE_DECAYS free decay times, before the motion is taken as stationary)
+            settle = max(1, int(math.ceil(SETTLE_DECAYS / max(m.zeta, 1e-9) / rev.period)))
             y, how, f = carry(rev, y_end, revs, m.R0, None if win is None else win[1],
-                              chord=self.orbits.get(c) if self.chord else None)
+                              chord=self.orbits.get(c) if self.chord else None, settle=settle)
             if not self.chord:
                 self.orbits[c] = (rev.orbit.jacobian, rev.orbit.gradient) if rev.orbit is not None else None
             if win is not None and f is not None:
