@@ -213,7 +213,7 @@ def _geometric_mean(J: np.ndarray, a: int, b: int) -> np.ndarray:
 
 
 def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None = None, chord=None,
-          settle: int | None = None, _settled: bool = False):
+          settle: int | None = None):
     """The state ``revs`` revolutions after ``z``, how it was found, and (with the map's ``feats``
     and ``first`` < revs) the features' mean over revolutions first .. revs-1, as the whole dwell
     would have given them (else None). "linear": y* + J^revs (z - y*) about the period-1 orbit,
@@ -231,7 +231,7 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
     again; carried by it if found, else "stationary": the motion, of a regime without a period-1
     orbit there, is taken to go on as it is over the rest (not integrated: over a dwell of
     seconds that cost as much as the whole recording, for models the recording, settled and
-    synchronous there, already rules out)."""
+    synchronous there, already rules out). ``settle`` = 0: taken so at once."""
     z = np.asarray(z, float)[:P.dim]
     P.orbit = None
     if revs <= 0:
@@ -245,14 +245,14 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
 
     orbit = periodic_orbit(P, z, R0, chord=chord)
     if not orbit.found:
-        if _settled:  # none after settling either: a motion of another regime, going on as it is
+        if settle == 0:  # (none after settling either) a motion of another regime, going on as it is
             return z, "stationary", None
         if settle is None or revs <= 2 * settle:
             return integrated()
         z1, f1 = P.run(z, settle, first if want and first < settle else None)
         if not np.all(np.isfinite(z1)):
             return z1, "integrated", None
-        y, how, f2 = carry(P, z1, revs - settle, R0, max(first - settle, 0) if want else None, _settled=True)
+        y, how, f2 = carry(P, z1, revs - settle, R0, max(first - settle, 0) if want else None, settle=0)
         if f1 is None or f2 is None:
             return y, how, f2
         n1, n2 = settle - first, revs - settle

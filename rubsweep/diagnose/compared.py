@@ -136,12 +136,18 @@ def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None 
     return min(range(1, most + 1), key=lambda k: (round(steps_per_s(k), 6), -k))
 
 
+def settling_s(rig) -> float:
+    """Seconds a transient is given to settle: SETTLE_DECAYS decay times of the free rotor,
+    1 / (zeta omega0) each (the kept transient half of a trimmed dwell; the model's settling at a
+    cut where it holds no period-1 orbit, :mod:`.forward`)."""
+    return SETTLE_DECAYS / max(rig.zeta * rig.omega0, 1e-9)
+
+
 def kept_halves(rig, speed: float) -> tuple[float, float]:
     """Seconds of the two kept parts of a trimmed dwell at ``speed`` (rad/s): the transient after
-    the ramp, SETTLE_DECAYS decay times of the free rotor; the steady state, STEADY_REVS
-    revolutions (its whirl line to a tenth of the speed); each at least TRIM_MIN_S."""
-    decay = 1.0 / max(rig.zeta * rig.omega0, 1e-9)
-    return max(TRIM_MIN_S, SETTLE_DECAYS * decay), max(TRIM_MIN_S, STEADY_REVS * 2.0 * math.pi / max(speed, 1e-9))
+    the ramp, :func:`settling_s`; the steady state, STEADY_REVS revolutions (its whirl line to a
+    tenth of the speed); each at least TRIM_MIN_S."""
+    return max(TRIM_MIN_S, settling_s(rig)), max(TRIM_MIN_S, STEADY_REVS * 2.0 * math.pi / max(speed, 1e-9))
 
 
 def _window(x, y, theta, a, b, dt, speed):

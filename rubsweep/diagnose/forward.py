@@ -16,7 +16,7 @@ from ..errors import InputError
 from ..layout import divergence_radius, pack, settings
 from ..shooting import Revolution, carry
 from ..speedrun import profile_step, sample_step
-from .compared import SETTLE_DECAYS, compare
+from .compared import compare, settling_s
 from .features import averaged, MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, noise_sigma, segments
 
 START_SAMPLES = 300  # samples of the start window (30 ms at 10 kHz: 1.5 periods of the free rotor)
@@ -174,9 +174,9 @@ class Simulator:
             rev = Revolution(p, rate / w0, float(self.theta_prof[j] + shift), h, r_div, feats if win else None)
             y_end = rev.lead_in(y_end, float(self.theta_prof[j] - self.theta_prof[j - 1]))  # at its own angle: no kick
             # (a start state's runs, n_samples before the first cut, never get here)
-            # (where no orbit is found, the map is integrated for the time the recording's transient
-            # was given, compared.SETTLE_DECAYS free decay times, before the motion is taken as stationary)
-            settle = max(1, int(math.ceil(SETTLE_DECAYS / max(m.zeta, 1e-9) / rev.period)))
+            # (where no orbit is found, the map is integrated for the time a transient is given to
+            # settle, compared.settling_s, before the motion is taken as stationary)
+            settle = max(1, int(math.ceil(settling_s(rig) * rate / (2.0 * math.pi))))
             y, how, f = carry(rev, y_end, revs, m.R0, None if win is None else win[1],
                               chord=self.orbits.get(c) if self.chord else None, settle=settle)
             if not self.chord:
