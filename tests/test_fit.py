@@ -176,3 +176,23 @@ def test_a_run_far_above_must_fall_a_share_of_its_distance_in_decades_to_go_on()
     assert not stuck([2e6, 1.6e6, 1e6, 6e5, 4e5, 2.5e5], 1.0)
     assert not stuck([1.4e12, 3e10, 1.4e8, 1.3e8, 1.3e8, 1.3e8], 30.0)
     assert not stuck([4e6, 3.5e6, 3e6, 2.5e6, 2.2e6, 1.9e6], 1000.0)
+
+
+def _rippled(v) -> tuple[np.ndarray, None]:
+    """A valley (floor 1 at x = 1, y = 0.5) seen through two features that turn fast with the
+    coordinates, as a model's backward whirl lines do in partial rub: their norm is constant, so
+    they add nothing to the cost's shape, but their derivative on a scale of 3e-4 is thousands."""
+    ph = 2.0 * math.pi * (v["x"] + 0.7 * v["y"]) / 3e-4
+    return np.array([3.0 * (v["x"] - 1.0), 3.0 * (v["y"] - 0.5), math.cos(ph), math.sin(ph)]), None
+
+
+def test_a_wide_problem_is_polished_across_a_ripple_that_stops_least_squares_short_of_the_floor():
+    """With Jacobians of FD_STEP least squares sees the ripple and stops on its step size far
+    above the floor; a problem marked wide is polished again across FD_WIDE and reaches it."""
+    coords = [Coord("x", -5.0, 5.0, 1.0), Coord("y", -5.0, 5.0, 1.0)]
+    start = [{"x": 0.0, "y": 0.0}]
+    short = fit(Problem(coords, _rippled, lambda v: dict(v), start, n_polish=1))
+    assert short.chi2 > 5.0  # the floor is 1: the fine Jacobian stops well above it
+    sol = fit(Problem(coords, _rippled, lambda v: dict(v), start, n_polish=1, wide=True))
+    assert sol.chi2 < 1.0 + 1e-3
+    assert abs(sol.values["x"] - 1.0) < 1e-3 and abs(sol.values["y"] - 0.5) < 1e-3

@@ -515,12 +515,13 @@ class Diagnosis:
                        n_polish=n_polish, perturbing=self.sim.perturbing, counter=self.sim)
 
     def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None, staged: bool = True,
-             pinned: tuple[int, ...] = (), beat: float | None = None) -> Fit:
+             pinned: tuple[int, ...] = (), beat: float | None = None, wide: bool = False) -> Fit:
         """Fit the model with effects ``names`` from ``starts`` (``nested``: the index of the start
         that is the nominal fit it contains; ``pinned``: starts polished and carried through every
         stage whatever their cost, an effect's estimate at the config's calibration). Staged: the plateaus of :meth:`stages` first, each stage's best point
         a start of the next, then all plateaus. ``beat``: the cost the fit must come near to matter
-        (:data:`.fit.STUCK_EVALS`; a stage's cost, over fewer plateaus, is below the whole's)."""
+        (:data:`.fit.STUCK_EVALS`; a stage's cost, over fewer plateaus, is below the whole's). ``wide``:
+        its end polished again across the ripple of partial rub (:data:`.fit.FD_WIDE`)."""
         effects = tuple(lookup(n) for n in names)
         carried, abandoned = False, 0
         # the nested start as given: the stages move every start, so the last fit evaluates it
@@ -573,7 +574,7 @@ class Diagnosis:
             if g not in starts:
                 pinned, starts = list(pinned) + [len(starts)], starts + [g]
         prob = self.problem(effects, ctx, starts)
-        prob.carried, prob.pinned, prob.beat = carried, tuple(pinned), beat
+        prob.carried, prob.pinned, prob.beat, prob.wide = carried, tuple(pinned), beat, wide
         sol = fit(prob)
         out = self._result(names, effects, ctx, prob, sol, nested)
         out.abandoned = abandoned + prob.abandoned
@@ -700,8 +701,10 @@ class Diagnosis:
         # else runs while the nominal fit does
         from joblib import Parallel, delayed
 
-        done = Parallel(n_jobs=min(jobs, 2))(delayed(counted)(self.sim, self._fit, (), None, starts, staged=staged)
-                                             for staged in (True, False))
+        # (each end polished again across the ripple of partial rub: every candidate's gain is counted
+        # against this fit, so a fit stopped short of its own floor makes any effect look like evidence)
+        done = Parallel(n_jobs=min(jobs, 2))(delayed(counted)(self.sim, self._fit, (), None, starts, staged=staged,
+                                                              wide=True) for staged in (True, False))
         for _, evals, steps in done:  # on this simulator's count, wherever they ran (diagnose.costs)
             charge(self.sim, evals, steps)
         (fit, *_), (flat, *_) = done

@@ -20,6 +20,13 @@ from .spread import evaluate
 
 N_POLISH = 2  # least-squares runs per problem, from its best starts
 FD_STEP = 1e-3  # finite-difference step of the fits, in each coordinate's natural size
+# a model in partial rub ripples: its backward whirl lines turn with mu and the damping on a scale of
+# 1e-4 of mu (a period-1 orbit in contact two thirds of each revolution, blind seed 30 case 1), so
+# that a Jacobian of FD_STEP sees the ripple, not the valley, and least squares stops on its step
+# size far above the valley's floor (chi^2 36.4 where the cost falls without a barrier to 13.9). A
+# problem marked ``wide`` is polished once more from its best end with Jacobians across FD_WIDE,
+# which see the valley (14.2 from there), and then as before from that end, where it is lower
+FD_WIDE = 3e-2
 PROFILE = (0.25, 0.4, 0.6, 0.8, 1.25, 1.6, 2.5, 4.0)  # multiples of a profiled coordinate's best value
 PROFILE_CHI2 = 4.0  # a profile point this close to the best cost is within 2 sigma
 PROFILE_NFEV = 10
@@ -101,6 +108,7 @@ class Problem:
     abandoned: int = 0  # least-squares runs abandoned as stuck (STUCK_EVALS)
     # a cost from outside the fit that a run must come near to matter (STUCK_EVALS; None: none)
     beat: float | None = None
+    wide: bool = False  # the best end polished again with Jacobians across FD_WIDE (the ripple of partial rub)
 
     @property
     def names(self) -> list[str]:
@@ -261,6 +269,27 @@ def _until_converged(fd: ForwardDifferences, u0: np.ndarray, lo: np.ndarray, hi:
     return res
 
 
+def _across_the_ripple(problem: Problem, fun, lo, hi, scale, move, best):
+    """``best`` polished again with Jacobians across FD_WIDE, then with FD_STEP's from that end:
+    the lower of it and ``best`` (its Jacobian of FD_STEP, as every fit's covariance)."""
+    u0 = best.x
+
+    def fun_m(w):
+        u = u0.copy()
+        u[move] = w
+        return fun(u)
+
+    bounds = lo[move] / scale[move], hi[move] / scale[move]
+    ends = []
+    for h in (FD_WIDE, FD_STEP):
+        fd = ForwardDifferences(fun_m, hi[move] / scale[move], h=h, perturbing=problem.perturbing,
+                                counter=problem.counter)
+        ends.append(_until_converged(fd, ends[-1].x if ends else best.x[move], *bounds, problem.max_nfev))
+        if ends[0].cost >= best.cost * (1.0 - FTOL):
+            return best
+    return _unheld(ends[-1].cost, ends[-1].x, ends[-1].jac, u0, move)
+
+
 def _unheld(cost: float, w: np.ndarray, jac_m: np.ndarray, u0: np.ndarray, move: np.ndarray):
     """A run's end (least squares' cost, 1/2 the sum of squares; its point and Jacobian in the
     moving coordinates) in every coordinate: the held ones at the start's values."""
@@ -331,6 +360,8 @@ def fit(problem: Problem) -> Solution:
         _, w, fd, u0 = lowest
         fd.best = None
         best = _unheld(0.5 * lowest[0], w, fd.jacobian(w), u0, move)
+    if problem.wide:
+        best = _across_the_ripple(problem, fun, lo, hi, scale, move, best)
     v = best.x * scale
     values = problem.values(v)
     z, sim = problem.residual(values)
