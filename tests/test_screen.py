@@ -53,7 +53,7 @@ def test_a_report_s_screen_splits_into_fitted_and_left_out():
 
 
 def _pair_stage(monkeypatch, screens: dict, fitted_costs: dict, best1_cost: float = 100.0, adequate_at: float = 0.0,
-                candidates=("a", "b", "c", "d", "e")):
+                candidates=("a", "b", "c", "d", "e"), **kw):
     """_pairs with the screens and the full fits replaced by tables (name -> (achieved, predicted)
     cost, name -> cost after a full fit; a model is adequate below ``adequate_at``): the order
     in which the pairs are fitted in full, stage by stage."""
@@ -76,9 +76,10 @@ def _pair_stage(monkeypatch, screens: dict, fitted_costs: dict, best1_cost: floa
     monkeypatch.setattr(dg, "_screened", fake_screened)
     monkeypatch.setattr(dg, "_fit_all", fake_fit_all)
     _, screened_pairs = dg._pairs(None, best1, [best1, b, c], [best1, b, c], candidates, best1, 1, None,
-                                  None, lambda line: None)
+                                  None, lambda line: None, **kw)
     fitted = sorted(name for wave in waves for name in wave)
-    assert sorted(s.name for s in screened_pairs if s.fitted) == fitted  # each pair fitted is marked so
+    marked = sorted(s.name for s in screened_pairs if s.fitted)  # each pair fitted is marked so
+    assert set(fitted) <= set(marked) if kw.get("fitted") else marked == fitted
     return waves
 
 
@@ -118,6 +119,27 @@ def test_an_inner_pair_is_fitted_beside_a_pair_that_reaches_the_noise_only_if_it
     assert _pair_stage(monkeypatch, screens, costs, adequate_at=61.0) == [["a+b", "a+c"]]
     screens[("b", "c")] = (400.0, 62.0)
     assert _pair_stage(monkeypatch, screens, costs, adequate_at=61.0) == [["a+b", "a+c"], ["b+c"]]
+
+
+def test_before_the_fallback_singles_no_pair_is_fitted_in_rounds_and_a_pair_that_stands_is_not_fitted_again(monkeypatch):
+    """Before the fallback singles the pairs stop after those that could win (a fallback single may
+    reach the noise, and then no pair is needed): nothing reaches the noise, yet a+e is not fitted.
+    After them, the same stage again fits only what is new: a pair that reached the noise (a+b,
+    fitted from a alone, now that b has a single fit too) and one from the same singles (a+d) stand;
+    one that did not, from fewer singles than now (a+c), is fitted again."""
+    from rubsweep.diagnose.candidates import Fit
+
+    screens = {("a", "b"): (80.0, 50.0), ("a", "c"): (90.0, 88.0), ("a", "d"): (99.0, 63.0), ("a", "e"): (99.0, 97.0),
+               ("b", "c"): (400.0, 40.0)}
+    costs = {"a+b": 60.0, "a+c": 85.0, "a+d": 70.0, "a+e": 96.0, "b+c": 300.0}
+    assert _pair_stage(monkeypatch, screens, costs, adequate_at=10.0, rounds=False) == [["a+b", "a+c"], ["a+d", "b+c"]]
+    noise = {"noise_chi2": 61.0, "n": 100, "solution": object()}
+    before = [Fit(("a", "b"), chi2=60.0, parts=(("a",),), **noise), Fit(("a", "c"), chi2=200.0, parts=(("a",),), **noise),
+              Fit(("a", "d"), chi2=70.0, parts=(("a",),), **noise)]
+    # a+c did not reach the noise and came from a alone: fitted again from both singles (c has one
+    # now); a+d came from the same singles (d has none); b+c, which could tie with a+b, is new
+    waves = _pair_stage(monkeypatch, screens, costs, adequate_at=61.0, fitted=before)
+    assert waves == [["a+c"], ["b+c"]]
 
 
 def test_a_fit_whose_friction_law_replaced_mu_gives_its_coulomb_level_as_a_start():

@@ -68,6 +68,7 @@ def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], g
     t0 = time.perf_counter()
     try:
         fit, evals, steps = counted(d.sim, d.candidate, names, nominal, parts, grid, beat, only_parts)
+        fit.parts = tuple(p.effects for p in parts)
     except InputError:
         raise
     except Exception as exc:
@@ -239,8 +240,15 @@ def _eta(screens, jobs: int) -> float:
     return FIT_OVER_SCREEN * sum(s.seconds for s in screens) / max(min(jobs, len(screens)), 1)
 
 
+def _asks_for_pairs(nominal: Fit, best1: Fit, n: int) -> bool:
+    """Whether the best single ``best1`` is evidence of an effect (BIC_SIGNIFICANT) and leaves more
+    than the noise (beyond STRAINED_SIGMAS of the adequacy test): then a second effect is tried."""
+    return _gain(nominal, best1, n) > BIC_SIGNIFICANT and best1.strained(STRAINED_SIGMAS)
+
+
 def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidates, nominal: Fit, jobs: int, progress,
-           costs: Costs, say, thorough: bool = False) -> tuple[list[Fit], list]:
+           costs: Costs, say, thorough: bool = False, fitted=(), screened=None,
+           rounds: bool = True) -> tuple[list[Fit], list]:
     """The pairs fitted where the best single ``best1`` is not enough (forward selection).
 
     Every other effect is screened as a second effect beside the best single (a second effect
@@ -264,27 +272,45 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
        step 2's bar already): where none does, every pair is fitted, and the verdict is the one a
        thorough diagnosis gives.
 
-    ``thorough`` fits every pair. Returns the pairs fitted and the pair screens."""
+    ``thorough`` fits every pair. ``fitted``: pairs fitted before the fallback singles, each taken as
+    it is where it reached the noise or would be fitted from the same singles again; ``screened``:
+    their pair screens by effects, where the best single is still the same (a screen is linearised
+    about the fit of its pair's first effect); ``rounds``:
+    step 3 too (not before the fallback singles: where one of them reaches the noise, no pair is
+    needed). Returns the pairs fitted and the pair screens."""
     from .screen import survivors
 
     alone = {f.effects[0]: f for f in ranked}
     inner = [(a, b) for i, a in enumerate(top) for b in top[i + 1:] if best1 not in (a, b)]
     tasks = [(best1, e) for e in candidates if e != best1.effects[0]] + [(a, b.effects[0]) for a, b in inner]
-    second = _screened(d, tasks, nominal, jobs, costs, "pair screen")  # every fit ranked has its solution
+    # every fit ranked has its solution; a pair screened before is not screened again
+    screened = screened or {}
+    missing = [t for t in tasks if t[0].effects + (t[1],) not in screened]
+    new = _screened(d, missing, nominal, jobs, costs, "pair screen") if missing else []
+    second = [screened.get(base.effects + (e,)) or new.pop(0) for base, e in tasks]
     beside, within = second[:len(tasks) - len(inner)], second[len(tasks) - len(inner):]
     survivors(beside, keep_min=PAIR_KEEP)
     if thorough:
         for s in second:
             s.fitted = True
 
+    def reused(names, parts):
+        """A pair fitted before that stands: it reached the noise, or came from these singles' fits."""
+        f = next((f for f in fitted if f.effects == names), None)
+        return f if f is not None and (f.adequate or f.parts == tuple(p.effects for p in parts)) else None
+
     def fit_in_full(chosen):
         for s in chosen:
             s.fitted = True
-        return _fit_all(d, jobs, [(s.effects, [alone[e] for e in s.effects if e in alone]) for s in chosen], nominal,
-                        progress, costs)
+        tasks = [(s.effects, [alone[e] for e in s.effects if e in alone]) for s in chosen]
+        new = [t for t in tasks if reused(*t) is None]
+        done = {f.effects: f for f in _fit_all(d, jobs, new, nominal, progress, costs)} if new else {}
+        return [done.get(names) or reused(names, parts) for names, parts in tasks]
 
     first = [s for s in second if s.fitted]
-    say(f"screened {len(second)} pairs: fitting {', '.join(s.name for s in first)} in full (about {_eta(first, jobs):.0f} s)")
+    if not screened:
+        say(f"screened {len(second)} pairs: fitting {', '.join(s.name for s in first)} in full "
+            f"(about {_eta(first, jobs):.0f} s)")
     pairs = fit_in_full(first)
     # a pair can be named only on strong evidence over the best single, and matters beside a pair
     # fitted only where it comes within AMBIGUOUS of it (a tie is reported)
@@ -297,7 +323,7 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
         say(f"{len(close)} more pairs could still win: fitting them in full")
         pairs += fit_in_full(close)
     rest = sorted((s for s in second if not s.fitted), key=_promise)
-    if rest and not best1.adequate and not any(p.adequate for p in pairs if not p.error):
+    if rounds and rest and not best1.adequate and not any(p.adequate for p in pairs if not p.error):
         say(f"no pair fitted reaches the noise: fitting the other {len(rest)} pairs in full, the most promising "
             f"first, until one does")
         for s in rest:
@@ -360,17 +386,31 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
                                                    costs, grid=False)}
             singles = [again.get(f.effects, f) for f in singles]
     rest = [e for e in candidates if e not in fitted]  # what the screen left unfitted
+    early = None  # the pairs fitted before the fallback singles: (best single, pairs, pair screens)
     if rest and not nominal.adequate and not any(f.adequate for f in singles if not f.error):
         # the screen is a shortcut only to a model that reaches the noise: where none of the fitted
         # ones does, the other candidates are fitted in full before anything else is tried, until
         # one does (and then those that could tie with it), so that the verdict is the one a
         # thorough diagnosis gives (held-out blind seed 12: a stator mount the screen ranked third,
         # and a runout beside clipping, were otherwise never fitted)
+        # (the pairs beside the best single first, where it asks for them: a run of a fallback single
+        # stuck far above the best model so far is abandoned, and a pair that reaches the noise is a
+        # far lower bar than the single it contains: blind seed 29 case 11, a runout with clipping, had
+        # fitted five fallback singles for 59 s against the runout alone at reduced chi^2 85, where
+        # the pair reached 0.59. Where a fallback single then changes the best single or the top
+        # ones, the pairs are chosen again as if they had come after it, and a pair already fitted
+        # from the same singles is not fitted again)
+        ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
+        if ranked and _asks_for_pairs(nominal, ranked[0], n):
+            costs.stage = "pairs"
+            say(f"{ranked[0].name} alone leaves more than the noise: screening a second effect beside it")
+            early = (ranked[0].effects, *_pairs(d, ranked[0], ranked[:PAIR_TOP], ranked, candidates, nominal, jobs,
+                                                progress, costs, say, thorough, rounds=False))
         say(f"no screened model reaches the noise: fitting the other {len(rest)} candidates in full, the most "
             f"promising first, until one does")
         costs.stage = "singles"
-        singles += _other_singles(d, jobs, rest, screens, nominal, progress, costs, say,
-                                  min([nominal.cost] + [f.cost for f in singles if not f.error]))
+        so_far = [nominal.cost] + [f.cost for f in singles + (early[1] if early else []) if not f.error]
+        singles += _other_singles(d, jobs, rest, screens, nominal, progress, costs, say, min(so_far))
         singles.sort(key=lambda f: list(candidates).index(f.effects[0]))
     ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
     best1 = ranked[0] if ranked else None
@@ -379,11 +419,15 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     # leaves nothing a second one could be evidence of; one that passes the adequacy test only in its
     # upper tail (beyond STRAINED_SIGMAS) can still leave a weak second effect (a contact damping of
     # 9 sigma beside a mount, the mount alone at 1.53), which then needs strong evidence over it
-    if best1 is not None and _gain(nominal, best1, n) > BIC_SIGNIFICANT and best1.strained(STRAINED_SIGMAS):
+    if best1 is not None and _asks_for_pairs(nominal, best1, n):
         top = ranked[:PAIR_TOP]
+        same = early is not None and early[0] == best1.effects
         costs.stage = "pairs"
-        say(f"{best1.name} alone leaves more than the noise: screening a second effect beside it")
-        pairs, second = _pairs(d, best1, top, ranked, candidates, nominal, jobs, progress, costs, say, thorough)
+        if not same:
+            say(f"{best1.name} alone leaves more than the noise: screening a second effect beside it")
+        pairs, second = _pairs(d, best1, top, ranked, candidates, nominal, jobs, progress, costs, say, thorough,
+                               fitted=early[1] if early else (),
+                               screened={s.effects: s for s in early[2]} if same else None)
         screens += second
         # reverse nesting: a pair contains each of its singles, so where a pair ended well below one
         # of them (its other effect near null, typically), that single is refitted from the pair's

@@ -30,7 +30,7 @@ from ..errors import InputError
 from .features import (AVERAGED, SATURATED, UNLOCKED, J, FeatureTable, angle_means, carries_1x, clip_level, motion_power,
                        sigmas, unlocked_share)
 from .costs import charge, counted
-from .fit import N_POLISH, Problem, Solution, fit, profile_sigmas
+from .fit import N_POLISH, STUCK_ABOVE, Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
 
 MU_SCAN = (0.02, 0.05, 0.08, 0.11, 0.14, 0.18, 0.24, 0.32, 0.45)  # nominal mu starts
@@ -90,6 +90,7 @@ class Fit:
     solution: Solution | None = field(repr=False, default=None)  # the fitter's own result
     abandoned: int = 0  # least-squares runs abandoned as stuck far above a better model (fit.STUCK_EVALS)
     nominal_cost: float | None = None  # the cost of the nominal fit it was fitted beside (its starts came from it)
+    parts: tuple = ()  # the effects of the fits it started from (a pair: its singles' fits)
 
     @property
     def name(self) -> str:
@@ -520,10 +521,11 @@ class Diagnosis:
         that is the nominal fit it contains; ``pinned``: starts polished and carried through every
         stage whatever their cost, an effect's estimate at the config's calibration). Staged: the plateaus of :meth:`stages` first, each stage's best point
         a start of the next, then all plateaus. ``beat``: the cost the fit must come near to matter
-        (:data:`.fit.STUCK_EVALS`; a stage's cost, over fewer plateaus, is below the whole's). ``wide``:
+        (:data:`.fit.STUCK_EVALS`; a stage's cost, over fewer plateaus, is below the whole's; a stage
+        that ends over STUCK_ABOVE times above it ends the fit). ``wide``:
         its end polished again across the ripple of partial rub (:data:`.fit.FD_WIDE`)."""
         effects = tuple(lookup(n) for n in names)
-        carried, abandoned = False, 0
+        carried, abandoned, far = False, 0, False
         # the nested start as given: the stages move every start, so the last fit evaluates it
         # again as it was, and the model never ends above the one it contains
         contained = dict(starts[nested]) if nested is not None else None
@@ -555,6 +557,14 @@ class Diagnosis:
                     nested = None if nested is None else order.index(nested)
                     pinned = [order.index(i) for i in pinned]
                     continue
+                if beat is not None and sol.cost > STUCK_ABOVE * max(beat, 1.0):
+                    # far above the model it must beat on these plateaus alone, so further above it on
+                    # all of them at every start this stage ranked: the fit ends at this stage's point
+                    # (or the model it contains, if that is lower), without a polish (blind seed 31
+                    # case 11: six fallback singles 2e5 times above a pair at the noise, 30 s)
+                    far, starts, nested, pinned, given = True, [sol.values], None, [], []
+                    abandoned += 1
+                    break
                 # the next stage from this one's point, from it with each calibrated quantity moved
                 # across its prior (a regime change the next plateaus bring makes the cost jump),
                 # and from the STAGE_KEEP starts this stage ranked best (and the nested one)
@@ -574,7 +584,9 @@ class Diagnosis:
             if g not in starts:
                 pinned, starts = list(pinned) + [len(starts)], starts + [g]
         prob = self.problem(effects, ctx, starts)
-        prob.carried, prob.pinned, prob.beat, prob.wide = carried, tuple(pinned), beat, wide
+        prob.carried, prob.pinned, prob.beat, prob.wide = carried and not far, tuple(pinned), beat, wide
+        if far:
+            prob.n_polish = 0
         sol = fit(prob)
         out = self._result(names, effects, ctx, prob, sol, nested)
         out.abandoned = abandoned + prob.abandoned

@@ -360,6 +360,16 @@ def fit(problem: Problem) -> Solution:
         _, w, fd, u0 = lowest
         fd.best = None
         best = _unheld(0.5 * lowest[0], w, fd.jacobian(w), u0, move)
+    if best is None:  # nothing polished (n_polish 0): the cheapest start as it is
+        c0, u0 = min(tried, key=lambda cu: cu[0])
+
+        def fun_m(w, u0=u0):
+            u = u0.copy()
+            u[move] = w
+            return fun(u)
+
+        fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing, counter=problem.counter)
+        best = _unheld(0.5 * c0, u0[move], fd.jacobian(u0[move]), u0, move)
     if problem.wide:
         best = _across_the_ripple(problem, fun, lo, hi, scale, move, best)
     v = best.x * scale
