@@ -11,6 +11,7 @@ import re
 from dataclasses import replace
 from types import SimpleNamespace
 
+import numpy as np
 import pyarrow as pa
 import pytest
 from typer.testing import CliRunner
@@ -309,3 +310,39 @@ def test_a_runout_beside_clipping_is_named_as_the_pair_from_both_estimates():
     assert p["probe_runout"]["amplitude_m"] == pytest.approx(7.559e-6, rel=0.05)
     assert abs((p["probe_runout"]["phase_deg"] + 155.45 + 180) % 360 - 180) < 3.0
     assert p["probe_clipping"]["limit_m"] == pytest.approx(1.635e-4, rel=0.01)
+
+
+def test_a_fit_whose_stage_ends_far_above_the_model_it_must_beat_ends_there_unpolished(monkeypatch):
+    """A stage's cost, over some of the plateaus, is below the whole's at the same point: where a
+    stage ends over STUCK_ABOVE times above the cost the fit must beat, no start it ranked can come
+    near it on all plateaus, and the fit ends at the stage's point (or the model it contains), with
+    no polish. Nearer the bar, every stage runs and the last one polishes, as before."""
+    import importlib
+
+    from rubsweep.diagnose import Diagnosis
+    from rubsweep.diagnose.fit import N_POLISH, STUCK_ABOVE
+
+    cand = importlib.import_module("rubsweep.diagnose.candidates")
+
+    d = Diagnosis(rig_recording(RIG, {}, plan="short", seed=3)[0], CFG)
+    at = {c.name: 0.0 for c in d.cal_coords()} | {"mu": d.mu0, "dphase": 0.0}
+    nominal = SimpleNamespace(sim=d.sim.simulate(d.rig, d.rig.model(d.mu0)), mu=d.mu0, dphase=0.0, values=at,
+                              cost=100.0)
+    problems = []
+
+    def stands_at(cost):
+        def fake_fit(prob):
+            problems.append(prob)
+            return SimpleNamespace(cost=cost, values=dict(prob.starts[0]), start_costs=[cost] * len(prob.starts))
+        return fake_fit
+
+    monkeypatch.setattr(d, "_result", lambda *a: SimpleNamespace())
+    monkeypatch.setattr(d, "stages", lambda effects: [np.array([False, True, True])])  # the two in contact
+    monkeypatch.setattr(cand, "fit", stands_at(5e6))
+    d.candidate(("side_load",), nominal, beat=2.0 * 5e6 / STUCK_ABOVE)
+    assert len(problems) == 2 and not problems[0].hold  # the stage, then the last fit over every plateau
+    assert problems[-1].n_polish == N_POLISH and len(problems[-1].starts) > 2
+    problems.clear()
+    d.candidate(("side_load",), nominal, beat=0.5 * 5e6 / STUCK_ABOVE)
+    assert len(problems) == 2 and problems[-1].n_polish == 0 and not problems[-1].carried
+    assert len(problems[-1].starts) <= 2  # the stage's point, and the model the fit contains
