@@ -196,3 +196,12 @@ def test_a_wide_problem_is_polished_across_a_ripple_that_stops_least_squares_sho
     sol = fit(Problem(coords, _rippled, lambda v: dict(v), start, n_polish=1, wide=True))
     assert sol.chi2 < 1.0 + 1e-3
     assert abs(sol.values["x"] - 1.0) < 1e-3 and abs(sol.values["y"] - 0.5) < 1e-3
+
+
+def test_a_problem_without_a_polish_ends_at_its_cheapest_start_with_its_jacobian():
+    """n_polish 0 (a fit ended far above the model it must beat): no least squares, the cheapest
+    start as it is, with the Jacobian its covariance and a screen need."""
+    coords = [Coord("x", -5.0, 5.0, 1.0), Coord("y", -5.0, 5.0, 1.0)]
+    sol = fit(Problem(coords, _banana, lambda v: dict(v), [{"x": -1.2, "y": 1.0}, {"x": 0.5, "y": 0.2}], n_polish=0))
+    assert sol.values == {"x": 0.5, "y": 0.2} and sol.jac.shape == (2, 2)
+    assert sol.jac[1, 0] == pytest.approx(-3.0, rel=1e-6) and sol.jac[0, 1] == pytest.approx(30.0, rel=1e-6)
