@@ -346,3 +346,38 @@ def test_a_fit_whose_stage_ends_far_above_the_model_it_must_beat_ends_there_unpo
     d.candidate(("side_load",), nominal, beat=0.5 * 5e6 / STUCK_ABOVE)
     assert len(problems) == 2 and problems[-1].n_polish == 0 and not problems[-1].carried
     assert len(problems[-1].starts) <= 2  # the stage's point, and the model the fit contains
+
+
+def test_a_pair_sees_its_singles_fits_as_given_at_its_last_stage(monkeypatch):
+    """A pair contains each of its singles: the start from a single's fit (the other effect at
+    null) is seen again as given by the last fit, even where a stage ranked it out, so the pair
+    never ends above that single."""
+    import importlib
+
+    from rubsweep.diagnose import Diagnosis
+
+    cand = importlib.import_module("rubsweep.diagnose.candidates")
+    d = Diagnosis(rig_recording(RIG, {}, plan="short", seed=3)[0], CFG)
+    at = {c.name: 0.0 for c in d.cal_coords()} | {"mu": d.mu0, "dphase": 0.0}
+    nominal = SimpleNamespace(sim=d.sim.simulate(d.rig, d.rig.model(d.mu0)), mu=d.mu0, dphase=0.0, values=at,
+                              cost=100.0)
+    single = SimpleNamespace(effects=("side_load",), mu=d.mu0,
+                             values=dict(at, **{"cal.zeta": 0.05, "side_load.force_N": 0.7, "side_load.angle_deg": 30.0}))
+    problems = []
+
+    def moves_every_start(prob):
+        problems.append(prob)
+        moved = dict(prob.starts[0], **{"cal.zeta": prob.starts[0]["cal.zeta"] + 0.3})
+        # the single's start costs most on the stage's plateaus: the stage does not carry it on
+        costs = [1e9 if s.get("side_load.force_N") == 0.7 and s.get("probe_runout.amplitude_m") == 0.0 else 10.0
+                 for s in prob.starts]
+        return SimpleNamespace(cost=10.0, values=moved, start_costs=costs)
+
+    monkeypatch.setattr(d, "_result", lambda *a: SimpleNamespace())
+    monkeypatch.setattr(d, "stages", lambda effects: [np.array([False, True, True])])
+    monkeypatch.setattr(cand, "fit", moves_every_start)
+    d.candidate(("side_load", "probe_runout"), nominal, [single])
+    first, last = problems[0], problems[-1]
+    from_single = [s for s in first.starts if s.get("side_load.force_N") == 0.7 and s["cal.zeta"] == 0.05
+                   and s.get("probe_runout.amplitude_m") == 0.0]
+    assert from_single and all(s in last.starts for s in from_single)
