@@ -240,6 +240,11 @@ def _eta(screens, jobs: int) -> float:
     return FIT_OVER_SCREEN * sum(s.seconds for s in screens) / max(min(jobs, len(screens)), 1)
 
 
+def _ranked(nominal: Fit, fits: list[Fit], n: int) -> list[Fit]:
+    """The fits that did not fail, by BIC gain over the nominal model, the best first."""
+    return sorted((f for f in fits if not f.error), key=lambda f: -_gain(nominal, f, n))
+
+
 def _asks_for_pairs(nominal: Fit, best1: Fit, n: int) -> bool:
     """Whether the best single ``best1`` is evidence of an effect (BIC_SIGNIFICANT) and leaves more
     than the noise (beyond STRAINED_SIGMAS of the adequacy test): then a second effect is tried."""
@@ -400,7 +405,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         # the pair reached 0.59. Where a fallback single then changes the best single or the top
         # ones, the pairs are chosen again as if they had come after it, and a pair already fitted
         # from the same singles is not fitted again)
-        ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
+        ranked = _ranked(nominal, singles, n)
         if ranked and _asks_for_pairs(nominal, ranked[0], n):
             costs.stage = "pairs"
             say(f"{ranked[0].name} alone leaves more than the noise: screening a second effect beside it")
@@ -412,7 +417,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         so_far = [nominal.cost] + [f.cost for f in singles + (early[1] if early else []) if not f.error]
         singles += _other_singles(d, jobs, rest, screens, nominal, progress, costs, say, min(so_far))
         singles.sort(key=lambda f: list(candidates).index(f.effects[0]))
-    ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
+    ranked = _ranked(nominal, singles, n)
     best1 = ranked[0] if ranked else None
     pairs = []
     # a second effect only where one is not enough: a single effect that reaches the noise well
@@ -459,7 +464,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
             again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, costs, grid=False, beat=near,
                                                    only_parts=frozenset(fresh))}
             singles = [again[f.effects] if f.effects in again and again[f.effects].cost < f.cost else f for f in singles]
-            ranked = sorted((f for f in singles if not f.error), key=lambda f: -_gain(nominal, f, n))
+            ranked = _ranked(nominal, singles, n)
             best1 = ranked[0]
     chosen = nominal
     # an effect is named only where its fit is not its null within its own sigma (a friction law

@@ -517,29 +517,29 @@ class Diagnosis:
 
     def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None, staged: bool = True,
              pinned: tuple[int, ...] = (), beat: float | None = None, wide: bool = False,
-             kept: tuple[int, ...] = ()) -> Fit:
+             contains: tuple[int, ...] = ()) -> Fit:
         """Fit the model with effects ``names`` from ``starts`` (``nested``: the index of the start
         that is the nominal fit it contains; ``pinned``: starts polished and carried through every
         stage whatever their cost, an effect's estimate at the config's calibration). Staged: the plateaus of :meth:`stages` first, each stage's best point
         a start of the next, then all plateaus. ``beat``: the cost the fit must come near to matter
         (:data:`.fit.STUCK_EVALS`; a stage's cost, over fewer plateaus, is below the whole's; a stage
         that ends over STUCK_ABOVE times above it ends the fit). ``wide``:
-        its end polished again across the ripple of partial rub (:data:`.fit.FD_WIDE`); ``kept``:
-        starts the last fit sees again as given (a pair's singles' fits: it contains each of them)."""
+        its end polished again across the ripple of partial rub (:data:`.fit.FD_WIDE`); ``contains``:
+        the starts that are other models this one contains (a pair's singles' fits), seen again as
+        given by the last fit, as the nested one is."""
         effects = tuple(lookup(n) for n in names)
         carried, abandoned, far = False, 0, False
         # the nested start as given: the stages move every start, so the last fit evaluates it
-        # again as it was, and the model never ends above the one it contains
-        contained = dict(starts[nested]) if nested is not None else None
+        # again as it was, and the model never ends above the one it contains; and so are the
+        # starts from the fits of a pair's singles, which it contains too (blind seed 32 case 11: a
+        # Stribeck law beside clipping ended at 93, the clipping alone at 30.6)
+        contained = [dict(starts[i]) for i in ([] if nested is None else [nested]) + list(contains)]
+        nests = nested is not None
         # ... and so are the pinned starts, each as given: a stage of few plateaus can move them far
         # (two free plateaus do not separate a runout from the unbalance, and the stage's point,
         # which every start takes, had it at nothing: blind seed 12 case 8, 106,458 staged
         # against 27.8 from its estimate as given)
         given = [dict(starts[i]) for i in pinned] if staged else []
-        # ... and the starts from the fits of a pair's singles: the pair contains each, so it never
-        # ends above them (blind seed 32 case 11: a Stribeck law beside clipping ended at 93, the
-        # clipping alone at 30.6, where the stages had moved the clipping's fit away)
-        as_given = [dict(starts[i]) for i in kept] if staged else []
         if staged:
             stages = self.stages(effects)
             if effects and not any(e.acts_free for e in effects) and stages and self._is_free(stages[0]):
@@ -584,12 +584,12 @@ class Diagnosis:
                 pinned = [1 + len(scan) + keep.index(i) for i in pinned]
                 starts = [sol.values] + scan + [starts[i] for i in keep]
                 carried = True
-        if contained is not None and (nested is None or starts[nested] != contained):
-            starts, nested = starts + [contained], len(starts)
+        starts = starts + [g for g in contained if g not in starts]
+        if nests:
+            nested = starts.index(contained[0])
         for g in given:
             if g not in starts:
                 pinned, starts = list(pinned) + [len(starts)], starts + [g]
-        starts = starts + [g for g in as_given if g not in starts]
         prob = self.problem(effects, ctx, starts)
         prob.carried, prob.pinned, prob.beat, prob.wide = carried and not far, tuple(pinned), beat, wide
         if far:
@@ -758,7 +758,7 @@ class Diagnosis:
         if all(v is not None for v in nulls.values()):
             nested = len(starts)
             starts.append(start(base, nulls))
-        kept = tuple(range(len(starts), len(starts) + len(from_parts)))
+        contains = tuple(range(len(starts), len(starts) + len(from_parts)))
         starts += from_parts  # each fit of a model with one of these effects: from it, the other vanishing
         # the calibration, mu and phase of the nominal fit, and the config's own calibration: a
         # nominal fit may have bent the calibration to imitate an effect
@@ -834,7 +834,7 @@ class Diagnosis:
         elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
             for b in (base, config_cal):
                 starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
-        out = self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned), beat=beat, kept=kept)
+        out = self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned), beat=beat, contains=contains)
         out.nominal_cost = nominal.cost
         return out
 

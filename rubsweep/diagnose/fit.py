@@ -269,25 +269,30 @@ def _until_converged(fd: ForwardDifferences, u0: np.ndarray, lo: np.ndarray, hi:
     return res
 
 
-def _across_the_ripple(problem: Problem, fun, lo, hi, scale, move, best):
-    """``best`` polished again with Jacobians across FD_WIDE, then with FD_STEP's from that end:
-    the lower of it and ``best`` (its Jacobian of FD_STEP, as every fit's covariance)."""
-    u0 = best.x
-
+def _moving(fun, u0: np.ndarray, move: np.ndarray):
+    """``fun`` of the moving coordinates ``w``, the held ones at ``u0``'s values."""
     def fun_m(w):
         u = u0.copy()
         u[move] = w
         return fun(u)
 
-    bounds = lo[move] / scale[move], hi[move] / scale[move]
-    ends = []
-    for h in (FD_WIDE, FD_STEP):
-        fd = ForwardDifferences(fun_m, hi[move] / scale[move], h=h, perturbing=problem.perturbing,
-                                counter=problem.counter)
-        ends.append(_until_converged(fd, ends[-1].x if ends else best.x[move], *bounds, problem.max_nfev))
-        if ends[0].cost >= best.cost * (1.0 - FTOL):
-            return best
-    return _unheld(ends[-1].cost, ends[-1].x, ends[-1].jac, u0, move)
+    return fun_m
+
+
+def _across_the_ripple(problem: Problem, fun, lo, hi, scale, move, best):
+    """``best`` polished again with Jacobians across FD_WIDE, then with FD_STEP's from that end
+    (the Jacobian every fit's covariance takes), where the wide run went lower; else ``best``."""
+    fun_m, bounds = _moving(fun, best.x, move), (lo[move] / scale[move], hi[move] / scale[move])
+
+    def run(u, h):
+        fd = ForwardDifferences(fun_m, bounds[1], h=h, perturbing=problem.perturbing, counter=problem.counter)
+        return _until_converged(fd, u, *bounds, problem.max_nfev)
+
+    wide = run(best.x[move], FD_WIDE)
+    if wide.cost >= best.cost * (1.0 - FTOL):
+        return best
+    end = run(wide.x, FD_STEP)
+    return _unheld(end.cost, end.x, end.jac, best.x, move)
 
 
 def _unheld(cost: float, w: np.ndarray, jac_m: np.ndarray, u0: np.ndarray, move: np.ndarray):
@@ -339,13 +344,8 @@ def fit(problem: Problem) -> Solution:
         bars = ([] if best is None else [2.0 * best.cost]) + ([] if problem.beat is None else [problem.beat])
         reached = min(bars, default=None)
 
-        def fun_m(w, u0=u0):  # the held coordinates stay at this start's values
-            u = u0.copy()
-            u[move] = w
-            return fun(u)
-
-        fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing, counter=problem.counter,
-                                best=reached)
+        fd = ForwardDifferences(_moving(fun, u0, move), hi[move] / scale[move], perturbing=problem.perturbing,
+                                counter=problem.counter, best=reached)  # the held coordinates at this start's values
         try:
             res = _until_converged(fd, u0[move], lo[move] / scale[move], hi[move] / scale[move], problem.max_nfev)
         except Abandoned:
@@ -362,13 +362,8 @@ def fit(problem: Problem) -> Solution:
         best = _unheld(0.5 * lowest[0], w, fd.jacobian(w), u0, move)
     if best is None:  # nothing polished (n_polish 0): the cheapest start as it is
         c0, u0 = min(tried, key=lambda cu: cu[0])
-
-        def fun_m(w, u0=u0):
-            u = u0.copy()
-            u[move] = w
-            return fun(u)
-
-        fd = ForwardDifferences(fun_m, hi[move] / scale[move], perturbing=problem.perturbing, counter=problem.counter)
+        fd = ForwardDifferences(_moving(fun, u0, move), hi[move] / scale[move], perturbing=problem.perturbing,
+                                counter=problem.counter)
         best = _unheld(0.5 * c0, u0[move], fd.jacobian(u0[move]), u0, move)
     if problem.wide:
         best = _across_the_ripple(problem, fun, lo, hi, scale, move, best)
