@@ -44,6 +44,7 @@ from .spread import spreading
 BIC_SIGNIFICANT = 6.0  # "strong" evidence (Kass & Raftery): a 1-parameter effect needs chi^2 down by 6 + ln n
 AMBIGUOUS = BIC_SIGNIFICANT  # an adequate candidate this close (BIC) to the verdict is not excluded by strong evidence
 PAIR_TOP = 3  # pairs are built from the best singles
+RIPPLE_TOP = 2  # where no fitted single reaches the noise, the best ones are polished across the ripple
 PAIR_KEEP = 1  # beside the best single: the second effects fitted in full whatever they achieved in the screen (by promise)
 STRAINED_SIGMAS = 2.0  # a best single beyond this many sigma of the noise chi^2 is tried with a second effect
 REFIT_BELOW = 2.0  # a pair this far (chi^2) below a single it contains: the single is refitted from the pair
@@ -62,12 +63,12 @@ ADEQUACY_TEST = (f"chi^2 <= dof + {ADEQUATE_SIGMAS:g} sqrt(2 dof), dof = noise_c
 
 
 def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], grid: bool = True,
-         beat: float | None = None, only_parts: bool = False) -> tuple[Fit, float]:
+         beat: float | None = None, only_parts: bool = False, wide: bool = False) -> tuple[Fit, float]:
     """One candidate's fit (a candidate that cannot be fitted is reported, not fatal), its seconds,
     evaluations and kernel steps."""
     t0 = time.perf_counter()
     try:
-        fit, evals, steps = counted(d.sim, d.candidate, names, nominal, parts, grid, beat, only_parts)
+        fit, evals, steps = counted(d.sim, d.candidate, names, nominal, parts, grid, beat, only_parts, wide)
         fit.parts = tuple(p.effects for p in parts)
     except InputError:
         raise
@@ -77,11 +78,12 @@ def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], g
 
 
 def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True, beat=None,
-             only_parts=frozenset()) -> list[Fit]:
+             only_parts=frozenset(), wide: bool = False) -> list[Fit]:
     """The fits of ``tasks`` ((effects, parts) pairs) side by side on ``jobs`` processes, their costs
     added to ``costs`` under its current stage. ``beat``: the cost each must come near to matter
     (a number, or effects -> number; :data:`.fit.STUCK_EVALS`); ``only_parts``: the effects whose
-    fits start from their parts alone (:meth:`.Diagnosis.candidate`)."""
+    fits start from their parts alone; ``wide``: each end polished across the ripple
+    (:meth:`.Diagnosis.candidate`)."""
     bar = beat.get if isinstance(beat, dict) else (lambda names: beat)
     from joblib import Parallel, delayed
 
@@ -92,10 +94,10 @@ def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True,
         # rather than on one worker while the others wait
         (names, parts), = tasks
         with spreading(jobs):
-            done = [_fit(d, names, nominal, parts, grid, bar(names), names in only_parts)]
+            done = [_fit(d, names, nominal, parts, grid, bar(names), names in only_parts, wide)]
     else:
         done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, nominal, parts, grid,
-                                                                                    bar(names), names in only_parts)
+                                                                                    bar(names), names in only_parts, wide)
                                                                        for names, parts in tasks)
     fits = []
     for fit, sec, evals, steps in done:
@@ -390,6 +392,21 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
             again = {f.effects: f for f in _fit_all(d, jobs, [(f.effects, [f]) for f in redo], nominal, progress,
                                                    costs, grid=False)}
             singles = [again.get(f.effects, f) for f in singles]
+    if not nominal.adequate and not any(f.adequate for f in singles if not f.error):
+        # the best singles polished again across the ripple of partial rub (fit.FD_WIDE), as the
+        # nominal fit is, before a model that does not reach the noise sends the diagnosis on to
+        # every other candidate and the pairs: a friction law ripples at each sliding speed it is
+        # fitted at (blind seed 32 case 6, a Stribeck law: chi^2 31.5 from its fit, 20.9 from there
+        # across the ripple, reduced chi^2 1.46 from the truth)
+        top = _ranked(nominal, singles, n)[:RIPPLE_TOP]
+        if top:
+            costs.stage = "refits"
+            say(f"no fitted model reaches the noise: polishing {', '.join(f.name for f in top)} across the ripple")
+            again = {f.effects: f for f in _fit_all(d, jobs, [(f.effects, [f]) for f in top], nominal, progress, costs,
+                                                   grid=False, only_parts=frozenset(f.effects for f in top),
+                                                   wide=True)}
+            singles = [again[f.effects] if f.effects in again and again[f.effects].cost < f.cost else f
+                       for f in singles]
     rest = [e for e in candidates if e not in fitted]  # what the screen left unfitted
     early = None  # the pairs fitted before the fallback singles: (best single, pairs, pair screens)
     if rest and not nominal.adequate and not any(f.adequate for f in singles if not f.error):

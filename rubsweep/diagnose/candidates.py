@@ -734,7 +734,7 @@ class Diagnosis:
         return fit
 
     def candidate(self, names: tuple[str, ...], nominal: Fit, parts: list[Fit] = (), grid: bool = True,
-                  beat: float | None = None, only_parts: bool = False) -> Fit:
+                  beat: float | None = None, only_parts: bool = False, wide: bool = False) -> Fit:
         """A model with one or two effects, calibrated, with mu and the phase. The starts: the
         nested one (the nominal fit, or a part's fit, with the other effect vanishing), the parts'
         own fits, and each effect's grid (over its physical range, or an estimate read off the
@@ -742,12 +742,13 @@ class Diagnosis:
         nominal fit cannot drag every candidate with it (``grid=False``: the nested start and the
         parts only, to refit from a better nominal fit; ``beat``: the cost it must come near to
         matter, :meth:`_fit`; ``only_parts``: from the parts' points alone, a refit whose other starts
-        a fit beside the same nominal fit polished already)."""
+        a fit beside the same nominal fit polished already; ``wide``: its end polished across the
+        ripple, :meth:`_fit`)."""
         effects = tuple(lookup(n) for n in names)
         ctx = self.context(nominal)
         from_parts = [s for s in (self._from_part(effects, ctx, nominal, p) for p in parts) if s is not None]
         if only_parts and from_parts:
-            out = self._fit(names, ctx, from_parts, staged=False, beat=beat)
+            out = self._fit(names, ctx, from_parts, staged=False, beat=beat, wide=wide)
             out.nominal_cost = nominal.cost
             return out
         base = {k: v for k, v in nominal.values.items()}
@@ -834,7 +835,8 @@ class Diagnosis:
         elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
             for b in (base, config_cal):
                 starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
-        out = self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned), beat=beat, contains=contains)
+        out = self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned), beat=beat, contains=contains,
+                        wide=wide)
         out.nominal_cost = nominal.cost
         return out
 

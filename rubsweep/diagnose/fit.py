@@ -24,9 +24,18 @@ FD_STEP = 1e-3  # finite-difference step of the fits, in each coordinate's natur
 # 1e-4 of mu (a period-1 orbit in contact two thirds of each revolution, blind seed 30 case 1), so
 # that a Jacobian of FD_STEP sees the ripple, not the valley, and least squares stops on its step
 # size far above the valley's floor (chi^2 36.4 where the cost falls without a barrier to 13.9). A
-# problem marked ``wide`` is polished once more from its best end with Jacobians across FD_WIDE,
-# which see the valley (14.2 from there), and then as before from that end, where it is lower
-FD_WIDE = 3e-2
+# problem marked ``wide`` is polished once more from its best end with Jacobians across each of
+# FD_WIDE in turn, widest first (a filter of the ripple that narrows: Kelley's implicit filtering),
+# and then as before from the lowest end, where one went lower. A friction law fitted at two
+# sliding speeds ripples in both, and its truth sits a step of 1e-3 of mu from the onset of backward
+# whirl (blind seed 32 case 6, a Stribeck law: chi^2 31.5 from its fit, 20.3 from the truth): the
+# widest differences reach across that onset, and a column whose step lands past a jump (CLIFF) is
+# taken to the other side. From its fit: 31.5 with FD_WIDE = 3e-2 alone, 24.6 with the jump
+# avoided, 20.9 narrowing from 1e-1
+FD_WIDE = (1e-1, 3e-2)
+# a difference step whose chi^2 exceeds the point's by more than CLIFF times it (and one unit) has
+# crossed a jump (a regime change): the column is taken from the other side where that is lower
+CLIFF = 1.0
 PROFILE = (0.25, 0.4, 0.6, 0.8, 1.25, 1.6, 2.5, 4.0)  # multiples of a profiled coordinate's best value
 PROFILE_CHI2 = 4.0  # a profile point this close to the best cost is within 2 sigma
 PROFILE_NFEV = 10
@@ -158,8 +167,8 @@ class ForwardDifferences:
     at the point itself is kept from the call least squares has just made."""
 
     def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP, perturbing=None, counter=None,
-                 best: float | None = None):
-        self.fun, self.hi, self.h = fun, hi, h
+                 best: float | None = None, cliff: bool = False):
+        self.fun, self.hi, self.h, self.cliff = fun, hi, h, cliff
         self.perturbing = perturbing or nullcontext
         self.counter = counter
         self.best = best  # the cost a run must come near (None: none, this is the fit's first run)
@@ -197,14 +206,15 @@ class ForwardDifferences:
     def jacobian(self, u: np.ndarray) -> np.ndarray:
         f0 = self.residual(u)  # (the last evaluation: least squares asks at the point it has just evaluated)
         with self.perturbing():
-            return forward_columns(self.fun, u, f0, range(len(u)), self.hi, self.h, self.counter)
+            return forward_columns(self.fun, u, f0, range(len(u)), self.hi, self.h, self.counter, self.cliff)
 
 
 def forward_columns(fun, u: np.ndarray, f0: np.ndarray, idx, hi: np.ndarray, h: float = FD_STEP,
-                    counter=None) -> np.ndarray:
+                    counter=None, cliff: bool = False) -> np.ndarray:
     """The Jacobian columns of ``fun`` at ``u`` (where it is ``f0``) in the coordinates ``idx``:
-    forward differences of ``h``, backward where that would pass the upper bound ``hi``. The
-    columns are independent simulations: spread over the processes where :mod:`.spread` says so."""
+    forward differences of ``h``, backward where that would pass the upper bound ``hi`` (or, with
+    ``cliff``, where the step lands past a jump, CLIFF, and the other side is lower). The columns
+    are independent simulations: spread over the processes where :mod:`.spread` says so."""
     steps, points = [], []
     for i in idx:
         step = h if u[i] + h <= hi[i] else -h
@@ -212,7 +222,17 @@ def forward_columns(fun, u: np.ndarray, f0: np.ndarray, idx, hi: np.ndarray, h: 
         w[i] += step
         steps.append(step)
         points.append(w)
-    return np.column_stack([(z - f0) / step for z, step in zip(evaluate(fun, points, counter), steps)])
+    zs = evaluate(fun, points, counter)
+    if cliff:
+        c0 = float(np.sum(f0**2))
+        jumped = [k for k, z in enumerate(zs) if float(np.sum(z**2)) > (1.0 + CLIFF) * c0 + 1.0]
+        back = [points[k].copy() for k in jumped]
+        for k, w in zip(jumped, back):
+            w[list(idx)[k]] -= 2.0 * steps[k]
+        for k, z in zip(jumped, evaluate(fun, back, counter)):
+            if float(np.sum(z**2)) < float(np.sum(zs[k] ** 2)):
+                zs[k], steps[k] = z, -steps[k]
+    return np.column_stack([(z - f0) / step for z, step in zip(zs, steps)])
 
 
 def map_jacobian(f, v: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -280,18 +300,24 @@ def _moving(fun, u0: np.ndarray, move: np.ndarray):
 
 
 def _across_the_ripple(problem: Problem, fun, lo, hi, scale, move, best):
-    """``best`` polished again with Jacobians across FD_WIDE, then with FD_STEP's from that end
-    (the Jacobian every fit's covariance takes), where the wide run went lower; else ``best``."""
+    """``best`` polished again with Jacobians across each of FD_WIDE in turn (each run from the
+    lowest end so far, its columns kept off jumps), then with FD_STEP's from that end (the Jacobian
+    every fit's covariance takes), where a wide run went lower; else ``best``."""
     fun_m, bounds = _moving(fun, best.x, move), (lo[move] / scale[move], hi[move] / scale[move])
 
-    def run(u, h):
-        fd = ForwardDifferences(fun_m, bounds[1], h=h, perturbing=problem.perturbing, counter=problem.counter)
+    def run(u, h, cliff):
+        fd = ForwardDifferences(fun_m, bounds[1], h=h, perturbing=problem.perturbing, counter=problem.counter,
+                                cliff=cliff)
         return _until_converged(fd, u, *bounds, problem.max_nfev)
 
-    wide = run(best.x[move], FD_WIDE)
-    if wide.cost >= best.cost * (1.0 - FTOL):
+    low = None
+    for h in FD_WIDE:
+        r = run(best.x[move] if low is None else low.x, h, True)
+        if r.cost < (best.cost if low is None else low.cost):
+            low = r
+    if low is None or low.cost >= best.cost * (1.0 - FTOL):
         return best
-    end = run(wide.x, FD_STEP)
+    end = run(low.x, FD_STEP, False)
     return _unheld(end.cost, end.x, end.jac, best.x, move)
 
 
