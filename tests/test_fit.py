@@ -198,6 +198,44 @@ def test_a_wide_problem_is_polished_across_a_ripple_that_stops_least_squares_sho
     assert abs(sol.values["x"] - 1.0) < 1e-3 and abs(sol.values["y"] - 0.5) < 1e-3
 
 
+def _rippled_by_a_jump(v) -> tuple[np.ndarray, None]:
+    """The rippled valley (floor 1 at x = 1, y = 0.5, steeper in x) with a jump just past its floor,
+    x > 1.01, as the onset of backward whirl stands a step of 1e-3 of mu from a Stribeck law's
+    truth (blind seed 32 case 6)."""
+    z, _ = _rippled(v)
+    return np.concatenate([[30.0 * (v["x"] - 1.0)], z[1:], [1e3 if v["x"] > 1.01 else 0.0]]), None
+
+
+def test_a_difference_across_a_jump_is_taken_from_the_other_side():
+    """A column whose step lands past the jump is the jump's, not the slope's: with ``cliff`` it
+    is taken backward, and is the valley's slope (30 per unit of x) to the step's error; not
+    where the backward step would pass the lower bound."""
+    from rubsweep.diagnose.fit import forward_columns
+
+    def fun(u):
+        return _rippled_by_a_jump({"x": u[0], "y": u[1]})[0][[0, 4]]
+
+    u = np.array([0.95, 0.5])
+    hi = np.array([5.0, 5.0])
+    plain = forward_columns(fun, u, fun(u), [0], hi, h=0.1)
+    kept = forward_columns(fun, u, fun(u), [0], hi, h=0.1, cliff=-hi)
+    assert plain[1, 0] > 1e3  # across the jump
+    assert kept[0, 0] == pytest.approx(30.0) and kept[1, 0] == 0.0
+    assert np.array_equal(forward_columns(fun, u, fun(u), [0], hi, h=0.01, cliff=-hi),
+                          forward_columns(fun, u, fun(u), [0], hi, h=0.01))  # no jump, no change
+    assert forward_columns(fun, u, fun(u), [0], hi, h=0.1, cliff=np.array([0.9, -5.0]))[1, 0] > 1e3
+
+
+def test_the_polish_across_the_ripple_reaches_a_floor_beside_a_jump():
+    """A friction law's truth beside the onset of backward whirl: the wide polish's differences
+    reach across the jump, and must be kept off it to reach the floor."""
+    coords = [Coord("x", -5.0, 5.0, 1.0), Coord("y", -5.0, 5.0, 1.0)]
+    start = [{"x": 0.0, "y": 0.0}]
+    sol = fit(Problem(coords, _rippled_by_a_jump, lambda v: dict(v), start, n_polish=1, wide=True))
+    assert sol.chi2 < 1.0 + 1e-3  # (with the differences across the jump: 1.016, x 0.996)
+    assert abs(sol.values["x"] - 1.0) < 1e-3 and abs(sol.values["y"] - 0.5) < 1e-3
+
+
 def test_a_problem_without_a_polish_ends_at_its_cheapest_start_with_its_jacobian():
     """n_polish 0 (a fit ended far above the model it must beat): no least squares, the cheapest
     start as it is, with the Jacobian its covariance and a screen need."""

@@ -44,7 +44,8 @@ from .spread import spreading
 BIC_SIGNIFICANT = 6.0  # "strong" evidence (Kass & Raftery): a 1-parameter effect needs chi^2 down by 6 + ln n
 AMBIGUOUS = BIC_SIGNIFICANT  # an adequate candidate this close (BIC) to the verdict is not excluded by strong evidence
 PAIR_TOP = 3  # pairs are built from the best singles
-RIPPLE_TOP = 2  # where no fitted single reaches the noise, the best ones are polished across the ripple
+RIPPLE_TOP = 2  # where no fitted single reaches the noise well, the best ones are polished across the ripple
+RIPPLE_GAIN = 1.0  # ... those at least this far (chi^2) below the nominal fit
 PAIR_KEEP = 1  # beside the best single: the second effects fitted in full whatever they achieved in the screen (by promise)
 STRAINED_SIGMAS = 2.0  # a best single beyond this many sigma of the noise chi^2 is tried with a second effect
 REFIT_BELOW = 2.0  # a pair this far (chi^2) below a single it contains: the single is refitted from the pair
@@ -134,6 +135,32 @@ def _fit_until_adequate(d, jobs, tasks, nominal, progress, costs: Costs,
         if any(f.adequate for f in fits if not f.error):
             break
     return fits, tasks[i:]
+
+
+def _ripple_refits(d, jobs, singles: list[Fit], nominal: Fit, progress, costs: Costs, say) -> list[Fit]:
+    """``singles`` with the RIPPLE_TOP best (BIC) polished again across the ripple of partial rub
+    (:data:`.fit.FD_WIDE`), as the nominal fit is, where none reaches the noise or the best one
+    asks for a second effect (:func:`_asks_for_pairs`); each refit replaces its single where it is
+    lower. Those go on to every other candidate or to the pairs, and a friction law ripples at each
+    sliding speed it is fitted at: blind seed 32 case 6, a Stribeck law, chi^2 31.5 from its fit,
+    19.5 from there across the ripple (the verdict `unexplained` -> the law); held-out seed 34 case
+    6, a Stribeck law adequate only in its upper tail at 30.7, whose six pairs (93 s) all ended
+    above 14.1, which the law alone reached refitted from one of them. A single that stands within
+    RIPPLE_GAIN of the nominal fit is the nominal fit again, polished across the ripple already."""
+    ranked = _ranked(nominal, singles, d.n)
+    if nominal.adequate or not ranked:
+        return singles
+    if any(f.adequate for f in ranked) and not _asks_for_pairs(nominal, ranked[0], d.n):
+        return singles
+    top = [f for f in ranked[:RIPPLE_TOP] if f.cost < nominal.cost - RIPPLE_GAIN]
+    if not top:
+        return singles
+    costs.stage = "refits"
+    say(f"{ranked[0].name} leaves more than the noise: polishing {', '.join(f.name for f in top)} across the ripple")
+    again = {f.effects: f for f in _fit_all(d, jobs, [(f.effects, [f]) for f in top], nominal, progress, costs,
+                                           grid=False, only_parts=frozenset(f.effects for f in top), wide=True)}
+    return [again[f.effects] if f.effects in again and not again[f.effects].error and again[f.effects].cost < f.cost
+            else f for f in singles]
 
 
 def _promise(s) -> tuple:
@@ -392,21 +419,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
             again = {f.effects: f for f in _fit_all(d, jobs, [(f.effects, [f]) for f in redo], nominal, progress,
                                                    costs, grid=False)}
             singles = [again.get(f.effects, f) for f in singles]
-    if not nominal.adequate and not any(f.adequate for f in singles if not f.error):
-        # the best singles polished again across the ripple of partial rub (fit.FD_WIDE), as the
-        # nominal fit is, before a model that does not reach the noise sends the diagnosis on to
-        # every other candidate and the pairs: a friction law ripples at each sliding speed it is
-        # fitted at (blind seed 32 case 6, a Stribeck law: chi^2 31.5 from its fit, 20.9 from there
-        # across the ripple, reduced chi^2 1.46 from the truth)
-        top = _ranked(nominal, singles, n)[:RIPPLE_TOP]
-        if top:
-            costs.stage = "refits"
-            say(f"no fitted model reaches the noise: polishing {', '.join(f.name for f in top)} across the ripple")
-            again = {f.effects: f for f in _fit_all(d, jobs, [(f.effects, [f]) for f in top], nominal, progress, costs,
-                                                   grid=False, only_parts=frozenset(f.effects for f in top),
-                                                   wide=True)}
-            singles = [again[f.effects] if f.effects in again and again[f.effects].cost < f.cost else f
-                       for f in singles]
+    singles = _ripple_refits(d, jobs, singles, nominal, progress, costs, say)
     rest = [e for e in candidates if e not in fitted]  # what the screen left unfitted
     early = None  # the pairs fitted before the fallback singles: (best single, pairs, pair screens)
     if rest and not nominal.adequate and not any(f.adequate for f in singles if not f.error):

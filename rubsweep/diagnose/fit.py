@@ -167,7 +167,7 @@ class ForwardDifferences:
     at the point itself is kept from the call least squares has just made."""
 
     def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP, perturbing=None, counter=None,
-                 best: float | None = None, cliff: bool = False):
+                 best: float | None = None, cliff: np.ndarray | None = None):
         self.fun, self.hi, self.h, self.cliff = fun, hi, h, cliff
         self.perturbing = perturbing or nullcontext
         self.counter = counter
@@ -210,11 +210,12 @@ class ForwardDifferences:
 
 
 def forward_columns(fun, u: np.ndarray, f0: np.ndarray, idx, hi: np.ndarray, h: float = FD_STEP,
-                    counter=None, cliff: bool = False) -> np.ndarray:
+                    counter=None, cliff: np.ndarray | None = None) -> np.ndarray:
     """The Jacobian columns of ``fun`` at ``u`` (where it is ``f0``) in the coordinates ``idx``:
-    forward differences of ``h``, backward where that would pass the upper bound ``hi`` (or, with
-    ``cliff``, where the step lands past a jump, CLIFF, and the other side is lower). The columns
-    are independent simulations: spread over the processes where :mod:`.spread` says so."""
+    forward differences of ``h``, backward where that would pass the upper bound ``hi`` (or, given
+    the lower bounds ``cliff``, where the step lands past a jump, CLIFF, and the other side, within
+    them, is lower). The columns are independent simulations: spread over the processes where
+    :mod:`.spread` says so."""
     steps, points = [], []
     for i in idx:
         step = h if u[i] + h <= hi[i] else -h
@@ -223,12 +224,13 @@ def forward_columns(fun, u: np.ndarray, f0: np.ndarray, idx, hi: np.ndarray, h: 
         steps.append(step)
         points.append(w)
     zs = evaluate(fun, points, counter)
-    if cliff:
-        c0 = float(np.sum(f0**2))
-        jumped = [k for k, z in enumerate(zs) if float(np.sum(z**2)) > (1.0 + CLIFF) * c0 + 1.0]
+    if cliff is not None:
+        c0, idx = float(np.sum(f0**2)), list(idx)
+        jumped = [k for k, z in enumerate(zs) if float(np.sum(z**2)) > (1.0 + CLIFF) * c0 + 1.0
+                  and cliff[idx[k]] <= u[idx[k]] - steps[k] <= hi[idx[k]]]
         back = [points[k].copy() for k in jumped]
         for k, w in zip(jumped, back):
-            w[list(idx)[k]] -= 2.0 * steps[k]
+            w[idx[k]] -= 2.0 * steps[k]
         for k, z in zip(jumped, evaluate(fun, back, counter)):
             if float(np.sum(z**2)) < float(np.sum(zs[k] ** 2)):
                 zs[k], steps[k] = z, -steps[k]
@@ -307,7 +309,7 @@ def _across_the_ripple(problem: Problem, fun, lo, hi, scale, move, best):
 
     def run(u, h, cliff):
         fd = ForwardDifferences(fun_m, bounds[1], h=h, perturbing=problem.perturbing, counter=problem.counter,
-                                cliff=cliff)
+                                cliff=bounds[0] if cliff else None)
         return _until_converged(fd, u, *bounds, problem.max_nfev)
 
     low = None
