@@ -217,7 +217,7 @@ def test_the_candidates_the_screen_left_out_are_fitted_most_promising_first_then
 
 def test_where_no_fitted_model_reaches_the_noise_well_the_best_singles_are_polished_across_the_ripple(monkeypatch):
     """Nothing reaches the noise (adequate only below about 39): the RIPPLE_TOP best singles by
-    BIC (a, b; not c, nor d, the nominal fit again) are refitted from their own points across the
+    BIC (a, b; not c, nor d, the nominal fit again, nor e, far above the noise) are refitted from their own points across the
     ripple, each kept where it went lower (a) and not where it went higher (b). Where a single
     reaches the noise well nothing is refitted; where it does so only in its upper tail (and is
     evidence of an effect), it is refitted, as a second effect would be tried beside it."""
@@ -228,20 +228,20 @@ def test_where_no_fitted_model_reaches_the_noise_well_the_best_singles_are_polis
     dg = importlib.import_module("rubsweep.diagnose")
     noise = {"noise_chi2": 20.0, "n": 100, "solution": object()}
     nominal = Fit((), chi2=500.0, **noise)
-    singles = [Fit(("c",), chi2=400.0, **noise), Fit(("a",), chi2=90.0, **noise), Fit(("b",), chi2=120.0, **noise)]
+    singles = [Fit(("c",), chi2=400.0, **noise), Fit(("a",), chi2=90.0, **noise), Fit(("b",), chi2=95.0, **noise)]
     calls = []
 
     def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True, beat=None, only_parts=frozenset(), wide=False):
         calls.append(([names for names, _ in tasks], [parts[0].effects for _, parts in tasks], grid, wide,
                       set(only_parts)))
-        return [Fit(names, chi2={"a": 30.0, "b": 130.0, "d": 1.0}[names[0]], **noise) for names, _ in tasks]
+        return [Fit(names, chi2={"a": 30.0, "b": 100.0, "d": 1.0, "e": 1.0}[names[0]], **noise) for names, _ in tasks]
 
     monkeypatch.setattr(dg, "_fit_all", fake_fit_all)
     assert dg.RIPPLE_TOP == 2
     d, costs, say = SimpleNamespace(n=100), SimpleNamespace(stage=None), (lambda line: None)
     out = dg._ripple_refits(d, 2, singles, nominal, None, costs, say)
     assert calls == [([("a",), ("b",)], [("a",), ("b",)], False, True, {("a",), ("b",)})]
-    assert [f.cost for f in out] == [400.0, 30.0, 120.0] and out[1].adequate
+    assert [f.cost for f in out] == [400.0, 30.0, 95.0] and out[1].adequate
     calls.clear()
     assert dg._ripple_refits(d, 2, out, nominal, None, costs, say) is out and not calls  # a reaches it well
     # d is the nominal fit again (within RIPPLE_GAIN): not refitted; a, adequate only beyond
@@ -250,3 +250,9 @@ def test_where_no_fitted_model_reaches_the_noise_well_the_best_singles_are_polis
     assert tail[0].adequate and tail[0].strained(dg.STRAINED_SIGMAS)
     out = dg._ripple_refits(d, 2, tail, nominal, None, costs, say)
     assert calls == [([("a",)], [("a",)], False, True, {("a",)})] and out[0].cost == 30.0
+    # e, second by BIC but beyond RIPPLE_REACH (reduced chi^2 7.5), is not refitted
+    calls.clear()
+    far = [Fit(("a",), chi2=35.0, **noise), Fit(("e",), chi2=150.0, **noise)]
+    assert far[1].reduced_chi2 > dg.RIPPLE_REACH
+    dg._ripple_refits(d, 2, far, nominal, None, costs, say)
+    assert calls == [([("a",)], [("a",)], False, True, {("a",)})]

@@ -46,6 +46,7 @@ AMBIGUOUS = BIC_SIGNIFICANT  # an adequate candidate this close (BIC) to the ver
 PAIR_TOP = 3  # pairs are built from the best singles
 RIPPLE_TOP = 2  # where no fitted single reaches the noise well, the best ones are polished across the ripple
 RIPPLE_GAIN = 1.0  # ... those at least this far (chi^2) below the nominal fit
+RIPPLE_REACH = 5.0  # ... and within this reduced chi^2 (the ripple fixes had ended at 1.9-2.9)
 PAIR_KEEP = 1  # beside the best single: the second effects fitted in full whatever they achieved in the screen (by promise)
 STRAINED_SIGMAS = 2.0  # a best single beyond this many sigma of the noise chi^2 is tried with a second effect
 REFIT_BELOW = 2.0  # a pair this far (chi^2) below a single it contains: the single is refitted from the pair
@@ -146,13 +147,16 @@ def _ripple_refits(d, jobs, singles: list[Fit], nominal: Fit, progress, costs: C
     19.5 from there across the ripple (the verdict `unexplained` -> the law); held-out seed 34 case
     6, a Stribeck law adequate only in its upper tail at 30.7, whose six pairs (93 s) all ended
     above 14.1, which the law alone reached refitted from one of them. A single that stands within
-    RIPPLE_GAIN of the nominal fit is the nominal fit again, polished across the ripple already."""
+    RIPPLE_GAIN of the nominal fit is the nominal fit again, polished across the ripple already; one
+    beyond RIPPLE_REACH is not held above the noise by a ripple of lines under one sigma (held-out
+    seed 35 case 11: a side load and a clipping alone, each at reduced chi^2 1e4 beside their pair
+    at 0.76, had been refitted for 11 s)."""
     ranked = _ranked(nominal, singles, d.n)
     if nominal.adequate or not ranked:
         return singles
     if any(f.adequate for f in ranked) and not _asks_for_pairs(nominal, ranked[0], d.n):
         return singles
-    top = [f for f in ranked[:RIPPLE_TOP] if f.cost < nominal.cost - RIPPLE_GAIN]
+    top = [f for f in ranked[:RIPPLE_TOP] if f.cost < nominal.cost - RIPPLE_GAIN and f.reduced_chi2 <= RIPPLE_REACH]
     if not top:
         return singles
     costs.stage = "refits"
