@@ -207,7 +207,7 @@ def _rippled_by_a_jump(v) -> tuple[np.ndarray, None]:
 
 
 def test_a_difference_across_a_jump_is_taken_from_the_other_side():
-    """A column whose step lands past the jump is the jump's, not the slope's: with ``cliff`` it
+    """A column whose step lands past the jump is the jump's, not the slope's: given the lower bounds it
     is taken backward, and is the valley's slope (30 per unit of x) to the step's error; not
     where the backward step would pass the lower bound."""
     from rubsweep.diagnose.fit import forward_columns
@@ -218,12 +218,12 @@ def test_a_difference_across_a_jump_is_taken_from_the_other_side():
     u = np.array([0.95, 0.5])
     hi = np.array([5.0, 5.0])
     plain = forward_columns(fun, u, fun(u), [0], hi, h=0.1)
-    kept = forward_columns(fun, u, fun(u), [0], hi, h=0.1, cliff=-hi)
+    kept = forward_columns(fun, u, fun(u), [0], hi, h=0.1, lo=-hi)
     assert plain[1, 0] > 1e3  # across the jump
     assert kept[0, 0] == pytest.approx(30.0) and kept[1, 0] == 0.0
-    assert np.array_equal(forward_columns(fun, u, fun(u), [0], hi, h=0.01, cliff=-hi),
+    assert np.array_equal(forward_columns(fun, u, fun(u), [0], hi, h=0.01, lo=-hi),
                           forward_columns(fun, u, fun(u), [0], hi, h=0.01))  # no jump, no change
-    assert forward_columns(fun, u, fun(u), [0], hi, h=0.1, cliff=np.array([0.9, -5.0]))[1, 0] > 1e3
+    assert forward_columns(fun, u, fun(u), [0], hi, h=0.1, lo=np.array([0.9, -5.0]))[1, 0] > 1e3
 
 
 def test_the_polish_across_the_ripple_reaches_a_floor_beside_a_jump():

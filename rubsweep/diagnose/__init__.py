@@ -161,10 +161,15 @@ def _ripple_refits(d, jobs, singles: list[Fit], nominal: Fit, progress, costs: C
         return singles
     costs.stage = "refits"
     say(f"{ranked[0].name} leaves more than the noise: polishing {', '.join(f.name for f in top)} across the ripple")
-    again = {f.effects: f for f in _fit_all(d, jobs, [(f.effects, [f]) for f in top], nominal, progress, costs,
-                                           grid=False, only_parts=frozenset(f.effects for f in top), wide=True)}
-    return [again[f.effects] if f.effects in again and not again[f.effects].error and again[f.effects].cost < f.cost
-            else f for f in singles]
+    return _lower(singles, _fit_all(d, jobs, [(f.effects, [f]) for f in top], nominal, progress, costs, grid=False,
+                                    only_parts=frozenset(f.effects for f in top), wide=True))
+
+
+def _lower(fits: list[Fit], refits: list[Fit]) -> list[Fit]:
+    """``fits`` with each replaced by its refit (the same effects) where that went lower (a failed
+    refit's chi^2 is infinite)."""
+    again = {f.effects: f for f in refits}
+    return [again[f.effects] if f.effects in again and again[f.effects].cost < f.cost else f for f in fits]
 
 
 def _promise(s) -> tuple:
@@ -495,9 +500,8 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
                     fresh.add(a.effects)
         if redo:
             costs.stage = "refits"
-            again = {f.effects: f for f in _fit_all(d, jobs, redo, nominal, progress, costs, grid=False, beat=near,
-                                                   only_parts=frozenset(fresh))}
-            singles = [again[f.effects] if f.effects in again and again[f.effects].cost < f.cost else f for f in singles]
+            singles = _lower(singles, _fit_all(d, jobs, redo, nominal, progress, costs, grid=False, beat=near,
+                                               only_parts=frozenset(fresh)))
             ranked = _ranked(nominal, singles, n)
             best1 = ranked[0]
     chosen = nominal

@@ -167,8 +167,8 @@ class ForwardDifferences:
     at the point itself is kept from the call least squares has just made."""
 
     def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP, perturbing=None, counter=None,
-                 best: float | None = None, cliff: np.ndarray | None = None):
-        self.fun, self.hi, self.h, self.cliff = fun, hi, h, cliff
+                 best: float | None = None, lo: np.ndarray | None = None):
+        self.fun, self.hi, self.h, self.lo = fun, hi, h, lo
         self.perturbing = perturbing or nullcontext
         self.counter = counter
         self.best = best  # the cost a run must come near (None: none, this is the fit's first run)
@@ -206,16 +206,16 @@ class ForwardDifferences:
     def jacobian(self, u: np.ndarray) -> np.ndarray:
         f0 = self.residual(u)  # (the last evaluation: least squares asks at the point it has just evaluated)
         with self.perturbing():
-            return forward_columns(self.fun, u, f0, range(len(u)), self.hi, self.h, self.counter, self.cliff)
+            return forward_columns(self.fun, u, f0, range(len(u)), self.hi, self.h, self.counter, self.lo)
 
 
 def forward_columns(fun, u: np.ndarray, f0: np.ndarray, idx, hi: np.ndarray, h: float = FD_STEP,
-                    counter=None, cliff: np.ndarray | None = None) -> np.ndarray:
+                    counter=None, lo: np.ndarray | None = None) -> np.ndarray:
     """The Jacobian columns of ``fun`` at ``u`` (where it is ``f0``) in the coordinates ``idx``:
-    forward differences of ``h``, backward where that would pass the upper bound ``hi`` (or, given
-    the lower bounds ``cliff``, where the step lands past a jump, CLIFF, and the other side, within
-    them, is lower). The columns are independent simulations: spread over the processes where
-    :mod:`.spread` says so."""
+    forward differences of ``h``, backward where that would pass the upper bound ``hi``. Given the
+    lower bounds ``lo``, the columns are kept off jumps: one whose step lands past a jump (CLIFF) is
+    taken backward where that stays within ``lo`` and is lower. The columns are independent
+    simulations: spread over the processes where :mod:`.spread` says so."""
     steps, points = [], []
     for i in idx:
         step = h if u[i] + h <= hi[i] else -h
@@ -224,15 +224,13 @@ def forward_columns(fun, u: np.ndarray, f0: np.ndarray, idx, hi: np.ndarray, h: 
         steps.append(step)
         points.append(w)
     zs = evaluate(fun, points, counter)
-    if cliff is not None:
-        c0, idx = float(np.sum(f0**2)), list(idx)
-        jumped = [k for k, z in enumerate(zs) if float(np.sum(z**2)) > (1.0 + CLIFF) * c0 + 1.0
-                  and cliff[idx[k]] <= u[idx[k]] - steps[k] <= hi[idx[k]]]
-        back = [points[k].copy() for k in jumped]
-        for k, w in zip(jumped, back):
-            w[idx[k]] -= 2.0 * steps[k]
+    if lo is not None:
+        idx, bar = list(idx), (1.0 + CLIFF) * float(np.sum(f0**2)) + 1.0
+        cost = [float(np.sum(z**2)) for z in zs]
+        jumped = [k for k in range(len(zs)) if cost[k] > bar and lo[idx[k]] <= u[idx[k]] - steps[k] <= hi[idx[k]]]
+        back = [points[k] - 2.0 * steps[k] * np.eye(len(u))[idx[k]] for k in jumped]
         for k, z in zip(jumped, evaluate(fun, back, counter)):
-            if float(np.sum(z**2)) < float(np.sum(zs[k] ** 2)):
+            if float(np.sum(z**2)) < cost[k]:
                 zs[k], steps[k] = z, -steps[k]
     return np.column_stack([(z - f0) / step for z, step in zip(zs, steps)])
 
@@ -307,9 +305,9 @@ def _across_the_ripple(problem: Problem, fun, lo, hi, scale, move, best):
     every fit's covariance takes), where a wide run went lower; else ``best``."""
     fun_m, bounds = _moving(fun, best.x, move), (lo[move] / scale[move], hi[move] / scale[move])
 
-    def run(u, h, cliff):
+    def run(u, h, off_jumps):
         fd = ForwardDifferences(fun_m, bounds[1], h=h, perturbing=problem.perturbing, counter=problem.counter,
-                                cliff=bounds[0] if cliff else None)
+                                lo=bounds[0] if off_jumps else None)
         return _until_converged(fd, u, *bounds, problem.max_nfev)
 
     low = None
