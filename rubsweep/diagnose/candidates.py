@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -55,6 +55,11 @@ CHANGE_MIN = 0.05  # ... and by at least this much: no rig value is known better
 # was seen on an exact rig (an ingested 12.8 kHz recording), where the posterior sigma is optimistic
 DETERMINED = 0.5  # ... and is determined by the recording when its posterior sigma is under this share of its prior's
 LINEAR_SHARE = 0.7  # plateaus whose recorded radius stays under this share of the clearance: the rotor alone
+# a window of a run-up holds the linear response at its speed where the speed moves by at most this
+# share of the resonance's half-width (the free decay rate s = zeta omega0, 1/s) within one decay time
+# 1/s: |dw/dt| <= QUASI_STEADY s^2. The paper's rig run up at 33 rad/s^2 sits at 0.06 of it, and its
+# free windows give e within 0.2% and zeta within 1.5% of the truth (blind seed 32 case 12)
+QUASI_STEADY = 0.25
 TRANSIENT = ("transient_r_std", "transient_r_max")
 WHIP_RATIO = 0.5  # a backward whirl faster than this share of the speed: dry whip, at the coupled natural frequency
 PARTIAL = 0.05  # a plateau in contact for more than 1 - this of its samples is in contact throughout
@@ -205,6 +210,21 @@ def under(values: dict, prefix: str) -> dict:
 def own_fit(fits, name: str) -> dict:
     """Effect ``name``'s coordinates from those of ``fits`` that contain it."""
     return {k: v for f in fits if name in f.effects for k, v in under(f.values, name).items()}
+
+
+def part_context(ctx: FitContext, part: Fit) -> FitContext:
+    """``ctx`` with the friction of ``part`` (a fit with a mu of its own) as the fitted one: the
+    starts of a friction law beside the part's effect sit at the part's friction level."""
+    if "mu" not in part.values or not math.isfinite(part.mu):
+        return ctx
+    return replace(ctx, mu_fit=part.mu, mus=sorted({part.mu, ctx.mu0}))
+
+
+def unbent(values: dict, effect: Effect) -> dict | None:
+    """``values`` with the calibration a model without ``effect`` bends to imitate it
+    (``Effect.imitated``) set back to the config's; None where none of it is bent."""
+    reset = {f"{CAL}.{k}": 0.0 for k in effect.imitated if values.get(f"{CAL}.{k}", 0.0)}
+    return dict(values, **reset) if reset else None
 
 
 def as_base(f: Fit) -> dict:
@@ -483,6 +503,21 @@ class Diagnosis:
         return [k for k in range(len(self.sim.pls)) if self.rec[k, J["r_max"]] < LINEAR_SHARE * self.rig.clearance_m
                 and self.active[k, J["transient_r_max"]]]
 
+    def linear_windows(self) -> list[int]:
+        """The plateaus and run-up windows whose forward 1X is the free rotor's steady response: the
+        recorded radius under LINEAR_SHARE of the clearance, and the speed steady or moving slowly
+        against the rotor's decay (QUASI_STEADY). A run-up has no plateau, but its slow windows below
+        contact give the linear start as well as plateaus do."""
+        t, w = self.run.t, self.run.speed
+        decay = self.rig.zeta * self.rig.omega0  # 1/s: c / 2m
+        out = []
+        for k, p in enumerate(self.sim.pls):
+            a, b = p.i0, max(p.i1 - 1, p.i0 + 1)
+            rate = abs(w[b] - w[a]) / max(t[b] - t[a], 1e-12)  # rad/s^2
+            if self.rec[k, J["r_max"]] < LINEAR_SHARE * self.rig.clearance_m and rate <= QUASI_STEADY * decay**2:
+                out.append(k)
+        return out
+
     # -- problems and fits ---------------------------------------------------------------
 
     def coordinates(self, effects: tuple[Effect, ...], ctx) -> list[Coord]:
@@ -651,14 +686,14 @@ class Diagnosis:
     @functools.cached_property
     def linear_start(self) -> dict[str, float] | None:
         """Calibration coordinates from the plateaus where the rotor runs free (recorded radius
-        under LINEAR_SHARE of the clearance): their forward 1X is the linear response
+        under LINEAR_SHARE of the clearance; :meth:`linear_windows`): their forward 1X is the linear response
         e w^2 e^(i dphase) / (ks/m - w^2 + i (c/m) w), which gives e, ks and zeta (and the phase)
         in closed form but for a small least squares. None with fewer than two such plateaus.
         Computed once: the nominal fit and every single candidate start there."""
         from scipy.optimize import least_squares
 
         rig = self.rig
-        free = self.free()
+        free = self.linear_windows()
         if len(free) < 2:
             return None
         w = np.array([self.sim.pls[k].speed for k in free])
@@ -800,10 +835,9 @@ class Diagnosis:
                 # the nominal fit's calibration with e, ks, zeta and the phase the free plateaus give
                 # alone: the nominal fit may have bent them to imitate an effect in contact
                 bases.append(dict(base, **lin))
-            if any(base.get(f"{CAL}.{k}", 0.0) for k in e.imitated):
+            if unbent(base, e) is not None:
                 # ... and with what it bent to imitate the effect at the config's values
-                reset = {f"{CAL}.{k}": 0.0 for k in e.imitated if f"{CAL}.{k}" in base}
-                bases += [dict(b, **reset) for b in bases]
+                bases += [unbent(b, e) or b for b in bases]
             for b in bases + [config_cal]:
                 for g in e.starts(ctx):
                     for mu in ([None] if owns_mu else ctx.mus):
@@ -827,11 +861,21 @@ class Diagnosis:
             for p in parts:
                 (mine,) = [e for e in effects if e.name in p.effects]
                 (other,) = [e for e in effects if e.name not in p.effects]
-                est = other.estimate(ctx) if other.name not in fill else None
-                grid = ([est] if est is not None else []) + list(other.starts(ctx))
+                own = part_context(ctx, p)  # the other effect's starts at the part's friction
+                est = other.estimate(own) if other.name not in fill else None
+                grid = ([est] if est is not None else []) + list(other.starts(own))
                 for b in (as_base(p), base, config_cal):
                     for g in grid:
                         starts.append(start(b, {mine.name: fill[mine.name], other.name: g}))
+                # ... and from the part's fit with what it bent to imitate the other effect at the
+                # config's values, the other effect at its null and its first start: a runout's fit
+                # took a contact radius 13% short for a Stribeck law beside it, and from there the pair
+                # ended at chi^2 811 where from the config's radius it reached 37 (blind seed 36 case 11)
+                bent = unbent(as_base(p), other)
+                if bent is not None:
+                    for g in [other.nested(own)] + grid[:1]:
+                        if g is not None:
+                            starts.append(start(bent, {mine.name: fill[mine.name], other.name: g}))
         elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
             for b in (base, config_cal):
                 starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
@@ -861,8 +905,12 @@ class Diagnosis:
 
     def _from_part(self, effects: tuple[Effect, ...], ctx, nominal: Fit, part: Fit) -> dict | None:
         """The start of the model with ``effects`` at the point of ``part`` (a fit of a model that
-        shares effects with it), the effects ``part`` lacks at their null (None: one has none)."""
-        fill = {e.name: under(part.values, e.name) if e.name in part.effects else e.nested(ctx) for e in effects}
+        shares effects with it), the effects ``part`` lacks at their null (None: one has none). A
+        friction law's null is Coulomb's at the part's own mu, not the nominal fit's: a runout's fit
+        at mu 0.121 beside a broken nominal fit at 0.257 gave its pair with a Stribeck law a start
+        at chi^2 1.7e8 in place of the runout's 821 (blind seed 36 case 11)."""
+        own = part_context(ctx, part)
+        fill = {e.name: under(part.values, e.name) if e.name in part.effects else e.nested(own) for e in effects}
         if any(v is None for v in fill.values()):
             return None
         return self._starter(effects, ctx, nominal)(as_base(part), fill)

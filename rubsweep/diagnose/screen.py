@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..catalogue import lookup, slow
+from .candidates import unbent
 from .costs import counted
 from .fit import forward_columns, scaled
 
@@ -85,9 +86,8 @@ def _starts(base, effect, ctx) -> list[dict]:
     if est is not None:
         grid = [tuple(est)] + grid
     bases = [dict(base.values)]
-    reset = {f"cal.{k}": 0.0 for k in effect.imitated if base.values.get(f"cal.{k}", 0.0)}
-    if reset:
-        bases.append(dict(base.values, **reset))
+    if unbent(base.values, effect) is not None:
+        bases.append(unbent(base.values, effect))
     out = []
     for b in bases:
         for g in grid:
