@@ -256,3 +256,37 @@ def test_where_no_fitted_model_reaches_the_noise_well_the_best_singles_are_polis
     assert far[1].reduced_chi2 > dg.RIPPLE_REACH
     dg._ripple_refits(d, 2, far, nominal, None, costs, say)
     assert calls == [([("a",)], [("a",)], False, True, {("a",)})]
+
+
+def test_a_calibration_claim_an_effect_can_imitate_is_checked_with_the_quantity_at_the_configs(monkeypatch):
+    """A stator mount named with kb 26% high (kb is what a mount imitates below its mode, and a
+    Stribeck law imitates it too; the eccentricity is imitated by neither). The check refits the
+    mount alone, and the mount with a Stribeck law, each with kb held at the config's and nothing
+    else held; one that reaches the noise there is the claim's rival, and the sentence says so."""
+    from types import SimpleNamespace
+
+    from rubsweep.diagnose.candidates import Fit
+
+    dg = importlib.import_module("rubsweep.diagnose")
+    noise = {"noise_chi2": 20.0, "n": 100, "solution": object()}
+    claim = {"nominal": 3e5, "fitted": 3.78e5, "sigma": 1.6e4, "change": 0.26, "z": 5.3, "determined": True}
+    e_claim = {"nominal": 6.7e-5, "fitted": 7.3e-5, "sigma": 3e-8, "change": 0.095, "z": 200.0, "determined": True}
+    chosen = Fit(("stator_mount",), chi2=25.0, calibration={"kb_N_per_m": claim, "eccentricity_m": e_claim}, **noise)
+    calls = []
+
+    def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True, beat=None, only_parts=frozenset(), wide=False,
+                     held=None):
+        calls.append(sorted((names, held[names], names in only_parts, parts[0] is chosen) for names, parts in tasks))
+        return [Fit(names, chi2={1: 60.0, 2: 22.0}[len(names)], **noise) for names, _ in tasks]  # the pair reaches the noise
+
+    monkeypatch.setattr(dg, "_fit_all", fake_fit_all)
+    d, costs, say = SimpleNamespace(), SimpleNamespace(stage=None), (lambda line: None)
+    rivals, checks = dg._imitations(d, 2, chosen, Fit((), chi2=500.0, **noise), dg.CANDIDATES, None, costs, say)
+    kb = frozenset({"cal.kb_N_per_m"})
+    assert calls == [[(("stator_mount",), kb, True, True), (("stator_mount", "stribeck_friction"), kb, False, True)]]
+    assert [c["adequate"] for c in checks] == [False, True]
+    assert rivals == [{"quantity": "kb_N_per_m", "model": "stator_mount+stribeck_friction", "reduced_chi2": checks[1]["reduced_chi2"]}]
+    # an eccentricity claim alone: nothing imitates it, nothing is refitted
+    calls.clear()
+    alone = Fit(("stator_mount",), chi2=25.0, calibration={"eccentricity_m": e_claim}, **noise)
+    assert dg._imitations(d, 1, alone, Fit((), chi2=500.0, **noise), dg.CANDIDATES, None, costs, say) == ([], []) and not calls

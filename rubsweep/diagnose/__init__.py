@@ -35,7 +35,7 @@ from ..config import Config
 from ..catalogue import lookup, slow
 from ..effects import CATALOGUE
 from ..errors import InputError
-from .candidates import ADEQUATE_SIGMAS, CHANGE_MIN, SIGNIFICANT, Diagnosis, Fit
+from .candidates import ADEQUATE_SIGMAS, CAL, CHANGE_MIN, SIGNIFICANT, Diagnosis, Fit
 from .features import FEATURES, FeatureTable, Plateau, noise_sigma, plateaus  # noqa: F401
 from .costs import Costs, charge, counted
 from .report import Figures, Orbit, Report, cost_by_feature, mismatch
@@ -65,12 +65,13 @@ ADEQUACY_TEST = (f"chi^2 <= dof + {ADEQUATE_SIGMAS:g} sqrt(2 dof), dof = noise_c
 
 
 def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], grid: bool = True,
-         beat: float | None = None, only_parts: bool = False, wide: bool = False) -> tuple[Fit, float]:
+         beat: float | None = None, only_parts: bool = False, wide: bool = False,
+         held: frozenset = frozenset()) -> tuple[Fit, float]:
     """One candidate's fit (a candidate that cannot be fitted is reported, not fatal), its seconds,
     evaluations and kernel steps."""
     t0 = time.perf_counter()
     try:
-        fit, evals, steps = counted(d.sim, d.candidate, names, nominal, parts, grid, beat, only_parts, wide)
+        fit, evals, steps = counted(d.sim, d.candidate, names, nominal, parts, grid, beat, only_parts, wide, held)
         fit.parts = tuple(p.effects for p in parts)
     except InputError:
         raise
@@ -80,13 +81,14 @@ def _fit(d: Diagnosis, names: tuple[str, ...], nominal: Fit, parts: list[Fit], g
 
 
 def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True, beat=None,
-             only_parts=frozenset(), wide: bool = False) -> list[Fit]:
+             only_parts=frozenset(), wide: bool = False, held=None) -> list[Fit]:
     """The fits of ``tasks`` ((effects, parts) pairs) side by side on ``jobs`` processes, their costs
     added to ``costs`` under its current stage. ``beat``: the cost each must come near to matter
     (a number, or effects -> number; :data:`.fit.STUCK_EVALS`); ``only_parts``: the effects whose
-    fits start from their parts alone; ``wide``: each end polished across the ripple
-    (:meth:`.Diagnosis.candidate`)."""
+    fits start from their parts alone; ``wide``: each end polished across the ripple; ``held``:
+    effects -> the calibration coordinates its fit holds at the config's (:meth:`.Diagnosis.candidate`)."""
     bar = beat.get if isinstance(beat, dict) else (lambda names: beat)
+    held = held or {}
     from joblib import Parallel, delayed
 
     tasks = sorted(tasks, key=lambda t: not slow(t[0]))  # the slowest first
@@ -96,10 +98,12 @@ def _fit_all(d, jobs, tasks, nominal, progress, costs: Costs, grid: bool = True,
         # rather than on one worker while the others wait
         (names, parts), = tasks
         with spreading(jobs):
-            done = [_fit(d, names, nominal, parts, grid, bar(names), names in only_parts, wide)]
+            done = [_fit(d, names, nominal, parts, grid, bar(names), names in only_parts, wide,
+                         held.get(names, frozenset()))]
     else:
         done = Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(_fit)(d, names, nominal, parts, grid,
-                                                                                    bar(names), names in only_parts, wide)
+                                                                                    bar(names), names in only_parts, wide,
+                                                                                    held.get(names, frozenset()))
                                                                        for names, parts in tasks)
     fits = []
     for fit, sec, evals, steps in done:
@@ -236,6 +240,51 @@ def calibration_changes(fit: Fit) -> tuple[dict, list[str]]:
     order = sorted(named, key=lambda k: -abs(fit.calibration[k]["change"]))
     return {k: named[k] for k in order}, [w for _, w in sorted(zip([abs(fit.calibration[k]["change"]) for k in named], words),
                                                               key=lambda t: -t[0])]
+
+
+def _imitations(d: Diagnosis, jobs: int, chosen: Fit, nominal: Fit, candidates, progress, costs: Costs,
+                say) -> tuple[list[dict], list[dict]]:
+    """Whether the verdict's calibration claims are its only explanation. An effect can imitate a
+    calibrated quantity (``Effect.imitated``): below its mode a stator mount is a spring in series
+    with the contact, so its stiffness trades against kb; a Stribeck law's friction falling with speed
+    looks like a stiffer stator. And calibration costs a fit only its prior, not BIC's ln n: a mount
+    beside a Stribeck law, kb as the config's, was named as the mount alone with kb 26% high at
+    reduced chi^2 1.40 (blind seed 34 case 11). So for a one-effect verdict that names such a
+    quantity, each model that could explain the recording without it is refitted with it held at the
+    config's: the verdict's own model where its effect imitates it (from the verdict's point), and
+    the verdict's effect with each catalogue effect that imitates it (from the verdict's point across
+    the added effect's starts). One that reaches the noise is the claim's rival. Returns the rivals
+    [{quantity, model, reduced_chi2}] and every check made [{model, held, adequate, reduced_chi2}]."""
+    named, _ = calibration_changes(chosen)
+    if not chosen.adequate or len(chosen.effects) != 1 or not named:
+        return [], []
+    rivals, checks = [], []
+
+    # each model that could explain the recording without a claimed quantity, with it held at the
+    # config's: the verdict's own (where its effect imitates it), and the verdict's effect with each
+    # catalogue effect that does
+    tasks = {}
+    for q in named:
+        for names in [chosen.effects] * (q in lookup(chosen.effects[0]).imitated) + [
+                chosen.effects + (e,) for e in candidates if e not in chosen.effects and q in lookup(e).imitated]:
+            tasks.setdefault(names, []).append(q)
+    if not tasks:
+        return [], []
+    costs.stage = "imitations"
+    say(f"{chosen.name} names {', '.join(NAMES[q] for q in named)}: refitting "
+        f"{', '.join('+'.join(n) for n in tasks)} with what each could imitate at the config's")
+    # side by side: the verdict's own model from its point alone, a pair across the added effect's starts
+    held = {names: frozenset(f"{CAL}.{q}" for q in asked) for names, asked in tasks.items()}
+    fits = _fit_all(d, jobs, [(names, [chosen]) for names in tasks], nominal, progress, costs,
+                    only_parts=frozenset({chosen.effects}), held=held)
+    for f in fits:
+        if f.error:
+            continue
+        asked = tasks[f.effects]
+        checks.append({"model": f.name, "held": sorted(asked), "adequate": f.adequate, "reduced_chi2": f.reduced_chi2})
+        if f.adequate:
+            rivals += [{"quantity": q, "model": f.name, "reduced_chi2": f.reduced_chi2} for q in asked]
+    return rivals, checks
 
 
 def _remaining(d: Diagnosis, fit: Fit, nominal: Fit) -> dict:
@@ -534,10 +583,13 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
                 chosen = v
         if v is not None:
             pairs = pairs + [v]
+    found = discovery is not None and chosen is discovery.verified
+    rivals, checks = [], []
+    if not found:
+        rivals, checks = _imitations(d, jobs, chosen, nominal, candidates, progress, costs, say)
     cands = sorted((_candidate_row(f, nominal, n) for f in singles + pairs), key=lambda c: -c["bic_gain"])
     named, words = calibration_changes(chosen)
     adequate = chosen.adequate
-    found = discovery is not None and chosen is discovery.verified
     if found:
         effect = "discovered"
     elif not adequate:
@@ -594,6 +646,15 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         verdict["sentence"] = _sentence_discovered(chosen, verdict["terms"], words)
     else:
         verdict["sentence"] = _sentence(chosen, words)
+    if checks:
+        verdict["calibration_checks"] = checks
+    if rivals:
+        # the calibration claim has a rival: kept (the verdict's model needs it), but not alone
+        verdict["calibration_rivals"] = rivals
+        verdict["sentence"] += (" Its calibration is not the only explanation: " + "; ".join(
+            f"{r['model']} reaches the noise as well (reduced chi^2 {r['reduced_chi2']:.2f}) with the "
+            f"{NAMES[r['quantity']]} at the config's" for r in rivals)
+            + ". The recording does not tell whether that quantity changed.")
     if verdict.get("equally_good"):
         others = [c for c in cands if c["effect"] in verdict["equally_good"]]
         verdict["sentence"] += (" It is not the only explanation: " + ", ".join(

@@ -552,7 +552,7 @@ class Diagnosis:
 
     def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None, staged: bool = True,
              pinned: tuple[int, ...] = (), beat: float | None = None, wide: bool = False,
-             contains: tuple[int, ...] = ()) -> Fit:
+             contains: tuple[int, ...] = (), held: frozenset = frozenset()) -> Fit:
         """Fit the model with effects ``names`` from ``starts`` (``nested``: the index of the start
         that is the nominal fit it contains; ``pinned``: starts polished and carried through every
         stage whatever their cost, an effect's estimate at the config's calibration). Staged: the plateaus of :meth:`stages` first, each stage's best point
@@ -561,7 +561,8 @@ class Diagnosis:
         that ends over STUCK_ABOVE times above it ends the fit). ``wide``:
         its end polished again across the ripple of partial rub (:data:`.fit.FD_WIDE`); ``contains``:
         the starts that are other models this one contains (a pair's singles' fits), seen again as
-        given by the last fit, as the nested one is."""
+        given by the last fit, as the nested one is; ``held``: coordinates held at the starts' values
+        in the last fit)."""
         effects = tuple(lookup(n) for n in names)
         carried, abandoned, far = False, 0, False
         # the nested start as given: the stages move every start, so the last fit evaluates it
@@ -585,7 +586,7 @@ class Diagnosis:
                     prob = self.problem(effects, ctx, starts)
                     prob.carried, prob.pinned, prob.beat = carried, tuple(pinned), beat
                     # what these plateaus cannot see is held at each start's values
-                    prob.hold = frozenset(c.name for c in prob.coords if self._unseen(c.name, effects, rows))
+                    prob.hold = frozenset(c.name for c in prob.coords if self._unseen(c.name, effects, rows)) | held
                     sol = fit(prob)
                 finally:
                     self._restrict(None)
@@ -627,6 +628,7 @@ class Diagnosis:
                 pinned, starts = list(pinned) + [len(starts)], starts + [g]
         prob = self.problem(effects, ctx, starts)
         prob.carried, prob.pinned, prob.beat, prob.wide = carried and not far, tuple(pinned), beat, wide
+        prob.hold = frozenset(held)
         if far:
             prob.n_polish = 0
         sol = fit(prob)
@@ -769,7 +771,8 @@ class Diagnosis:
         return fit
 
     def candidate(self, names: tuple[str, ...], nominal: Fit, parts: list[Fit] = (), grid: bool = True,
-                  beat: float | None = None, only_parts: bool = False, wide: bool = False) -> Fit:
+                  beat: float | None = None, only_parts: bool = False, wide: bool = False,
+                  held: frozenset = frozenset()) -> Fit:
         """A model with one or two effects, calibrated, with mu and the phase. The starts: the
         nested one (the nominal fit, or a part's fit, with the other effect vanishing), the parts'
         own fits, and each effect's grid (over its physical range, or an estimate read off the
@@ -778,12 +781,14 @@ class Diagnosis:
         parts only, to refit from a better nominal fit; ``beat``: the cost it must come near to
         matter, :meth:`_fit`; ``only_parts``: from the parts' points alone, a refit whose other starts
         a fit beside the same nominal fit polished already; ``wide``: its end polished across the
-        ripple, :meth:`_fit`)."""
+        ripple, :meth:`_fit`; ``held``: calibration coordinates held at the config's values, the
+        check of a calibration claim, diagnose._imitations)."""
         effects = tuple(lookup(n) for n in names)
         ctx = self.context(nominal)
-        from_parts = [s for s in (self._from_part(effects, ctx, nominal, p) for p in parts) if s is not None]
+        at = {k: 0.0 for k in held}
+        from_parts = [dict(s, **at) for s in (self._from_part(effects, ctx, nominal, p) for p in parts) if s is not None]
         if only_parts and from_parts:
-            out = self._fit(names, ctx, from_parts, staged=False, beat=beat, wide=wide)
+            out = self._fit(names, ctx, from_parts, staged=False, beat=beat, wide=wide, held=held)
             out.nominal_cost = nominal.cost
             return out
         base = {k: v for k, v in nominal.values.items()}
@@ -879,8 +884,10 @@ class Diagnosis:
         elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
             for b in (base, config_cal):
                 starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
+        if held:
+            starts = [dict(s, **at) for s in starts]
         out = self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned), beat=beat, contains=contains,
-                        wide=wide)
+                        wide=wide, held=held)
         out.nominal_cost = nominal.cost
         return out
 
