@@ -287,6 +287,71 @@ def test_a_single_refitted_from_a_pair_beside_the_same_nominal_fit_starts_from_t
     assert len(every) > 1 and alone[0] in every
 
 
+def test_a_pair_started_from_a_fit_with_its_own_friction_puts_a_friction_law_there(monkeypatch):
+    """A pair of a runout and a Stribeck law, from the runout's fit (mu 0.12, a contact radius it
+    bent 13% short to imitate the law) beside a broken nominal fit (mu 0.26). The start at the
+    part's point is the part's model: the law at Coulomb's friction of the part's own mu, not the
+    nominal fit's. And one start takes what the part bent to imitate the law back to the config's
+    (Effect.imitated), the runout still at its fit (blind seed 36 case 11)."""
+    from rubsweep.diagnose import Diagnosis
+    from rubsweep.diagnose.candidates import lookup, under
+
+    d = Diagnosis(rig_recording(RIG, {}, plan="short", seed=3)[0], CFG)
+    at = {c.name: 0.0 for c in d.cal_coords()} | {"dphase": 0.0}
+    nominal = SimpleNamespace(sim=d.sim.simulate(d.rig, d.rig.model(0.26)), mu=0.26, dphase=0.0, cost=1e5,
+                              values=dict(at, mu=0.26))
+    runout = {"probe_runout.amplitude_m": 9e-6, "probe_runout.phase_deg": 30.0}
+    part = SimpleNamespace(effects=("probe_runout",), mu=0.12,
+                           values=dict(at, mu=0.12, **{"cal.contact_radius_m": -0.13}, **runout))
+    seen = []
+    monkeypatch.setattr(d, "_fit", lambda names, ctx, starts, *a, **k: seen.append((ctx, starts)) or SimpleNamespace())
+    d.candidate(("probe_runout", "stribeck_friction"), nominal, [part])
+    ctx, starts = seen[0]
+    law = lookup("stribeck_friction")
+
+    def friction(s):
+        p = law.parameters(under(s, "stribeck_friction"), ctx, d.rig)
+        return p["mu_static"], p["mu_kinetic"]
+
+    at_part = [s for s in starts if all(s[k] == v for k, v in runout.items()) and s["cal.contact_radius_m"] == -0.13]
+    assert any(friction(s) == pytest.approx((0.12, 0.12), abs=1e-12) for s in at_part)
+    unbent = [s for s in starts if all(s[k] == v for k, v in runout.items()) and s["cal.contact_radius_m"] == 0.0]
+    assert any(friction(s) == pytest.approx((0.12, 0.12), abs=1e-12) for s in unbent)
+
+
+def test_a_held_calibration_stays_at_the_configs_while_the_free_fit_finds_the_rig():
+    """The check of a calibration claim holds the quantity at the config's (``held``): a stator 20%
+    stiffer than the config's is found by the free fit (kb up, determined, chi^2 down), and the
+    held fit keeps kb exactly at the config's and pays for it in chi^2."""
+    from rubsweep.diagnose import Diagnosis
+
+    d = Diagnosis(rig_recording(replace(RIG, kb_N_per_m=RIG.kb_N_per_m * 1.2), {}, plan="short", seed=3)[0], CFG)
+    at = {c.name: 0.0 for c in d.cal_coords()} | {"mu": d.mu0, "dphase": 0.0}
+    free = d._fit((), None, [dict(at)], staged=False)
+    held = d._fit((), None, [dict(at)], staged=False, held=frozenset({"cal.kb_N_per_m"}))
+    assert held.calibration["kb_N_per_m"]["fitted"] == RIG.kb_N_per_m
+    assert 1.05 < free.calibration["kb_N_per_m"]["fitted"] / RIG.kb_N_per_m < 1.3 and free.calibration["kb_N_per_m"]["determined"]
+    assert free.cost < 0.5 * held.cost
+
+
+def test_a_slow_run_up_below_contact_gives_the_linear_response():
+    """A run-up has no plateau, but where its speed moves slowly against the rotor's decay its
+    windows below contact hold the steady linear response: e 6% up and zeta 12% down are read off
+    them as the sweep slows (100 -> 250 rad/s over 4 s, 37 rad/s^2; over 2 s the error is larger)."""
+    from rubsweep.diagnose import Diagnosis
+
+    rig = replace(RIG, eccentricity_m=RIG.eccentricity_m * 1.06, zeta=RIG.zeta * 0.88)
+    err = []
+    for seconds in (2.0, 4.0):
+        d = Diagnosis(rig_recording(rig, {}, plan=(100.0, 250.0, seconds), seed=5)[0], CFG)
+        assert d.free() == [] and len(d.linear_windows()) >= 3
+        lin = d.linear_start
+        err.append((abs(np.exp(lin["cal.eccentricity_m"]) / 1.06 - 1), abs(np.exp(lin["cal.zeta"]) / 0.88 - 1)))
+    (e2, z2), (e4, z4) = err
+    assert e4 < 0.015 and z4 < 0.05, err
+    assert e4 < e2 and z4 < z2, err
+
+
 @pytest.mark.slow
 @pytest.mark.study
 def test_a_runout_beside_clipping_is_named_as_the_pair_from_both_estimates():

@@ -277,14 +277,16 @@ def test_a_calibration_claim_an_effect_can_imitate_is_checked_with_the_quantity_
     def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True, beat=None, only_parts=frozenset(), wide=False,
                      held=None):
         calls.append(sorted((names, held[names], names in only_parts, parts[0] is chosen) for names, parts in tasks))
-        return [Fit(names, chi2={1: 60.0, 2: 22.0}[len(names)], **noise) for names, _ in tasks]  # the pair reaches the noise
+        at = {"kb_N_per_m": dict(claim, fitted=claim["nominal"], change=0.0, z=0.0)}
+        return [Fit(names, chi2={1: 60.0, 2: 22.0}[len(names)], calibration=at, **noise)  # the pair reaches the noise
+                for names, _ in tasks]
 
     monkeypatch.setattr(dg, "_fit_all", fake_fit_all)
     d, costs, say = SimpleNamespace(), SimpleNamespace(stage=None), (lambda line: None)
     rivals, checks = dg._imitations(d, 2, chosen, Fit((), chi2=500.0, **noise), dg.CANDIDATES, None, costs, say)
     kb = frozenset({"cal.kb_N_per_m"})
     assert calls == [[(("stator_mount",), kb, True, True), (("stator_mount", "stribeck_friction"), kb, False, True)]]
-    assert [c["adequate"] for c in checks] == [False, True]
+    assert [c["adequate"] for c in checks] == [False, True] and all(c["held"] == {"kb_N_per_m": 3e5} for c in checks)
     assert rivals == [{"quantity": "kb_N_per_m", "model": "stator_mount+stribeck_friction", "reduced_chi2": checks[1]["reduced_chi2"]}]
     # an eccentricity claim alone: nothing imitates it, nothing is refitted
     calls.clear()

@@ -254,7 +254,8 @@ def _imitations(d: Diagnosis, jobs: int, chosen: Fit, nominal: Fit, candidates, 
     config's: the verdict's own model where its effect imitates it (from the verdict's point), and
     the verdict's effect with each catalogue effect that imitates it (from the verdict's point across
     the added effect's starts). One that reaches the noise is the claim's rival. Returns the rivals
-    [{quantity, model, reduced_chi2}] and every check made [{model, held, adequate, reduced_chi2}]."""
+    [{quantity, model, reduced_chi2}] and every check made [{model, held (quantity -> its value, the
+    config's), adequate, reduced_chi2}]."""
     named, _ = calibration_changes(chosen)
     if not chosen.adequate or len(chosen.effects) != 1 or not named:
         return [], []
@@ -281,7 +282,8 @@ def _imitations(d: Diagnosis, jobs: int, chosen: Fit, nominal: Fit, candidates, 
         if f.error:
             continue
         asked = tasks[f.effects]
-        checks.append({"model": f.name, "held": sorted(asked), "adequate": f.adequate, "reduced_chi2": f.reduced_chi2})
+        checks.append({"model": f.name, "held": {q: f.calibration[q]["fitted"] for q in asked}, "adequate": f.adequate,
+                       "reduced_chi2": f.reduced_chi2})
         if f.adequate:
             rivals += [{"quantity": q, "model": f.name, "reduced_chi2": f.reduced_chi2} for q in asked]
     return rivals, checks

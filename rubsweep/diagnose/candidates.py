@@ -611,7 +611,7 @@ class Diagnosis:
                 # across its prior (a regime change the next plateaus bring makes the cost jump),
                 # and from the STAGE_KEEP starts this stage ranked best (and the nested one)
                 scan = [dict(sol.values, **{c.name: float(np.clip(sol.values[c.name] + f * c.prior, c.lo, c.hi))})
-                        for c in self.cal_coords() for f in STAGE_SCAN]
+                        for c in self.cal_coords() if c.name not in held for f in STAGE_SCAN]
                 order = list(np.argsort(sol.start_costs))
                 keep = order[:STAGE_KEEP]
                 keep += [i for i in ([nested] if nested is not None else []) + list(pinned) if i not in keep]
