@@ -262,7 +262,8 @@ def test_a_calibration_claim_an_effect_can_imitate_is_checked_with_the_quantity_
     """A stator mount named with kb 26% high (kb is what a mount imitates below its mode, and a
     Stribeck law imitates it too; the eccentricity is imitated by neither). The check refits the
     mount alone, and the mount with a Stribeck law, each with kb held at the config's and nothing
-    else held; one that reaches the noise there is the claim's rival, and the sentence says so."""
+    else held; one that reaches the noise there is the claim's rival. A pair verdict's claim is
+    checked on its own model alone (no model has three effects)."""
     from types import SimpleNamespace
 
     from rubsweep.diagnose.candidates import Fit
@@ -276,7 +277,7 @@ def test_a_calibration_claim_an_effect_can_imitate_is_checked_with_the_quantity_
 
     def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True, beat=None, only_parts=frozenset(), wide=False,
                      held=None):
-        calls.append(sorted((names, held[names], names in only_parts, parts[0] is chosen) for names, parts in tasks))
+        calls.append(sorted((names, held[names], names in only_parts, parts[0].effects) for names, parts in tasks))
         at = {"kb_N_per_m": dict(claim, fitted=claim["nominal"], change=0.0, z=0.0)}
         return [Fit(names, chi2={1: 60.0, 2: 22.0}[len(names)], calibration=at, **noise)  # the pair reaches the noise
                 for names, _ in tasks]
@@ -285,9 +286,16 @@ def test_a_calibration_claim_an_effect_can_imitate_is_checked_with_the_quantity_
     d, costs, say = SimpleNamespace(), SimpleNamespace(stage=None), (lambda line: None)
     rivals, checks = dg._imitations(d, 2, chosen, Fit((), chi2=500.0, **noise), dg.CANDIDATES, None, costs, say)
     kb = frozenset({"cal.kb_N_per_m"})
-    assert calls == [[(("stator_mount",), kb, True, True), (("stator_mount", "stribeck_friction"), kb, False, True)]]
+    mount = ("stator_mount",)
+    assert calls == [[(mount, kb, True, mount), (("stator_mount", "stribeck_friction"), kb, False, mount)]]
     assert [c["adequate"] for c in checks] == [False, True] and all(c["held"] == {"kb_N_per_m": 3e5} for c in checks)
     assert rivals == [{"quantity": "kb_N_per_m", "model": "stator_mount+stribeck_friction", "reduced_chi2": checks[1]["reduced_chi2"]}]
+    # a pair verdict: its own model with kb held, and no third effect
+    calls.clear()
+    pair = Fit(("stator_mount", "stribeck_friction"), chi2=25.0, calibration={"kb_N_per_m": claim}, **noise)
+    rivals, checks = dg._imitations(d, 2, pair, Fit((), chi2=500.0, **noise), dg.CANDIDATES, None, costs, say)
+    assert calls == [[(pair.effects, kb, True, pair.effects)]]
+    assert rivals == [{"quantity": "kb_N_per_m", "model": "stator_mount+stribeck_friction", "reduced_chi2": checks[0]["reduced_chi2"]}]
     # an eccentricity claim alone: nothing imitates it, nothing is refitted
     calls.clear()
     alone = Fit(("stator_mount",), chi2=25.0, calibration={"eccentricity_m": e_claim}, **noise)

@@ -249,25 +249,28 @@ def _imitations(d: Diagnosis, jobs: int, chosen: Fit, nominal: Fit, candidates, 
     with the contact, so its stiffness trades against kb; a Stribeck law's friction falling with speed
     looks like a stiffer stator. And calibration costs a fit only its prior, not BIC's ln n: a mount
     beside a Stribeck law, kb as the config's, was named as the mount alone with kb 26% high at
-    reduced chi^2 1.40 (blind seed 34 case 11). So for a one-effect verdict that names such a
-    quantity, each model that could explain the recording without it is refitted with it held at the
-    config's: the verdict's own model where its effect imitates it (from the verdict's point), and
-    the verdict's effect with each catalogue effect that imitates it (from the verdict's point across
-    the added effect's starts). One that reaches the noise is the claim's rival. Returns the rivals
+    reduced chi^2 1.40 (blind seed 34 case 11); the pair of the two, named, with kb 22% high (seed
+    38 case 11): in both the mount's stiffness fell so that the series stiffness stayed the truth's.
+    So for a verdict that names such a quantity, each model that could explain the recording without
+    it is refitted with it held at the config's: the verdict's own model where one of its effects
+    imitates it (from the verdict's point), and, beside a one-effect verdict, its effect with each
+    catalogue effect that imitates it (from the verdict's point across the added effect's starts).
+    One that reaches the noise is the claim's rival. Returns the rivals
     [{quantity, model, reduced_chi2}] and every check made [{model, held (quantity -> its value, the
     config's), adequate, reduced_chi2}]."""
     named, _ = calibration_changes(chosen)
-    if not chosen.adequate or len(chosen.effects) != 1 or not named:
+    if not chosen.adequate or not chosen.effects or not named:
         return [], []
     rivals, checks = [], []
 
     # each model that could explain the recording without a claimed quantity, with it held at the
-    # config's: the verdict's own (where its effect imitates it), and the verdict's effect with each
-    # catalogue effect that does
+    # config's: the verdict's own (where one of its effects imitates it), and, beside a one-effect
+    # verdict, its effect with each catalogue effect that does
     tasks = {}
     for q in named:
-        for names in [chosen.effects] * (q in lookup(chosen.effects[0]).imitated) + [
-                chosen.effects + (e,) for e in candidates if e not in chosen.effects and q in lookup(e).imitated]:
+        own = any(q in lookup(e).imitated for e in chosen.effects)
+        added = [e for e in candidates if e not in chosen.effects and q in lookup(e).imitated] if len(chosen.effects) == 1 else []
+        for names in [chosen.effects] * own + [chosen.effects + (e,) for e in added]:
             tasks.setdefault(names, []).append(q)
     if not tasks:
         return [], []
