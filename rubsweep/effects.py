@@ -140,6 +140,12 @@ class Effect:
         (None: no such estimate): a start the fit always polishes, at the config's calibration."""
         return None
 
+    def unimitated(self, own: dict[str, float], rig, key: str, log_change: float) -> dict[str, float] | None:
+        """The effect's own coordinates that keep what it shows where the calibrated quantity ``key``
+        (of ``imitated``), fitted at ln(fitted / config) = ``log_change``, goes back to the config's
+        (None: they need not move). The start of the check of a calibration claim."""
+        return None
+
     def nested(self, ctx) -> tuple[float, ...] | None:
         """Coordinates at which the effect vanishes (the model is then the nominal one it contains),
         in the order of :meth:`coordinates`; None where it vanishes only as a limit."""
@@ -364,6 +370,15 @@ class StatorMount(Effect):
         # nominal fit's bent calibration beats by far
         k = self._series_stiffness(ctx)
         return None if k is None else (0.015 * _in_paper_masses(ctx.rig), k, 0.03 * _critical_damping(ctx.rig))
+
+    def unimitated(self, own, rig, key, log_change):
+        # kb back at the config's, the mount as stiff as keeps the series stiffness of the two
+        # springs (1/k_series = 1/kb + 1/k_mount): below its mode that is all the contact feels
+        if key != "kb_N_per_m":
+            return None
+        kb = rig.kb_N_per_m * math.exp(log_change)
+        inv = 1.0 / kb + 1.0 / own["stiffness_N_per_m"] - 1.0 / rig.kb_N_per_m
+        return {"stiffness_N_per_m": 1.0 / inv} if inv > 0 else None
 
     @staticmethod
     def _series_stiffness(ctx) -> float | None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib
 import math
 
+import pytest
+
 from rubsweep.diagnose import AMBIGUOUS
 from rubsweep.diagnose.screen import SCREEN_FLOOR, SCREEN_MIN, SCREEN_SHARE, Screened, screened, survivors
 
@@ -229,7 +231,7 @@ def test_where_no_fitted_model_reaches_the_noise_well_the_best_singles_are_polis
     noise = {"noise_chi2": 20.0, "n": 100, "solution": object()}
     nominal = Fit((), chi2=500.0, **noise)
     singles = [Fit(("c",), chi2=400.0, **noise), Fit(("a",), chi2=90.0, **noise), Fit(("b",), chi2=95.0, **noise)]
-    calls = []
+    calls, starts = [], []
 
     def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True, beat=None, only_parts=frozenset(), wide=False):
         calls.append(([names for names, _ in tasks], [parts[0].effects for _, parts in tasks], grid, wide,
@@ -272,27 +274,37 @@ def test_a_calibration_claim_an_effect_can_imitate_is_checked_with_the_quantity_
     noise = {"noise_chi2": 20.0, "n": 100, "solution": object()}
     claim = {"nominal": 3e5, "fitted": 3.78e5, "sigma": 1.6e4, "change": 0.26, "z": 5.3, "determined": True}
     e_claim = {"nominal": 6.7e-5, "fitted": 7.3e-5, "sigma": 3e-8, "change": 0.095, "z": 200.0, "determined": True}
-    chosen = Fit(("stator_mount",), chi2=25.0, calibration={"kb_N_per_m": claim, "eccentricity_m": e_claim}, **noise)
-    calls = []
+    values = {"cal.kb_N_per_m": math.log(1.26), "stator_mount.stiffness_N_per_m": 1.8e5}
+    chosen = Fit(("stator_mount",), chi2=25.0, calibration={"kb_N_per_m": claim, "eccentricity_m": e_claim},
+                 values=values, **noise)
+    calls, starts = [], []
 
     def fake_fit_all(d, jobs, tasks, nominal, progress, costs, grid=True, beat=None, only_parts=frozenset(), wide=False,
                      held=None):
         calls.append(sorted((names, held[names], names in only_parts, parts[0].effects) for names, parts in tasks))
+        starts.append({names: [p.values.get("stator_mount.stiffness_N_per_m") for p in parts] for names, parts in tasks})
         at = {"kb_N_per_m": dict(claim, fitted=claim["nominal"], change=0.0, z=0.0)}
         return [Fit(names, chi2={1: 60.0, 2: 22.0}[len(names)], calibration=at, **noise)  # the pair reaches the noise
                 for names, _ in tasks]
 
     monkeypatch.setattr(dg, "_fit_all", fake_fit_all)
-    d, costs, say = SimpleNamespace(), SimpleNamespace(stage=None), (lambda line: None)
+    kb0 = 3e5
+    d, costs, say = SimpleNamespace(rig=SimpleNamespace(kb_N_per_m=kb0)), SimpleNamespace(stage=None), (lambda line: None)
     rivals, checks = dg._imitations(d, 2, chosen, Fit((), chi2=500.0, **noise), dg.CANDIDATES, None, costs, say)
     kb = frozenset({"cal.kb_N_per_m"})
     mount = ("stator_mount",)
     assert calls == [[(mount, kb, True, mount), (("stator_mount", "stribeck_friction"), kb, False, mount)]]
     assert [c["adequate"] for c in checks] == [False, True] and all(c["held"] == {"kb_N_per_m": 3e5} for c in checks)
+    # the mount alone starts from its point as fitted, and with the mount as stiff as keeps the series
+    # stiffness of the two springs at the config's kb; the pair from its point as fitted
+    (k_fit, k_kept), = [starts[0][mount]]
+    assert k_fit == 1.8e5 and starts[0][("stator_mount", "stribeck_friction")] == [1.8e5]
+    series = 1 / (1 / (1.26 * kb0) + 1 / 1.8e5)
+    assert 1 / (1 / kb0 + 1 / k_kept) == pytest.approx(series, rel=1e-12) and k_kept > 1.8e5  # kb down, the mount stiffer
     assert rivals == [{"quantity": "kb_N_per_m", "model": "stator_mount+stribeck_friction", "reduced_chi2": checks[1]["reduced_chi2"]}]
     # a pair verdict: its own model with kb held, and no third effect
     calls.clear()
-    pair = Fit(("stator_mount", "stribeck_friction"), chi2=25.0, calibration={"kb_N_per_m": claim}, **noise)
+    pair = Fit(("stator_mount", "stribeck_friction"), chi2=25.0, calibration={"kb_N_per_m": claim}, values=values, **noise)
     rivals, checks = dg._imitations(d, 2, pair, Fit((), chi2=500.0, **noise), dg.CANDIDATES, None, costs, say)
     assert calls == [[(pair.effects, kb, True, pair.effects)]]
     assert rivals == [{"quantity": "kb_N_per_m", "model": "stator_mount+stribeck_friction", "reduced_chi2": checks[0]["reduced_chi2"]}]

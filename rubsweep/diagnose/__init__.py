@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -35,7 +36,7 @@ from ..config import Config
 from ..catalogue import lookup, slow
 from ..effects import CATALOGUE
 from ..errors import InputError
-from .candidates import ADEQUATE_SIGMAS, CAL, CHANGE_MIN, SIGNIFICANT, Diagnosis, Fit
+from .candidates import ADEQUATE_SIGMAS, CAL, CHANGE_MIN, SIGNIFICANT, Diagnosis, Fit, under
 from .features import FEATURES, FeatureTable, Plateau, noise_sigma, plateaus  # noqa: F401
 from .costs import Costs, charge, counted
 from .report import Figures, Orbit, Report, cost_by_feature, mismatch
@@ -277,10 +278,20 @@ def _imitations(d: Diagnosis, jobs: int, chosen: Fit, nominal: Fit, candidates, 
     costs.stage = "imitations"
     say(f"{chosen.name} names {', '.join(NAMES[q] for q in named)}: refitting "
         f"{', '.join('+'.join(n) for n in tasks)} with what each could imitate at the config's")
-    # side by side: the verdict's own model from its point alone, a pair across the added effect's starts
+    # side by side: the verdict's own model from its point alone (and from it with its effects'
+    # coordinates moved to keep what they imitated: a mount as stiff as keeps the series stiffness
+    # with the config's kb), a pair across the added effect's starts
     held = {names: frozenset(f"{CAL}.{q}" for q in asked) for names, asked in tasks.items()}
-    fits = _fit_all(d, jobs, [(names, [chosen]) for names in tasks], nominal, progress, costs,
-                    only_parts=frozenset({chosen.effects}), held=held)
+    parts = [chosen]
+    moved = dict(chosen.values)
+    for e in chosen.effects:
+        for q in tasks.get(chosen.effects, []):
+            own = lookup(e).unimitated(under(moved, e), d.rig, q, moved.get(f"{CAL}.{q}", 0.0))
+            moved.update({f"{e}.{k}": v for k, v in (own or {}).items()})
+    if moved != chosen.values:
+        parts.append(replace(chosen, values=moved))
+    fits = _fit_all(d, jobs, [(names, parts if names == chosen.effects else [chosen]) for names in tasks], nominal,
+                    progress, costs, only_parts=frozenset({chosen.effects}), held=held)
     for f in fits:
         if f.error:
             continue
