@@ -668,8 +668,8 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         # the calibration claim has a rival: kept (the verdict's model needs it), but not alone
         verdict["calibration_rivals"] = rivals
         verdict["sentence"] += (" Its calibration is not the only explanation: " + "; ".join(
-            f"{r['model']} reaches the noise as well (reduced chi^2 {r['reduced_chi2']:.2f}) with the "
-            f"{NAMES[r['quantity']]} at the config's" for r in rivals)
+            f"{'the same model' if r['model'] == chosen.name else r['model']} reaches the noise as well (reduced chi^2 "
+            f"{r['reduced_chi2']:.2f}) with the {NAMES[r['quantity']]} at the config's" for r in rivals)
             + ". The recording does not tell whether that quantity changed.")
     if verdict.get("equally_good"):
         others = [c for c in cands if c["effect"] in verdict["equally_good"]]
