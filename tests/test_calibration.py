@@ -334,6 +334,7 @@ def test_a_held_calibration_stays_at_the_configs_while_the_free_fit_finds_the_ri
     assert free.cost < 0.5 * held.cost
 
 
+@pytest.mark.slow  # two run-ups through rigsim: 8 s
 def test_a_slow_run_up_below_contact_gives_the_linear_response():
     """A run-up has no plateau, but where its speed moves slowly against the rotor's decay its
     windows below contact hold the steady linear response: e 6% up and zeta 12% down are read off
