@@ -377,16 +377,23 @@ class StatorMount(Effect):
         if key != "kb_N_per_m":
             return None
         kb = rig.kb_N_per_m * math.exp(log_change)
-        inv = 1.0 / kb + 1.0 / own["stiffness_N_per_m"] - 1.0 / rig.kb_N_per_m
-        return {"stiffness_N_per_m": 1.0 / inv} if inv > 0 else None
+        k = self._mount_for(1.0 / (1.0 / kb + 1.0 / own["stiffness_N_per_m"]), rig.kb_N_per_m)
+        return None if k is None else {"stiffness_N_per_m": k}
 
     @staticmethod
-    def _series_stiffness(ctx) -> float | None:
+    def _mount_for(series: float, kb: float) -> float | None:
+        """The mount's stiffness (N/m) that, in series with a stator of stiffness ``kb``, gives
+        ``series``: 1/series = 1/kb + 1/k (below its mode a mount is that spring). None where
+        ``series`` is not softer than ``kb``."""
+        inv = 1.0 / series - 1.0 / kb
+        return 1.0 / inv if inv > 0 else None
+
+    @classmethod
+    def _series_stiffness(cls, ctx) -> float | None:
         """The mount's stiffness (N/m) that the nominal fit's softer stator gives as the contact in
-        series with it, 1/kb_fit = 1/kb + 1/k (below its mode a mount is that spring); None where
-        the nominal fit did not soften the stator."""
+        series with it; None where the nominal fit did not soften the stator (by 2% at least)."""
         soft = math.exp(ctx.nominal_calibration.get("kb_N_per_m", 0.0))
-        return ctx.rig.kb_N_per_m * soft / (1.0 - soft) if soft < 0.98 else None
+        return cls._mount_for(soft * ctx.rig.kb_N_per_m, ctx.rig.kb_N_per_m) if soft < 0.98 else None
 
     def draw(self, rng, rig):
         return {"mass_kg": rng.uniform(0.005, 0.05), "stiffness_N_per_m": rig.kb_N_per_m * rng.uniform(0.3, 3.0),

@@ -185,8 +185,8 @@ def run_case(case: dict, jobs: int = 1) -> dict:
     visible = sorted(e for e, s in vis.items() if s > 3)
     out = {"case": case["k"], "class": case["class"], "source": cols["source"], "effects": effects, "visibility": vis,
            "key": case["key"], "factor": case["factor"], "verdict": v["effect"], "named": named, "model": v["model"],
-           "adequate": v["adequate"], "reduced_chi2": v["reduced_chi2"], "calibration_named": v["calibration"], "calibration_rivals": v.get("calibration_rivals", []),
-           "calibration": rep["calibration"], "fitted": {e["effect"]: e["parameters"] for e in v["effects"]},
+           "adequate": v["adequate"], "reduced_chi2": v["reduced_chi2"], "calibration_named": v["calibration"],
+           "calibration_rivals": v.get("calibration_rivals", []), "calibration": rep["calibration"], "fitted": {e["effect"]: e["parameters"] for e in v["effects"]},
            "sigma": {e["effect"]: e["parameter_sigma"] for e in v["effects"]}, "seconds": seconds,
            "candidates": [{k: c.get(k) for k in ("effect", "bic_gain", "reduced_chi2", "error", "cost_after")} for c in rep["candidates"]],
            "screen": rep["screen"],

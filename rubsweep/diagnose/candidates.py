@@ -500,8 +500,11 @@ class Diagnosis:
     def free(self) -> list[int]:
         """The plateaus where the rotor runs free: recorded radius under LINEAR_SHARE of the
         clearance, and steady (a plateau, not a window of a run-up)."""
-        return [k for k in range(len(self.sim.pls)) if self.rec[k, J["r_max"]] < LINEAR_SHARE * self.rig.clearance_m
-                and self.active[k, J["transient_r_max"]]]
+        return [k for k in self._below_contact() if self.active[k, J["transient_r_max"]]]
+
+    def _below_contact(self) -> list[int]:
+        """The plateaus and windows whose recorded radius stays under LINEAR_SHARE of the clearance."""
+        return [k for k in range(len(self.sim.pls)) if self.rec[k, J["r_max"]] < LINEAR_SHARE * self.rig.clearance_m]
 
     def linear_windows(self) -> list[int]:
         """The plateaus and run-up windows whose forward 1X is the free rotor's steady response: the
@@ -511,10 +514,9 @@ class Diagnosis:
         t, w = self.run.t, self.run.speed
         decay = self.rig.zeta * self.rig.omega0  # 1/s: c / 2m
         out = []
-        for k, p in enumerate(self.sim.pls):
-            a, b = p.i0, max(p.i1 - 1, p.i0 + 1)
-            rate = abs(w[b] - w[a]) / max(t[b] - t[a], 1e-12)  # rad/s^2
-            if self.rec[k, J["r_max"]] < LINEAR_SHARE * self.rig.clearance_m and rate <= QUASI_STEADY * decay**2:
+        for k in self._below_contact():
+            a, b = self.sim.pls[k].i0, max(self.sim.pls[k].i1 - 1, self.sim.pls[k].i0 + 1)
+            if abs(w[b] - w[a]) / max(t[b] - t[a], 1e-12) <= QUASI_STEADY * decay**2:  # rad/s^2
                 out.append(k)
         return out
 
@@ -785,10 +787,11 @@ class Diagnosis:
         check of a calibration claim, diagnose._imitations)."""
         effects = tuple(lookup(n) for n in names)
         ctx = self.context(nominal)
-        at = {k: 0.0 for k in held}
-        from_parts = [dict(s, **at) for s in (self._from_part(effects, ctx, nominal, p) for p in parts) if s is not None]
+        at = {k: 0.0 for k in held}  # every start with the held coordinates at the config's
+        from_parts = [s for s in (self._from_part(effects, ctx, nominal, p) for p in parts) if s is not None]
         if only_parts and from_parts:
-            out = self._fit(names, ctx, from_parts, staged=False, beat=beat, wide=wide, held=held)
+            out = self._fit(names, ctx, [dict(s, **at) for s in from_parts], staged=False, beat=beat, wide=wide,
+                            held=held)
             out.nominal_cost = nominal.cost
             return out
         base = {k: v for k, v in nominal.values.items()}
@@ -884,8 +887,7 @@ class Diagnosis:
         elif len(parts) < 2:  # several effects (library terms) at once, each from its own first start
             for b in (base, config_cal):
                 starts.append(start(b, {e.name: e.starts(ctx)[0] for e in effects}))
-        if held:
-            starts = [dict(s, **at) for s in starts]
+        starts = [dict(s, **at) for s in starts] if held else starts
         out = self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned), beat=beat, contains=contains,
                         wide=wide, held=held)
         out.nominal_cost = nominal.cost

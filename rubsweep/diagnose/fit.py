@@ -228,7 +228,9 @@ def forward_columns(fun, u: np.ndarray, f0: np.ndarray, idx, hi: np.ndarray, h: 
         idx, bar = list(idx), (1.0 + CLIFF) * float(np.sum(f0**2)) + 1.0
         cost = [float(np.sum(z**2)) for z in zs]
         jumped = [k for k in range(len(zs)) if cost[k] > bar and lo[idx[k]] <= u[idx[k]] - steps[k] <= hi[idx[k]]]
-        back = [points[k] - 2.0 * steps[k] * np.eye(len(u))[idx[k]] for k in jumped]
+        back = [points[k].copy() for k in jumped]
+        for k, w in zip(jumped, back):
+            w[idx[k]] -= 2.0 * steps[k]
         for k, z in zip(jumped, evaluate(fun, back, counter)):
             if float(np.sum(z**2)) < cost[k]:
                 zs[k], steps[k] = z, -steps[k]

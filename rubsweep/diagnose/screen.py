@@ -85,9 +85,7 @@ def _starts(base, effect, ctx) -> list[dict]:
     est = effect.estimate(ctx)
     if est is not None:
         grid = [tuple(est)] + grid
-    bases = [dict(base.values)]
-    if unbent(base.values, effect) is not None:
-        bases.append(unbent(base.values, effect))
+    bases = [dict(base.values)] + [b for b in [unbent(base.values, effect)] if b is not None]
     out = []
     for b in bases:
         for g in grid:
