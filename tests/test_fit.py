@@ -243,3 +243,26 @@ def test_a_problem_without_a_polish_ends_at_its_cheapest_start_with_its_jacobian
     sol = fit(Problem(coords, _banana, lambda v: dict(v), [{"x": -1.2, "y": 1.0}, {"x": 0.5, "y": 0.2}], n_polish=0))
     assert sol.values == {"x": 0.5, "y": 0.2} and sol.jac.shape == (2, 2)
     assert sol.jac[1, 0] == pytest.approx(-3.0, rel=1e-6) and sol.jac[0, 1] == pytest.approx(30.0, rel=1e-6)
+
+
+def test_starts_that_differ_only_in_what_the_fit_holds_are_polished_once():
+    """A stage holds the coordinates its plateaus cannot see (here b: the residual does not depend
+    on it), so two starts that differ only in b are one start to it: polished once. Where they
+    differ in a, both are polished."""
+    calls = []
+
+    def resid(v):
+        calls.append(1)
+        return np.array([v["a"] - 1.0, 0.5 * (v["a"] - 1.0) ** 2]), None
+
+    coords = [Coord("a", -5.0, 5.0, 1.0), Coord("b", -5.0, 5.0, 1.0)]
+
+    def evaluations(starts):
+        calls.clear()
+        sol = fit(Problem(coords, resid, lambda v: dict(v), starts, n_polish=2, hold=frozenset({"b"})))
+        assert sol.chi2 < 1e-8
+        return len(calls)
+
+    one = evaluations([{"a": 3.0, "b": 0.0}])
+    assert evaluations([{"a": 3.0, "b": 0.0}, {"a": 3.0, "b": 2.0}]) == one + 1  # the second start's cost only
+    assert evaluations([{"a": 3.0, "b": 0.0}, {"a": 2.0, "b": 2.0}]) > one + 2  # a second polish

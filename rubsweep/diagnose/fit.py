@@ -361,14 +361,17 @@ def fit(problem: Problem) -> Solution:
     lowest = (np.inf, None, None, None)  # the lowest point of the runs abandoned: cost, point, residuals, start
     move = np.array([c.name not in problem.hold for c in coords])
     seen = set()
-    for _, u0 in polish:
+    for c0, u0 in polish:
         # a start polished already is not polished again: the polish is a function of its start
-        # alone, and a stage that holds coordinates hands every start the same values of the others,
-        # so that starts which differed only there arrive as one (a runout's fit polished the same
-        # start twice at three of its stages: 8 s each time, blind seed 17 case 11)
-        if u0.tobytes() in seen:
+        # alone (its moving coordinates: a stage holds the coordinates its plateaus cannot see, and
+        # hands every start the same values of the others, so that starts which differed only there
+        # arrive as one at the same cost; a runout's fit polished the same start twice at three of
+        # its stages, 8 s each time, blind seed 17 case 11, and a nominal fit its first stage's best
+        # start twice, blind seed 39 case 8)
+        key = (u0[move].tobytes(), c0)
+        if key in seen:
             continue
-        seen.add(u0.tobytes())
+        seen.add(key)
         bars = ([] if best is None else [2.0 * best.cost]) + ([] if problem.beat is None else [problem.beat])
         reached = min(bars, default=None)
 
