@@ -312,3 +312,18 @@ def test_a_calibration_claim_an_effect_can_imitate_is_checked_with_the_quantity_
     calls.clear()
     alone = Fit(("stator_mount",), chi2=25.0, calibration={"eccentricity_m": e_claim}, **noise)
     assert dg._imitations(d, 1, alone, Fit((), chi2=500.0, **noise), dg.CANDIDATES, None, costs, say) == ([], []) and not calls
+
+
+def test_beside_a_pair_at_the_noise_a_left_out_single_is_fitted_only_where_it_could_be_named_or_tie():
+    """A pair (a, d) reaches the noise at cost 40 with 4 free parameters, n = 1000: a single can be
+    named over it (or tie) only from below 40 + AMBIGUOUS + 4 ln n (about 73.6). Of the singles the
+    screen left out, d is the pair's own effect (fitted whatever it promised: it may be the whole
+    story), e promises 60 (fitted), f 500 (not), g's screen failed (fitted)."""
+    dg = importlib.import_module("rubsweep.diagnose")
+    from rubsweep.diagnose.candidates import Fit
+
+    pair = Fit(("a", "d"), chi2=40.0, k=4, n=1000, noise_chi2=45.0, solution=object())
+    screens = [_s("d", 900.0, 900.0), _s("e", 990.0, 60.0), _s("f", 999.0, 500.0), _s("g", math.inf, -math.inf, "boom")]
+    bar = 40.0 + AMBIGUOUS + 4 * math.log(1000)
+    assert 60.0 < bar < 500.0
+    assert dg._could_beat(pair, ["d", "e", "f", "g"], screens, 1000) == ["d", "e", "g"]

@@ -203,6 +203,21 @@ def _other_singles(d, jobs, rest, screens, nominal, progress, costs: Costs, say,
     return fits
 
 
+def _could_beat(pair: Fit, rest: list[str], screens, n: int) -> list[str]:
+    """The candidates of ``rest`` (left unfitted by the screen) that are still worth a fit of their
+    own beside ``pair``, a pair that reaches the noise: each of its own effects (one alone may be
+    the whole story, and the pair is named only on strong evidence over it), and every other whose
+    screen promises a cost from which it could be named over the pair or tie with it (the pair's
+    cost, AMBIGUOUS and the pair's free parameters' ln n; a failed screen always). The others cannot
+    be named beside it: the rule :func:`_other_singles` applies once a single reaches the noise
+    (held-out blind seed 35 case 11: a side load with a clipping, their pair at reduced chi^2 0.76;
+    the five other singles took 36 s and the pair they led to refit 21 s, all ending 1e4 times above it)."""
+    promise = {s.effects[-1]: s for s in screens}
+    bar = pair.cost + AMBIGUOUS + pair.k * math.log(n)
+    return [e for e in rest if e in pair.effects or e not in promise or promise[e].error is not None
+            or promise[e].predicted < bar]
+
+
 def _gain(base: Fit, fit: Fit, n: int) -> float:
     return base.bic(n) - fit.bic(n) if math.isfinite(fit.chi2) else -math.inf
 
@@ -515,11 +530,15 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
             say(f"{ranked[0].name} alone leaves more than the noise: screening a second effect beside it")
             early = (ranked[0].effects, *_pairs(d, ranked[0], ranked[:PAIR_TOP], ranked, candidates, nominal, jobs,
                                                 progress, costs, say, thorough, rounds=False))
-        say(f"no screened model reaches the noise: fitting the other {len(rest)} candidates in full, the most "
-            f"promising first, until one does")
+        reached = [p for p in (early[1] if early else []) if not p.error and p.adequate]
+        if reached:
+            rest = _could_beat(min(reached, key=lambda p: p.cost), rest, screens, n)
+        if rest:
+            say(f"no screened single reaches the noise: fitting the other {len(rest)} candidates in full, the "
+                f"most promising first, until one does")
         costs.stage = "singles"
         so_far = [nominal.cost] + [f.cost for f in singles + (early[1] if early else []) if not f.error]
-        singles += _other_singles(d, jobs, rest, screens, nominal, progress, costs, say, min(so_far))
+        singles += _other_singles(d, jobs, rest, screens, nominal, progress, costs, say, min(so_far)) if rest else []
         singles.sort(key=lambda f: list(candidates).index(f.effects[0]))
     ranked = _ranked(nominal, singles, n)
     best1 = ranked[0] if ranked else None
