@@ -327,3 +327,46 @@ def test_beside_a_pair_at_the_noise_a_left_out_single_is_fitted_only_where_it_co
     bar = 40.0 + AMBIGUOUS + 4 * math.log(1000)
     assert 60.0 < bar < 500.0
     assert dg._could_beat(pair, ["d", "e", "f", "g"], screens, 1000) == ["d", "e", "g"]
+
+
+def _singles_waves(monkeypatch, nominal_cost: float, costs: dict, predicted: dict, noise: float = 20.0):
+    """diagnose._singles with the full fits replaced by a table (effect -> cost; n = 100, adequate
+    below about noise + 3 sqrt(2 noise)): the waves of fits, and the screens marked fitted."""
+    from types import SimpleNamespace
+
+    dg = importlib.import_module("rubsweep.diagnose")
+    from rubsweep.diagnose.candidates import Fit
+
+    waves = []
+
+    def fake_fit_all(d, jobs, tasks, nominal, progress, costs_, grid=True, beat=None):
+        waves.append([names[0] for names, _ in tasks])
+        return [Fit(names, chi2=costs[names[0]], k=2, n=100, noise_chi2=noise, solution=object()) for names, _ in tasks]
+
+    monkeypatch.setattr(dg, "_fit_all", fake_fit_all)
+    nominal = Fit((), chi2=nominal_cost, k=0, n=100, noise_chi2=noise, solution=object())
+    screens = [_s(e, nominal_cost, p, base=nominal_cost) for e, p in predicted.items()]
+    for s in screens:
+        s.fitted = True
+    fits = dg._singles(SimpleNamespace(n=100), 2, list(predicted), screens, nominal, None, None, lambda line: None)
+    assert [f.effects[0] for f in fits] == [e for e in predicted if any(e in w for w in waves)]
+    return waves, sorted(s.effects[0] for s in screens if s.fitted)
+
+
+def test_beside_a_nominal_fit_at_the_noise_only_a_candidate_that_could_be_named_is_fitted(monkeypatch):
+    """The nominal model reaches the noise (cost 25, adequate below about 39). a promises 23 and b
+    20.5: neither could be named (6 BIC below 25 is 19); c promises 12 and is fitted."""
+    waves, marked = _singles_waves(monkeypatch, 25.0, {"a": 24.0, "b": 20.0, "c": 13.0}, {"a": 23.0, "b": 20.5, "c": 12.0})
+    assert 25.0 - 6.0 == 19.0 and waves == [["c"]] and marked == ["c"]
+
+
+def test_the_most_promising_single_goes_first_and_where_it_reaches_the_noise_only_those_that_could_tie_follow(monkeypatch):
+    """The nominal model misses (cost 5000). b promises most (a cost of 20) and is fitted alone
+    first; it reaches the noise at 18 (not in its upper tail). a promises 30: it could tie or win,
+    and is fitted; c (3000) could not (18 + 6 + 2 ln 100 is about 33): never fitted. Where b ends
+    at 400, above the noise, every one is."""
+    pred = {"a": 30.0, "b": 20.0, "c": 3000.0}
+    waves, marked = _singles_waves(monkeypatch, 5000.0, {"a": 25.0, "b": 18.0, "c": 2000.0}, pred)
+    assert 18.0 + AMBIGUOUS + 2 * math.log(100) < 3000.0 and waves == [["b"], ["a"]] and marked == ["a", "b"]
+    waves, marked = _singles_waves(monkeypatch, 5000.0, {"a": 25.0, "b": 400.0, "c": 2000.0}, pred)
+    assert waves == [["b"], ["a", "c"]] and marked == ["a", "b", "c"]

@@ -203,18 +203,61 @@ def _other_singles(d, jobs, rest, screens, nominal, progress, costs: Costs, say,
     return fits
 
 
-def _could_beat(pair: Fit, rest: list[str], screens, n: int) -> list[str]:
-    """The candidates of ``rest`` (left unfitted by the screen) that are still worth a fit of their
-    own beside ``pair``, a pair that reaches the noise: each of its own effects (one alone may be
-    the whole story, and the pair is named only on strong evidence over it), and every other whose
-    screen promises a cost from which it could be named over the pair or tie with it (the pair's
-    cost, AMBIGUOUS and the pair's free parameters' ln n; a failed screen always). The others cannot
-    be named beside it: the rule :func:`_other_singles` applies once a single reaches the noise
-    (held-out blind seed 35 case 11: a side load with a clipping, their pair at reduced chi^2 0.76;
-    the five other singles took 36 s and the pair they led to refit 21 s, all ending 1e4 times above it)."""
+def _singles(d, jobs, fitted, screens, nominal: Fit, progress, costs: Costs, say, every: bool = False) -> list[Fit]:
+    """The single-effect fits of the candidates ``fitted`` the screen let through, asked only what
+    could still change the verdict (``every``: all of them, side by side; a thorough diagnosis).
+
+    * Where the nominal model reaches the noise, an effect is named only on strong evidence over
+      it (BIC_SIGNIFICANT): a candidate is fitted where its screen promises a cost that far below
+      the nominal fit's (a failed screen always), and none otherwise (blind seed 39 case 12, a
+      run-up the nominal model fits at reduced chi^2 0.90: a Stribeck law promising 0.6 took 25 s).
+    * Else the most promising (the lowest cost its screen predicted) is fitted first, alone (its
+      Jacobians spread over the processes); where it reaches the noise and does not ask for a
+      second effect (:func:`_asks_for_pairs`), the others only where their screens promise a cost
+      from which they could be named over it or tie with it (:func:`_could_beat`), as the screen's
+      fallback does once a single reaches the noise (:func:`_other_singles`). A blind seed 40 run-up
+      with a clipped probe fitted a stator mount and a Stribeck law beside the clipping (74 and 40
+      s of CPU, ending at reduced chi^2 6,663 and 4,352) where the clipping reached 0.84.
+    Returns the fits in the order of ``fitted``."""
+    if every or not fitted:
+        return _fit_all(d, jobs, [((e,), []) for e in fitted], nominal, progress, costs)
     promise = {s.effects[-1]: s for s in screens}
-    bar = pair.cost + AMBIGUOUS + pair.k * math.log(n)
-    return [e for e in rest if e in pair.effects or e not in promise or promise[e].error is not None
+    if nominal.adequate:
+        bar = nominal.cost - BIC_SIGNIFICANT
+        keep = [e for e in fitted if e not in promise or promise[e].error is not None or promise[e].predicted < bar]
+        order = keep
+        fits = _fit_all(d, jobs, [((e,), []) for e in keep], nominal, progress, costs) if keep else []
+    else:
+        order = sorted(fitted, key=lambda e: _promise(promise.get(e)))
+        fits = _fit_all(d, jobs, [((order[0],), [])], nominal, progress, costs)
+        first = fits[0]
+        rest = order[1:]
+        if not first.error and first.adequate and not _asks_for_pairs(nominal, first, d.n):
+            rest = _could_beat(first, rest, screens, d.n)
+        order = [order[0]] + rest
+        fits += _fit_all(d, jobs, [((e,), []) for e in rest], nominal, progress, costs) if rest else []
+    left = [e for e in fitted if e not in order]
+    if left:
+        say(f"{'the nominal model' if nominal.adequate else fits[0].name} reaches the noise: "
+            f"{', '.join(left)} cannot be named beside it, and are not fitted")
+    for s in screens:
+        if s.effects[-1] in left:
+            s.fitted = False
+    return sorted(fits, key=lambda f: fitted.index(f.effects[0]))
+
+
+def _could_beat(best: Fit, rest: list[str], screens, n: int) -> list[str]:
+    """The candidates of ``rest`` still worth a fit of their own beside ``best``, a model that
+    reaches the noise: each of its own effects (beside a pair, one alone may be the whole story,
+    and the pair is named only on strong evidence over it), and every other whose screen promises
+    a cost from which it could be named over ``best`` or tie with it (its cost, AMBIGUOUS and its
+    free parameters' ln n; a failed screen always). The others cannot be named beside it: the rule
+    :func:`_other_singles` applies once a single reaches the noise (held-out blind seed 35 case 11:
+    a side load with a clipping, their pair at reduced chi^2 0.76; the five other singles took 36 s
+    and the pair they led to refit 21 s, all ending 1e4 times above it)."""
+    promise = {s.effects[-1]: s for s in screens}
+    bar = best.cost + AMBIGUOUS + best.k * math.log(n)
+    return [e for e in rest if e in best.effects or e not in promise or promise[e].error is not None
             or promise[e].predicted < bar]
 
 
@@ -496,10 +539,11 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
         say(f"screened ({costs.by_stage['screen']['wall_seconds']:.0f} s): fitting {', '.join(fitted)} in full "
             f"(about {_eta([s for s in screens if s.effects[-1] in fitted], jobs):.0f} s); the others gain too little to win")
     costs.stage = "singles"
-    singles = _fit_all(d, jobs, [((e,), []) for e in fitted], nominal, progress, costs)
+    singles = _singles(d, jobs, fitted, screens, nominal, progress, costs, say, thorough or not screens)
     costs.stage = "refits"
     with costs.measure("none (refit)", "refits", d.sim), spreading(jobs):
-        better = d.renominal(nominal, singles)  # where a model containing the nominal one found a better basin
+        # where a model containing the nominal one found a better basin
+        better = d.renominal(nominal, singles) if singles else None
     if better is not None:
         nominal = better
         # the candidates that ended above the better nominal fit, again from it
