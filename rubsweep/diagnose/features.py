@@ -49,20 +49,33 @@ class Plateau:
     start: int = 0  # the plateau's first sample (its first half holds the transient after the ramp)
 
 
+@njit(cache=True)
+def _stretches(speed: np.ndarray, tol: float) -> np.ndarray:
+    """(first, last) sample of each stretch whose speeds stay within ``tol`` (relative) of its
+    first one, in order: one pass over the record (a million samples of a rig test took 1.1 s as
+    a Python loop, half of a long recording's setup)."""
+    n = len(speed)
+    out = np.empty((n, 2), np.int64)
+    k, i = 0, 0
+    while i < n:
+        ref = speed[i]
+        bar = tol * max(abs(ref), 1e-9)
+        j = i
+        while j + 1 < n and abs(speed[j + 1] - ref) <= bar:
+            j += 1
+        out[k, 0], out[k, 1] = i, j
+        k += 1
+        i = j + 1
+    return out[:k]
+
+
 def plateaus(t: np.ndarray, speed: np.ndarray) -> list[Plateau]:
     """Constant-speed stretches of at least MIN_PLATEAU_S; their steady second halves."""
     out = []
-    n = len(t)
-    i = 0
-    while i < n:
-        j = i
-        ref = speed[i]
-        while j + 1 < n and abs(speed[j + 1] - ref) <= PLATEAU_TOL * max(abs(ref), 1e-9):
-            j += 1
-        if t[j] - t[i] >= MIN_PLATEAU_S and abs(ref) > 0:
+    for i, j in _stretches(np.ascontiguousarray(speed, np.float64), PLATEAU_TOL):
+        if t[j] - t[i] >= MIN_PLATEAU_S and abs(speed[i]) > 0:
             mid = i + (j - i) // 2
-            out.append(Plateau(mid, j + 1, float(np.mean(speed[mid:j + 1])), i))
-        i = j + 1
+            out.append(Plateau(int(mid), int(j + 1), float(np.mean(speed[mid:j + 1])), int(i)))
     return out
 
 
