@@ -326,7 +326,7 @@ def test_beside_a_pair_at_the_noise_a_left_out_single_is_fitted_only_where_it_co
     screens = [_s("d", 900.0, 900.0), _s("e", 990.0, 60.0), _s("f", 999.0, 500.0), _s("g", math.inf, -math.inf, "boom")]
     bar = 40.0 + AMBIGUOUS + 4 * math.log(1000)
     assert 60.0 < bar < 500.0
-    assert dg._could_beat(pair, ["d", "e", "f", "g"], screens, 1000) == ["d", "e", "g"]
+    assert dg._could_beat(pair, ["d", "e", "f", "g"], screens) == ["d", "e", "g"]
 
 
 def _singles_waves(monkeypatch, nominal_cost: float, costs: dict, predicted: dict, noise: float = 20.0):

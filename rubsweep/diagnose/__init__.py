@@ -186,17 +186,17 @@ def _promise(s) -> tuple:
 def _other_singles(d, jobs, rest, screens, nominal, progress, costs: Costs, say, best: float = math.inf) -> list[Fit]:
     """The fits of the candidates ``rest`` the screen left out, where none it chose reaches the
     noise: the most promising first (:func:`_fit_until_adequate`), and, where one reaches it, those
-    whose promise comes within AMBIGUOUS of it (they could still tie with it or beat it); the
-    screens of those fitted are marked so. ``best``: the cost of the best model fitted so far."""
+    whose promise could still tie with it or beat it (:func:`_could_beat`); the screens of those
+    fitted are marked so. ``best``: the cost of the best model fitted so far."""
     promise = {s.effects[-1]: s for s in screens}
     rest = sorted(rest, key=lambda e: _promise(promise.get(e)))
     fits, left = _fit_until_adequate(d, jobs, [((e,), []) for e in rest], nominal, progress, costs, best)
     if left:
-        bar = min(f.cost for f in fits if not f.error and f.adequate) + AMBIGUOUS
-        close = [names for names, _ in left if names[0] not in promise or promise[names[0]].predicted < bar]
+        reached = min((f for f in fits if not f.error and f.adequate), key=lambda f: f.cost)
+        close = _could_beat(reached, [names[0] for names, _ in left], screens)
         if close:
             say(f"{len(close)} more candidates could still win: fitting them in full")
-            fits += _fit_all(d, jobs, [(names, []) for names in close], nominal, progress, costs, beat=bar - AMBIGUOUS)
+            fits += _fit_all(d, jobs, [((e,), []) for e in close], nominal, progress, costs, beat=reached.cost)
     done = {f.effects[0] for f in fits}
     for s in screens:
         s.fitted = s.fitted or s.effects[-1] in done
@@ -224,19 +224,16 @@ def _singles(d, jobs, fitted, screens, nominal: Fit, progress, costs: Costs, say
     promise = {s.effects[-1]: s for s in screens}
     if nominal.adequate:
         bar = nominal.cost - BIC_SIGNIFICANT
-        keep = [e for e in fitted if e not in promise or promise[e].error is not None or promise[e].predicted < bar]
-        order = keep
-        fits = _fit_all(d, jobs, [((e,), []) for e in keep], nominal, progress, costs) if keep else []
+        chosen = [e for e in fitted if e not in promise or promise[e].error is not None or promise[e].predicted < bar]
+        fits = _fit_all(d, jobs, [((e,), []) for e in chosen], nominal, progress, costs) if chosen else []
     else:
-        order = sorted(fitted, key=lambda e: _promise(promise.get(e)))
-        fits = _fit_all(d, jobs, [((order[0],), [])], nominal, progress, costs)
-        first = fits[0]
-        rest = order[1:]
-        if not first.error and first.adequate and not _asks_for_pairs(nominal, first, d.n):
-            rest = _could_beat(first, rest, screens, d.n)
-        order = [order[0]] + rest
+        first, *rest = sorted(fitted, key=lambda e: _promise(promise.get(e)))
+        fits = _fit_all(d, jobs, [((first,), [])], nominal, progress, costs)
+        if not fits[0].error and fits[0].adequate and not _asks_for_pairs(nominal, fits[0], fits[0].n):
+            rest = _could_beat(fits[0], rest, screens)
+        chosen = [first] + rest
         fits += _fit_all(d, jobs, [((e,), []) for e in rest], nominal, progress, costs) if rest else []
-    left = [e for e in fitted if e not in order]
+    left = [e for e in fitted if e not in chosen]
     if left:
         say(f"{'the nominal model' if nominal.adequate else fits[0].name} reaches the noise: "
             f"{', '.join(left)} cannot be named beside it, and are not fitted")
@@ -246,17 +243,17 @@ def _singles(d, jobs, fitted, screens, nominal: Fit, progress, costs: Costs, say
     return sorted(fits, key=lambda f: fitted.index(f.effects[0]))
 
 
-def _could_beat(best: Fit, rest: list[str], screens, n: int) -> list[str]:
+def _could_beat(best: Fit, rest: list[str], screens) -> list[str]:
     """The candidates of ``rest`` still worth a fit of their own beside ``best``, a model that
     reaches the noise: each of its own effects (beside a pair, one alone may be the whole story,
     and the pair is named only on strong evidence over it), and every other whose screen promises
     a cost from which it could be named over ``best`` or tie with it (its cost, AMBIGUOUS and its
-    free parameters' ln n; a failed screen always). The others cannot be named beside it: the rule
+    free parameters' ln n, n its residuals; a failed screen always). The others cannot be named beside it: the rule
     :func:`_other_singles` applies once a single reaches the noise (held-out blind seed 35 case 11:
     a side load with a clipping, their pair at reduced chi^2 0.76; the five other singles took 36 s
     and the pair they led to refit 21 s, all ending 1e4 times above it)."""
     promise = {s.effects[-1]: s for s in screens}
-    bar = best.cost + AMBIGUOUS + best.k * math.log(n)
+    bar = best.cost + AMBIGUOUS + best.k * math.log(best.n)
     return [e for e in rest if e in best.effects or e not in promise or promise[e].error is not None
             or promise[e].predicted < bar]
 
@@ -576,7 +573,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
                                                 progress, costs, say, thorough, rounds=False))
         reached = [p for p in (early[1] if early else []) if not p.error and p.adequate]
         if reached:
-            rest = _could_beat(min(reached, key=lambda p: p.cost), rest, screens, n)
+            rest = _could_beat(min(reached, key=lambda p: p.cost), rest, screens)
         if rest:
             say(f"no screened single reaches the noise: fitting the other {len(rest)} candidates in full, the "
                 f"most promising first, until one does")
