@@ -361,33 +361,38 @@ def identify_friction(run, config=None, *, bootstrap: int = 300, seed: int = 0) 
     win = int(3.0 / (fc * ts)) + 2  # samples near the ends spoiled by the filter's start-up
     theta, phase_src = unbalance_angle(run, config.rig.unbalance_phase_deg if config is not None and config.rig else 0.0)
     Ad, idc = _discrete(m, c, k, ts)
-    amp = m * e * speed**2
-    thm = 0.5 * (theta[1:] + theta[:-1])
-    fux = (0.5 * (amp[1:] + amp[:-1])) * np.cos(thm)
-    fuy = (0.5 * (amp[1:] + amp[:-1])) * np.sin(thm)
-    F = []
-    for pos, vel, fu in ((xs, vx, fux), (ys, vy, fuy)):
-        eta0 = np.vstack([pos[:-1], vel[:-1]])
-        eta1 = np.vstack([pos[1:], vel[1:]])
-        delta = eta1 - Ad @ eta0
-        F.append(m * (idc @ delta) / (idc @ idc) - fu)
-    Fx, Fy = F
-    gx = -(0.5 * (amp[1:] + amp[:-1])) * np.sin(thm)  # d(unbalance force)/d(angle): for a phase correction
-    gy = (0.5 * (amp[1:] + amp[:-1])) * np.cos(thm)
-    xm, ym = 0.5 * (xs[1:] + xs[:-1]), 0.5 * (ys[1:] + ys[:-1])
-    vxm, vym = 0.5 * (vx[1:] + vx[:-1]), 0.5 * (vy[1:] + vy[:-1])
-    r = np.hypot(xm, ym)
     noise = float(run.meta.get("noise_m", 0.0)) if run.units == "SI" else 0.0
-    contact = (r > r0 * 1.02 + 3 * noise) & (np.hypot(xs[1:], ys[1:]) > r0) & (np.hypot(xs[:-1], ys[:-1]) > r0)
+    # the contact samples first: the forces below are those of each step k -> k + 1 in contact only
+    # (the same arithmetic sample by sample: a 40 s recording at 25.6 kHz took 0.4 s for all of them)
+    rs = np.hypot(xs, ys)
+    r_all = np.hypot(0.5 * (xs[1:] + xs[:-1]), 0.5 * (ys[1:] + ys[:-1]))
+    contact = (r_all > r0 * 1.02 + 3 * noise) & (rs[1:] > r0) & (rs[:-1] > r0)
     edge = win
     contact[:edge] = False
     contact[-edge:] = False
+    at = np.flatnonzero(contact)
+    amp0, amp1 = m * e * speed[at] ** 2, m * e * speed[at + 1] ** 2
+    thm = 0.5 * (theta[at + 1] + theta[at])
+    fux = (0.5 * (amp1 + amp0)) * np.cos(thm)
+    fuy = (0.5 * (amp1 + amp0)) * np.sin(thm)
+    F = []
+    for pos, vel, fu in ((xs, vx, fux), (ys, vy, fuy)):
+        eta0 = np.vstack([pos[at], vel[at]])
+        eta1 = np.vstack([pos[at + 1], vel[at + 1]])
+        delta = eta1 - Ad @ eta0
+        F.append(m * (idc @ delta) / (idc @ idc) - fu)
+    Fx, Fy = F
+    gx = -(0.5 * (amp1 + amp0)) * np.sin(thm)  # d(unbalance force)/d(angle): for a phase correction
+    gy = (0.5 * (amp1 + amp0)) * np.cos(thm)
+    xm, ym = 0.5 * (xs[at + 1] + xs[at]), 0.5 * (ys[at + 1] + ys[at])
+    vxm, vym = 0.5 * (vx[at + 1] + vx[at]), 0.5 * (vy[at + 1] + vy[at])
+    r = r_all[at]
     erx, ery = xm / np.maximum(r, 1e-300), ym / np.maximum(r, 1e-300)
     Fn = -(Fx * erx + Fy * ery)
     Ft = Fx * (-ery) + Fy * erx
-    spm = 0.5 * (speed[1:] + speed[:-1])
+    spm = 0.5 * (speed[at + 1] + speed[at])
     vrel = spm * rd + (xm * vym - ym * vxm) / np.maximum(r, 1e-300)
-    sliding = contact & (np.abs(vrel) > SLIDING * np.abs(spm) * rd) & (Fn > 0)
+    sliding = (np.abs(vrel) > SLIDING * np.abs(spm) * rd) & (Fn > 0)
     n = int(sliding.sum())
     if n < 50:
         raise InputError(f"has {n} sliding contact samples (r > clearance, |vrel| > {SLIDING:g} of the surface speed); "
@@ -453,12 +458,15 @@ def identify_friction(run, config=None, *, bootstrap: int = 300, seed: int = 0) 
 
 def _four_point(x, y, Fn, Ft, vrel, sliding) -> float | None:
     """The paper's estimate: the contact samples nearest the angles 0, 90, 180 and 270 degrees."""
-    ang = np.degrees(np.arctan2(y, x)) % 360
+    at = np.flatnonzero(sliding)  # (the sliding samples only: the nearest of them, as among all with the rest at inf)
+    ang = np.degrees(np.arctan2(y[at], x[at])) % 360
     vals = []
     for a in (0, 90, 180, 270):
+        if not len(at):
+            break
         d = np.abs(((ang - a) + 180) % 360 - 180)
-        d = np.where(sliding, d, np.inf)
-        i = int(np.argmin(d))
-        if np.isfinite(d[i]) and d[i] < 5 and Fn[i] > 0:
+        j = int(np.argmin(d))
+        i = at[j]
+        if d[j] < 5 and Fn[i] > 0:
             vals.append(-Ft[i] * np.sign(vrel[i]) / Fn[i])
     return float(np.mean(vals)) if vals else None

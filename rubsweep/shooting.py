@@ -19,9 +19,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from . import integrate as K
-from .layout import P_INV_MR, settings
+from .layout import C_THETA, C_X, C_Y, N_COLS_PROFILE, P_INV_MR, STATUS_DIVERGED, settings
 
 NEWTON_ITER = 8  # Newton steps before a fixed point counts as not found
 NEWTON_TOL = 1e-6  # |P(y) - y| (of the clearance R0) at which a fixed point is found (1e-4 um in 100 um)
@@ -31,7 +32,9 @@ MARGINAL = 0.98  # an orbit whose largest multiplier (from Broyden's Jacobian) i
 EXACT_J = 2e-4  # ... and so does one that leaves more than this (of R0) of the transient after the cut: Broyden's
 # Jacobian carries it to some 10%, which would then be over a tenth of the model floor (2e-4 of the clearance)
 CHORD_ITER = 3  # chord steps from a nearby model's Jacobian before the finite differences after all ...
-CHORD_TOL = 1e-9  # ... to this |P(y) - y| (of R0): tighter than Newton's, as chord steps converge linearly
+CHORD_TOL = 1e-9  # ... to this |P(y) - y| (of R0): tighter than Newton's, as chord steps converge linearly ...
+NEAR_ITER, NEAR_SHRINK = 4, 0.5  # (another model's orbit as the chord: to Newton's tolerance)
+CHORD_SHRINK = 0.3  # ... and each cuts it to this share at least, else the model is too far for the chord
 GONE = math.log(1e-14)  # a transient that lam^n leaves under this share of R0 is not carried (its powers skipped)
 LINEAR = 0.02  # a transient of at most this share of R0 is carried by the linear map; a larger one is
 # integrated until it is this small. Its second-order error, measured in full annular rub over 60
@@ -60,28 +63,61 @@ class Revolution:
         self._tau1 = np.array([0.0, self.period])
         self._om = np.array([self.om, self.om])
         self._th1 = np.array([self.theta0, self.theta0 + 2.0 * math.pi])
+        self._s: dict = {}  # (sampled, revolutions) -> the kernel's settings
+        self._buf: dict = {}  # (runs, rows) -> the sample buffer of that many runs side by side
 
     def run(self, y: np.ndarray, revs: int = 1, first: int | None = None):
         """The state after ``revs`` revolutions from ``y`` (NaN where the run diverged) and, with
         ``feats`` and ``first`` < revs, the mean of the features over revolutions first .. revs-1."""
         sampled = self.feats is not None and first is not None and first < revs
-        s = settings(self.h, 1 if sampled else self.n * revs + 1, self.r_diverge)
+        s, tau, th, buf = self._kernel(sampled, revs, 1)
+        ends = np.empty((1, self.dim))
+        _runs(self.p, np.ascontiguousarray(y, float)[None, :self.dim], s, tau, self._om, self.theta0, th,
+              self.n * revs if sampled else 0, ends, buf)
+        self.steps += self.n * revs
+        if not np.all(np.isfinite(ends[0])):
+            return ends[0], None
+        return ends[0], (self._features(buf[0], max(first, 0) * self.n, self.n * revs) if sampled else None)
+
+    def runs(self, Y: np.ndarray, first: int | None = None):
+        """The states after one revolution from each row of ``Y`` (rows of NaN where a run diverged)
+        and, with ``feats`` and ``first`` = 0, the features of each revolution (rows; else None):
+        the runs in one compiled call (a Jacobian's columns)."""
+        sampled = self.feats is not None and first == 0
+        s, tau, th, buf = self._kernel(sampled, 1, len(Y))
+        ends = np.empty((len(Y), self.dim))
+        _runs(self.p, np.ascontiguousarray(Y, float), s, tau, self._om, self.theta0, th, self.n if sampled else 0,
+              ends, buf)
+        self.steps += self.n * len(Y)
+        if not sampled:
+            return ends, None
+        fs = [self._features(b, 0, self.n) if np.all(np.isfinite(e)) else None for b, e in zip(buf, ends)]
+        width = next((len(f) for f in fs if f is not None), 0)
+        return ends, np.array([f if f is not None else np.full(width, np.nan) for f in fs]).reshape(len(Y), width)
+
+    def _features(self, samples: np.ndarray, a: int, b: int) -> np.ndarray:
+        """``feats`` of samples a .. b - 1 of a run (read in place where ``feats`` can: ``of_samples``)."""
+        if hasattr(self.feats, "of_samples"):
+            return self.feats.of_samples(samples, a, b)
+        smp = samples[a:b]
+        return np.asarray(self.feats(smp[:, C_X], smp[:, C_Y], smp[:, C_THETA]), float)
+
+    def _kernel(self, sampled: bool, revs: int, runs: int):
+        """The kernel's settings, times, angles and a sample buffer for ``runs`` runs side by side of
+        ``revs`` revolutions each, sampled at every step or only at their ends."""
+        key = (sampled, revs)
+        if key not in self._s:
+            self._s[key] = settings(self.h, 1 if sampled else self.n * revs + 1, self.r_diverge)
+        s = self._s[key]
         if revs == 1:
             tau, th = self._tau1, self._th1
         else:
             tau = np.array([0.0, revs * self.period])
             th = np.array([self.theta0, self.theta0 + 2.0 * math.pi * revs])
-        status, smp, y_end, _ = K.run_profile(self.p, np.ascontiguousarray(y, float), s, tau, self._om,
-                                              self.theta0, th)
-        self.steps += self.n * revs
-        if status == K.STATUS_DIVERGED or (sampled and len(smp) < self.n * revs):
-            return np.full(self.dim, np.nan), None
-        f = None
-        if sampled:
-            i = max(first, 0) * self.n
-            smp = smp[i:self.n * revs]
-            f = np.asarray(self.feats(smp[:, K.C_X], smp[:, K.C_Y], smp[:, K.C_THETA]), float)
-        return y_end[:self.dim], f
+        rows = int(K.profile_rows(s, tau))
+        if (runs, rows) not in self._buf:
+            self._buf[(runs, rows)] = np.empty((runs, rows, N_COLS_PROFILE))
+        return s, tau, th, self._buf[(runs, rows)]
 
     def lead_in(self, y: np.ndarray, turn: float) -> np.ndarray:
         """The state at the map's start angle from ``y`` a ``turn`` (rad, under a revolution) before
@@ -130,26 +166,25 @@ def jacobian(P: Revolution, y: np.ndarray, Py: np.ndarray, R0: float, fy: np.nda
     """The map's Jacobian at ``y`` (whose image is ``Py``) by forward differences, and with the
     features ``fy`` of y's revolution their gradient (else None)."""
     d = _scales(P, R0)
-    cols, grads = [], []
-    for i in range(P.dim):
-        yi = y.copy()
-        yi[i] += d[i]
-        Pi, fi = P.run(yi, 1, 0 if fy is not None else None)
-        cols.append((Pi - Py) / d[i])
-        if fy is not None:
-            grads.append((fi - fy) / d[i] if fi is not None else np.full(len(fy), np.nan))
-    return np.column_stack(cols), (np.column_stack(grads) if fy is not None else None)
+    ends, fs = P.runs(y[None, :] + np.diag(d), 0 if fy is not None else None)
+    J = ((ends - Py[None, :]) / d[:, None]).T
+    if fy is None:
+        return J, None
+    if fs.shape[1] != len(fy):  # every run diverged
+        fs = np.full((P.dim, len(fy)), np.nan)
+    return J, ((fs - fy[None, :]) / d[:, None]).T
 
 
 def at_orbit(P: Revolution, orbit: Orbit, R0: float) -> Orbit:
     """The orbit with its Jacobian (and the features' gradient) by finite differences at the orbit
     itself: its multipliers exact to the finite differences, not to first order."""
     J, grad = jacobian(P, orbit.state, orbit.image, R0, orbit.features)
-    return Orbit(orbit.state, J, np.linalg.eigvals(J), True, orbit.iterations, orbit.features,
+    return Orbit(orbit.state, J, multipliers(J), True, orbit.iterations, orbit.features,
                  grad if grad is not None else orbit.gradient, orbit.image)
 
 
-def periodic_orbit(P: Revolution, guess: np.ndarray, R0: float, exact: bool = False, chord=None) -> Orbit:
+def periodic_orbit(P: Revolution, guess: np.ndarray, R0: float, exact: bool = False, chord=None,
+                   near: bool = False) -> Orbit:
     """The period-1 response near ``guess``: Newton on G(y) = P(y) - y = 0, its Jacobian by
     finite differences once, at the guess, and then kept up to date by Broyden's update (each new
     one would cost dim more revolutions; the guess is near the orbit, where it changes little).
@@ -167,53 +202,108 @@ def periodic_orbit(P: Revolution, guess: np.ndarray, R0: float, exact: bool = Fa
     y = np.asarray(guess, float)[:P.dim].copy()
     Py, fy = P.run(y, 1, want)
     if chord is not None and chord[0].shape == (P.dim, P.dim):
-        found, y, Py, fy, J, it = _broyden(P, y, Py, fy, chord[0], CHORD_TOL * R0, CHORD_ITER, want)
+        tol, steps, shrink = (NEWTON_TOL, NEAR_ITER, NEAR_SHRINK) if near else (CHORD_TOL, CHORD_ITER, CHORD_SHRINK)
+        found, yc, Pyc, fyc, J, it = _broyden(P, y, Py, fy, chord[0], tol * R0, steps, want, shrink)
         if found:
-            return Orbit(y, J, np.linalg.eigvals(J), True, it, fy, chord[1], Py)
-        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(Py))):
-            y = np.asarray(guess, float)[:P.dim].copy()
-            Py, fy = P.run(y, 1, want)
+            return Orbit(yc, J, multipliers(J), True, it, fyc, chord[1], Pyc)
+        # (not converging: the finite differences from the guess, as without a chord)
     Jp, grad = jacobian(P, y, Py, R0, fy)
     found, y, Py, fy, J, it = _broyden(P, y, Py, fy, Jp, NEWTON_TOL * R0, NEWTON_ITER - 1, want)
     if found:
-        orbit = Orbit(y, J, np.linalg.eigvals(J), True, it + 1, fy, grad, Py)
+        orbit = Orbit(y, J, multipliers(J), True, it + 1, fy, grad, Py)
         return at_orbit(P, orbit, R0) if exact else orbit
-    return Orbit(y, J, np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.full(P.dim, np.nan), False, NEWTON_ITER)
+    return Orbit(y, J, multipliers(J) if np.all(np.isfinite(J)) else np.full(P.dim, np.nan), False, NEWTON_ITER)
 
 
-def _broyden(P: Revolution, y, Py, fy, J, tol: float, steps: int, want):
+def _broyden(P: Revolution, y, Py, fy, J, tol: float, steps: int, want, shrink: float = math.inf):
     """Newton on P(y) - y = 0 from y (image Py, features fy) with the map's Jacobian J, kept up to
     date by Broyden's update, at most ``steps`` steps: (found within ``tol``, y, P(y), its
-    features, the Jacobian, the steps taken)."""
-    G = J - np.eye(P.dim)
+    features, the Jacobian, the steps taken); given up where a step leaves more than ``shrink``
+    of the residual before it. The steps run compiled (:func:`_newton`), the features from the
+    samples of the last revolution."""
+    sampled = P.feats is not None and want is not None
+    s, tau, th, buf = P._kernel(sampled, 1, 1)
+    found, y, Py, J, it, ran = _newton(P.p, np.ascontiguousarray(y, float), np.ascontiguousarray(Py, float),
+                                       np.ascontiguousarray(J, float), s, tau, P._om, P.theta0, th,
+                                       P.n if sampled else 0, tol, steps, shrink, buf)
+    P.steps += ran * P.n
+    if ran:
+        fy = P._features(buf[0], 0, P.n) if sampled and np.all(np.isfinite(Py)) else None
+    return found, y, Py, fy, J, it
+
+
+@njit(cache=True)
+def _runs(p, Y, s, tau, om, theta0, th, need, ends, samples):
+    """Each row of ``Y`` through the profile kernel over ``tau`` (settings ``s``): its end state into
+    the row of ``ends`` (NaN where the run diverged or wrote fewer than ``need`` samples), its
+    samples into ``samples[k]``: the runs of a map without a Python call each."""
+    dim = ends.shape[1]
+    for k in range(Y.shape[0]):
+        status, got, y_end, _ = K.run_profile_into(samples[k], p, Y[k].copy(), s, tau, om, theta0, th)
+        if status == STATUS_DIVERGED or got < need:
+            ends[k, :] = np.nan
+        else:
+            ends[k, :] = y_end[:dim]
+
+
+@njit(cache=True)
+def _newton(p, y, Py, J, s, tau, om, theta0, th, need, tol, steps, shrink, samples):
+    """:func:`_broyden`'s steps, compiled: (found, y, P(y), the Jacobian, the steps taken, the runs
+    made); the samples of the last run in ``samples[0]``."""
+    dim = len(y)
+    eye = np.eye(dim)
+    G = J - eye
     F = Py - y
+    ends, Y = np.empty((1, dim)), np.empty((1, dim))
     for it in range(steps + 1):
         if not (np.all(np.isfinite(F)) and np.all(np.isfinite(G))):
             break
         if np.max(np.abs(F)) < tol:
-            return True, y, Py, fy, G + np.eye(P.dim), it
+            return True, y, Py, G + eye, it, it
         if it == steps:
             break
         try:
             dy = -np.linalg.solve(G, F)
-        except np.linalg.LinAlgError:
+        except Exception:  # a singular Newton matrix
             break
         y = y + dy
-        Py, fy = P.run(y, 1, want)
+        Y[0, :] = y
+        _runs(p, Y, s, tau, om, theta0, th, need, ends, samples)
+        Py = ends[0].copy()
         F_new = Py - y
-        G = G + np.outer(F_new, dy) / float(dy @ dy)  # Broyden: G dy = F_new - F, as G dy = -F
+        if np.max(np.abs(F_new)) > shrink * np.max(np.abs(F)):
+            return False, y, Py, G + eye, steps, it + 1
+        G = G + np.outer(F_new, dy) / np.dot(dy, dy)  # Broyden: G dy = F_new - F, as G dy = -F
         F = F_new
-    return False, y, Py, fy, G + np.eye(P.dim), steps
+    return False, y, Py, G + eye, steps, it
 
 
+@njit(cache=True)
+def multipliers(J: np.ndarray) -> np.ndarray:
+    """The eigenvalues of a map's Jacobian ``J`` (complex): its Floquet multipliers."""
+    return np.linalg.eigvals(J.astype(np.complex128))
+
+
+@njit(cache=True)
+def _power(J: np.ndarray, n: int) -> np.ndarray:
+    """J^n (n >= 0) by repeated squaring."""
+    out, b = np.eye(J.shape[0]), J.copy()
+    while n > 0:
+        if n & 1:
+            out = out @ b
+        b = b @ b
+        n >>= 1
+    return out
+
+
+@njit(cache=True)
 def _geometric_mean(J: np.ndarray, a: int, b: int) -> np.ndarray:
     """(J^a + J^(a+1) + ... + J^(b-1)) / (b - a), for J with no eigenvalue at 1: (I - J)^-1 (J^a - J^b)."""
-    eye = np.eye(len(J))
-    return np.linalg.solve(eye - J, np.linalg.matrix_power(J, a) - np.linalg.matrix_power(J, b)) / (b - a)
+    return np.linalg.solve(np.eye(J.shape[0]) - J, _power(J, a) - _power(J, b)) / (b - a)
 
 
 def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None = None, chord=None,
-          settle: int | None = None):
+          settle: int | None = None, step: bool = True):
     """The state ``revs`` revolutions after ``z``, how it was found, and (with the map's ``feats``
     and ``first`` < revs) the features' mean over revolutions first .. revs-1, as the whole dwell
     would have given them (else None). "linear": y* + J^revs (z - y*) about the period-1 orbit,
@@ -223,8 +313,10 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
     the same way while its transient, growing, stays under LINEAR R0. "integrated": every
     revolution, where no orbit is found near z or its transient does not stay small, the map
     itself as the dwell would have run, the features from its samples. ``chord``: a nearby model's
-    orbit's (Jacobian, gradient) for Newton (:func:`periodic_orbit`). The orbit gone by is left in
-    ``P.orbit`` (None: none).
+    orbit's (Jacobian, gradient) for Newton (:func:`periodic_orbit`). ``step``: that model is a
+    parameter's step away (a fit's Jacobian column), and its features' gradient stands for this
+    one's; else (another start of a fit) the gradient is taken at the orbit wherever the
+    window's features read it. The orbit gone by is left in ``P.orbit`` (None: none).
 
     ``settle`` (revolutions): where no orbit is found near z, the map is integrated this many
     revolutions (the time a recording's transient is given to settle) and the orbit looked for
@@ -243,7 +335,7 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
         y_end, f = P.run(z, revs, first)
         return y_end, "integrated", f
 
-    orbit = periodic_orbit(P, z, R0, chord=chord)
+    orbit = periodic_orbit(P, z, R0, chord=chord, near=not step)
     if not orbit.found:
         if settle == 0:  # (none after settling either) a motion of another regime, going on as it is
             return z, "stationary", None
@@ -262,7 +354,8 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
     lam = float(np.max(np.abs(orbit.multipliers)))
     # the Jacobian at the orbit itself (also after chord steps: the decay over the cut depends on the
     # model, and where it matters, a nearby model's Jacobian would lose that derivative)
-    if lam > MARGINAL or lam**revs * size > EXACT_J * R0:
+    exact = lam > MARGINAL or lam**revs * size > EXACT_J * R0
+    if exact:
         orbit = at_orbit(P, orbit, R0)
         lam = float(np.max(np.abs(orbit.multipliers)))
     P.orbit = orbit
@@ -283,7 +376,11 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
     def gone(n: int) -> bool:  # the transient after n more revolutions: nothing (spectral radius lam)
         return lam < 1.0 and n * math.log(max(lam, 1e-300)) + math.log(max(size, 1e-300) / R0) < GONE
 
-    carried = orbit.state if gone(revs - k) else orbit.state + np.linalg.matrix_power(orbit.jacobian, revs - k) @ d
+    if want and chord is not None and not step and not exact and not gone(max(first, k) - k):
+        orbit = P.orbit = at_orbit(P, orbit, R0)  # (the window reads the gradient: this model's own)
+        lam = float(np.max(np.abs(orbit.multipliers)))
+
+    carried = orbit.state if gone(revs - k) else orbit.state + _power(orbit.jacobian, revs - k) @ d
     if not want or orbit.features is None or orbit.gradient is None or not np.all(np.isfinite(orbit.gradient)):
         return carried, "linear", None
     a = max(first, k)  # the revolutions of the window carried linearly: a .. revs-1

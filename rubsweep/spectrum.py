@@ -12,6 +12,7 @@ import functools
 import math
 
 import numpy as np
+from numba import njit
 
 # a sample counts as rolling when |vrel| is below this fraction of the surface speed Omega*Rd
 # (only for files without the simulator's exact stick flag)
@@ -77,6 +78,29 @@ def strongest_line(freq: np.ndarray, amp: np.ndarray) -> float:
     it moves smoothly with the whirl, so a fit can follow it (a line's frequency to a fraction of a
     bin, not to a bin)."""
     return _line(freq, amp, int(np.argmax(amp)))[0]
+
+
+def whirl_line(t: np.ndarray, z: np.ndarray) -> float | None:
+    """``strongest_line(*full_spectrum(t, z, fast=True))`` (rad/s; None for fewer than 4 samples),
+    without building the sorted spectrum of amplitudes: the strongest bin by its power, found in
+    the transform's own order (the sorted spectrum's first half is its second), its line read
+    from it and its two neighbours' amplitudes as the sorted spectrum gives them. The same line
+    but where two bins tie to the last bit (a spectrum of round-off). A plateau's spectrum took a
+    third of an evaluation's features, most of it in the amplitudes of every bin, to read three."""
+    n = len(z)
+    if n < 4:
+        return None
+    dt = (t[-1] - t[0]) / (n - 1)
+    win = _hann(n)
+    m = _fast_length(n)
+    spec = np.fft.fft((z - z.mean()) * win, m)
+    p = spec.real**2 + spec.imag**2  # (the power: the amplitude's order, without a square root a bin)
+    h = m - m // 2  # the sorted spectrum is p[h:], then p[:h]
+    i1, i2 = int(np.argmax(p[h:])), int(np.argmax(p[:h]))
+    i = i1 if p[h + i1] >= p[i2] else m // 2 + i2  # the strongest's place in it (the first, as argmax there)
+    lo, hi = max(i - 1, 0), min(i + 2, m)
+    amp = np.abs(spec[(np.arange(lo, hi) - m // 2) % m] / win.sum())  # full_spectrum's amplitudes there
+    return _line(_frequencies(m, float(dt))[lo:hi], amp, i - lo)[0]
 
 
 def rival_line(freq: np.ndarray, amp: np.ndarray, apart: int = 3) -> tuple[float, float]:

@@ -20,6 +20,7 @@ and the ratios; ``--markdown`` prints the table for the docs.
 
     python scripts/bench_diagnose.py                 # reduced and baseline on short and 12 s; long reduced only
     python scripts/bench_diagnose.py --long-baseline # the long one's baseline too (some ten minutes)
+    python scripts/bench_diagnose.py --no-baseline --repeat 3   # the compared record only, each the fastest of 3
 """
 
 from __future__ import annotations
@@ -82,6 +83,9 @@ def main() -> None:
     ap.add_argument("--long-baseline", action="store_true", help="also the long recording on every sample")
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="diagnose each recording this many times, in turns, and keep each one's fastest "
+                         "(this machine's speed varies by 30-40%% from hour to hour, and by 10-20%% minute to minute)")
     args = ap.parse_args()
     cache = Path(args.cache)
     from rubsweep.simulate import warm
@@ -91,18 +95,25 @@ def main() -> None:
 
     # and the worker processes started, with the kernel loaded: the first diagnosis would pay it
     Parallel(n_jobs=args.jobs)(delayed(warm)("profile") for _ in range(args.jobs))
-    rows = []
+    todo = []
     for plan_name in PLANS:
         for name in CASES:
             if plan_name != "0.2-0.75" and name == "stepped 12 s":
                 continue
-            rec = recording(name, plan_name, cache)
-            rows.append(run(name, rec, False, args.jobs))
+            todo.append((name, plan_name, False))
             if not args.no_baseline and (name != "long" or args.long_baseline) and plan_name == "0.2-0.75":
-                rows.append(run(name, rec, True, args.jobs))
-            print(f"  {rows[-1]}", file=sys.stderr)
+                todo.append((name, plan_name, True))
+    fastest: dict = {}
+    for _ in range(max(args.repeat, 1)):  # in turns: a slow minute of the machine slows every recording a little
+        for name, plan_name, whole in todo:
+            r = run(name, recording(name, plan_name, cache), whole, args.jobs)
+            key = (name, plan_name, whole)
+            if key not in fastest or r["seconds"] < fastest[key]["seconds"]:
+                fastest[key] = r
+            print(f"  {r}", file=sys.stderr)
+    rows = [fastest[k] for k in todo]
     head = ["recording", "samples", "compared", "compared s / recorded s", "decimation", "verdict", "reduced chi^2",
-            "seconds (--jobs %d)" % args.jobs, "nominal fit s", "evaluations", "kernel steps (M)"]
+            "seconds (--jobs %d%s)" % (args.jobs, f", fastest of {args.repeat}" if args.repeat > 1 else ""), "nominal fit s", "evaluations", "kernel steps (M)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         lines.append(f"| {r['case']} | {r['samples']:,} | {r['path']} | {r['compared_s']:.1f} / {r['recorded_s']:.1f} | "

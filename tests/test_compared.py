@@ -150,7 +150,7 @@ def test_the_model_through_the_compared_record_is_the_model_through_the_whole(lo
 
     real = forward.carry
     try:
-        forward.carry = lambda P, z, revs, R0, first=None, chord=None, settle=None: (z[:P.dim], "linear", None)  # the dwell as if shorter
+        forward.carry = lambda P, z, revs, R0, first=None, chord=None, settle=None, step=True: (z[:P.dim], "linear", None)  # the dwell as if shorter
         x0, y0 = d.sim.simulate(RIG, m)
     finally:
         forward.carry = real

@@ -5,12 +5,14 @@ them."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from rubsweep import theory
 from rubsweep.config import Model
+from rubsweep.diagnose.features import AveragedFeatures
 from rubsweep.layout import divergence_radius, pack
 from rubsweep.shooting import Revolution, carry, periodic_orbit
 
@@ -195,3 +197,71 @@ def test_dense_samples_in_full_annular_rub_agree_with_finer_steps():
     m = min(len(stepped), len(fine_at_h))
     err_step = np.max(np.abs(stepped[:m, K.C_X] - fine_at_h[:m, K.C_X]))
     assert err_dense < 3 * err_step + 1e-9, (err_dense, err_step)
+
+
+def _chord(m: Model, om: float, z: np.ndarray):
+    """The (Jacobian, features' gradient) of model m's orbit near z: a chord for another model."""
+    P = _map(m, om)
+    P.feats = AveragedFeatures(1.0)
+    o = periodic_orbit(P, z, m.R0)
+    assert o.found
+    return o.jacobian, o.gradient
+
+
+@pytest.mark.parametrize("near, off", [(False, 1e-4), (True, 0.02)])
+def test_newton_from_a_nearby_models_orbit_finds_this_models_orbit_in_fewer_revolutions(near, off):
+    """In full annular rub at 0.59 omega0, the orbit of a model whose friction is off by a
+    Jacobian column's step (to the chord's tolerance, 1e-9 of the clearance) or by 2% (a fit's
+    other start, to Newton's, 1e-6) as Newton's matrix finds this model's orbit where the finite
+    differences do, in at most half their revolutions. (The transient at a cut of a recording
+    that has settled: 1e-4 of the orbit.)"""
+    om = 0.59
+    R = theory.full_annular_radii(PAPER, om)[0]
+    z = _state(theory.full_annular_amplitude(PAPER, om, R) * 1.0001, om, 0.3)
+    other = replace(PAPER, mu=PAPER.mu * (1.0 + off))
+    P = _map(PAPER, om)
+    fresh = periodic_orbit(P, z, PAPER.R0)
+    Q = _map(PAPER, om)
+    chorded = periodic_orbit(Q, z, PAPER.R0, chord=_chord(other, om, z), near=near)
+    assert fresh.found and chorded.found
+    assert np.max(np.abs(chorded.state - fresh.state)) < 2e-6 * PAPER.R0
+    assert Q.steps <= 0.5 * P.steps
+
+
+def test_newton_from_a_far_models_orbit_falls_back_to_this_models_own():
+    """Where the other model's orbit is too far for its Jacobian to converge (a stiffness 40%
+    off), Newton starts over from the guess with this model's finite differences: the orbit found
+    without a chord, to the last bit."""
+    om = 0.59
+    R = theory.full_annular_radii(PAPER, om)[0]
+    z = _state(theory.full_annular_amplitude(PAPER, om, R) * 1.01, om, 0.3)
+    far = replace(PAPER, beta=PAPER.beta * 1.4)
+    fresh = periodic_orbit(_map(PAPER, om), z, PAPER.R0)
+    chorded = periodic_orbit(_map(PAPER, om), z, PAPER.R0, chord=_chord(far, om, z), near=True)
+    assert chorded.found and np.array_equal(chorded.state, fresh.state)
+
+
+def test_a_carry_started_from_another_models_orbit_reads_the_window_as_its_own():
+    """A carry whose Newton starts from another start's orbit (a fit's starts, ``step`` False)
+    lands where the carry of its own lands, and reads the features of the window its recording
+    compares (an average over revolutions 20-59, where 3% of the clearance of transient is still
+    decaying at 0.67 omega0) with this model's own gradient: both to 1e-6 of the clearance."""
+    om = 0.67
+    R = theory.full_annular_radii(PAPER, om)[0]
+    z = _state(theory.full_annular_amplitude(PAPER, om, R) * 1.03, om, 0.3)
+    other = replace(PAPER, mu=PAPER.mu * 1.05)
+
+    def run(chord):
+        P = _map(PAPER, om)
+        P.feats = AveragedFeatures(1.0)
+        return carry(P, z, 60, PAPER.R0, first=20, chord=chord, step=False)
+
+    (y0, how0, f0), (y1, how1, f1) = run(None), run(_chord(other, om, z))
+    assert how0 == how1 == "linear" and f0 is not None and f1 is not None
+    assert np.max(np.abs(y1[:2] - y0[:2])) < 1e-6 * PAPER.R0
+    assert np.max(np.abs(f1 - f0)) < 1e-6 * PAPER.R0
+    P = _map(PAPER, om)
+    P.feats = AveragedFeatures(1.0)
+    mean = P.run(z, 60, 20)[1]  # the window's average from every revolution: the carry's is first order
+    assert np.max(np.abs(f0 - mean)) < 2e-4 * PAPER.R0
+    assert np.max(np.abs(P.run(z, 1, 0)[1] - mean)) > 1e-3 * PAPER.R0  # the transient is in the window

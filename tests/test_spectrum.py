@@ -6,8 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from rubsweep.spectrum import full_spectrum, strongest_line
+from rubsweep.spectrum import full_spectrum, strongest_line, whirl_line
 
 
 @pytest.mark.parametrize("w", [-648.3, -251.7, 314.159, 486.0 + 0.37 * 2 * math.pi])
@@ -53,3 +55,18 @@ def test_a_partial_rubs_tied_lines_widen_the_whirl_frequency_not_a_single_line()
             assert 1.5 < flip < 3.0, flip
         else:
             assert abs(f2 / w + 1.21) < 0.01 and flip > 15.0, flip
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(n=st.integers(4, 5000), w=st.floats(-3.2e4, 3.2e4), a=st.floats(0.0, 5.0), noise=st.floats(1e-9, 1.0),
+       seed=st.integers(0, 9))
+def test_the_lean_line_is_the_sorted_spectrums_line(n, w, a, noise, seed):
+    """whirl_line (the strongest bin found in the transform's own order) reads the line the whole
+    sorted spectrum gives, for any whirl up to the Nyquist line at 10 kHz (its edges included),
+    forward or backward, buried in noise or not: bit for bit (the power and the amplitude differ
+    in their last bits, and a spectrum of round-off alone can tie two bins there)."""
+    t = 2.0 + np.arange(n) * 1e-4
+    rng = np.random.default_rng(seed)
+    z = a * np.exp(1j * w * t) + noise * (rng.standard_normal(n) + 1j * rng.standard_normal(n)) + 0.3
+    want = strongest_line(*full_spectrum(t, z, fast=True))
+    assert whirl_line(t, z) == want

@@ -550,7 +550,7 @@ class Diagnosis:
         profile = next((f"{e.name}.{e.profile}" for e in effects if e.profile), None)
         n_polish = max([e.n_polish for e in effects if e.n_polish] or [N_POLISH])
         return Problem(self.coordinates(effects, ctx), residual, report, starts, max_nfev=nfev, profile=profile,
-                       n_polish=n_polish, perturbing=self.sim.perturbing, counter=self.sim)
+                       n_polish=n_polish, perturbing=self.sim.perturbing, near=self.sim.near, counter=self.sim)
 
     def _fit(self, names: tuple[str, ...], ctx, starts: list[dict], nested: int | None = None, staged: bool = True,
              pinned: tuple[int, ...] = (), beat: float | None = None, wide: bool = False,

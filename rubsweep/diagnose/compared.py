@@ -49,7 +49,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..integrate import writable
-from ..spectrum import full_spectrum, strongest_line
+from ..spectrum import whirl_line
 from ..speedrun import DENSE_BELOW, sample_step
 from .features import FLOOR, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau, carries_1x, orbit_power, smoothed_max
 
@@ -165,8 +165,8 @@ def _window(x, y, theta, a, b, dt, speed):
     f1, b1 = complex(np.sum(z * e)), complex(np.sum(np.conj(z) * e))
     k = min(SMOOTH, len(r))
     rmax = float(np.max(np.convolve(r, np.ones(k) / k, mode="valid")))
-    freq, amp = full_spectrum(np.arange(b - a) * dt, z, fast=True)
-    whirl = strongest_line(freq, amp) / speed if len(amp) else 1.0
+    w = whirl_line(np.arange(b - a) * dt, z)
+    whirl = w / speed if w is not None else 1.0
     # Hann-weighted too: an orbit off centre has a 1X in its radius, which a plain mean over no whole
     # number of revolutions does not average out (+-5 um from window to window of 5 revolutions, for
     # a 60 um circle 400 um off centre, where 2 um would say the dwell has not settled)

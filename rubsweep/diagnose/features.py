@@ -15,7 +15,8 @@ import numpy as np
 from numba import njit
 
 from ..integrate import writable
-from ..spectrum import full_spectrum, rival_line, strongest_line
+from ..layout import C_THETA, C_X, C_Y
+from ..spectrum import full_spectrum, rival_line, whirl_line
 
 PLATEAU_TOL = 0.003  # relative speed variation within a plateau
 MIN_PLATEAU_S = 0.1
@@ -174,9 +175,8 @@ class FeatureTable:
             if not self.whirl:
                 out[k, J["whirl_frequency"]] = 1.0
                 continue
-            z = x[p.i0:p.i1] + 1j * y[p.i0:p.i1]
-            freq, amp = full_spectrum(self.t[p.i0:p.i1], z, fast=True)
-            out[k, J["whirl_frequency"]] = strongest_line(freq, amp) / p.speed if len(amp) else 1.0
+            w = whirl_line(self.t[p.i0:p.i1], x[p.i0:p.i1] + 1j * y[p.i0:p.i1])
+            out[k, J["whirl_frequency"]] = w / p.speed if w is not None else 1.0
         return out
 
     def rivals(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -294,6 +294,40 @@ def _averaged(x, y, theta, out):
             out[j] += v[j]
     for j in range(11):
         out[j] /= max(len(x), 1)
+
+
+@njit(cache=True)
+def _averaged_rows(samples, a, b, e, out):
+    """:func:`_averaged` of rows a .. b-1 of a kernel's samples, x and y scaled by ``e``."""
+    v = np.empty(11)
+    for j in range(11):
+        out[j] = 0.0
+    for i in range(a, b):
+        th = samples[i, C_THETA]
+        _averaged_at(samples[i, C_X] * e, samples[i, C_Y] * e, math.cos(th), math.sin(th), v)
+        for j in range(11):
+            out[j] += v[j]
+    for j in range(11):
+        out[j] /= max(b - a, 1)
+
+
+class AveragedFeatures:
+    """The AVERAGED features of a model's samples (dimensionless x, y times ``e``: m) through no
+    measuring chain: a once-per-revolution map's ``feats`` that reads a run's samples where the
+    kernel wrote them (``of_samples``: a Python function of x, y and theta took 25 us a revolution,
+    a fifth of a long recording's carries)."""
+
+    def __init__(self, e: float):
+        self.e = float(e)
+
+    def __call__(self, xd: np.ndarray, yd: np.ndarray, th: np.ndarray) -> np.ndarray:
+        return averaged(xd * self.e, yd * self.e, th)
+
+    def of_samples(self, samples: np.ndarray, a: int, b: int) -> np.ndarray:
+        """The features of rows a .. b - 1 of a kernel's samples."""
+        out = np.empty(len(AVERAGED))
+        _averaged_rows(samples, a, b, self.e, out)
+        return out
 
 
 def averaged(x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray:

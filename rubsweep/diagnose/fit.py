@@ -111,6 +111,8 @@ class Problem:
     # a context for the evaluations of a finite-difference Jacobian's columns (the residual's
     # simulator may start them from the point they perturb: diagnose.forward.Simulator.perturbing)
     perturbing: Callable | None = None
+    # and for the evaluations of the other starts, near the first (Simulator.near)
+    near: Callable | None = None
     # what counts the simulations (``evaluations``, ``kernel_steps``): those :mod:`.spread` runs on
     # another process are added to it
     counter: object = None
@@ -237,6 +239,18 @@ def forward_columns(fun, u: np.ndarray, f0: np.ndarray, idx, hi: np.ndarray, h: 
     return np.column_stack([(z - f0) / step for z, step in zip(zs, steps)])
 
 
+def near_first(fun, points: list[np.ndarray], near=None, counter=None) -> list[np.ndarray]:
+    """``fun`` at every point, in order: the first alone, then the others (side by side where
+    :mod:`.spread` says so) in the context ``near`` (the simulator's :meth:`~.forward.Simulator.near`:
+    each started from the first's periodic orbits, where a model of its own costs a Jacobian of
+    the once-per-revolution map at every cut)."""
+    if near is None or len(points) < 2:
+        return evaluate(fun, points, counter)
+    first = fun(points[0])
+    with near():
+        return [first] + evaluate(fun, points[1:], counter)
+
+
 def map_jacobian(f, v: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """d f / d v by central differences of 1e-6 of each coordinate's scale."""
     cols = []
@@ -347,7 +361,7 @@ def fit(problem: Problem) -> Solution:
     fun, lo, hi, scale = scaled(problem)
     has_prior = any(c.prior is not None for c in coords)
     u_starts = [np.clip(np.array([start[n] for n in problem.names], float), lo, hi) / scale for start in problem.starts]
-    tried = [(float(np.sum(z**2)), u0) for z, u0 in zip(evaluate(fun, u_starts, problem.counter), u_starts)]
+    tried = [(float(np.sum(z**2)), u0) for z, u0 in zip(near_first(fun, u_starts, problem.near, problem.counter), u_starts)]
     start_costs = [c for c, _ in tried]
     first = [0] if problem.carried and tried else []
     # a pinned start is polished whatever its cost against the others: a start at the config's

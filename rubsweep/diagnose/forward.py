@@ -17,7 +17,7 @@ from ..layout import divergence_radius, pack, settings
 from ..shooting import Revolution, carry
 from ..speedrun import profile_step, sample_step
 from .compared import compare, settling_s
-from .features import averaged, MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, noise_sigma, segments
+from .features import AveragedFeatures, averaged, MIN_PLATEAU_REVS, MIN_PLATEAU_S, MIN_WINDOWS, WINDOW_REVOLUTIONS, noise_sigma, segments
 
 START_SAMPLES = 300  # samples of the start window (30 ms at 10 kHz: 1.5 periods of the free rotor)
 START_MIN = 24  # fewer samples before the first contact: the start from a local polynomial instead
@@ -178,7 +178,7 @@ class Simulator:
             # settle, compared.settling_s, before the motion is taken as stationary)
             settle = max(1, int(math.ceil(settling_s(rig) * rate / (2.0 * math.pi))))
             y, how, f = carry(rev, y_end, revs, m.R0, None if win is None else win[1],
-                              chord=self.orbits.get(c) if self.chord else None, settle=settle)
+                              chord=self.orbits.get(c) if self.chord else None, settle=settle, step=self.chord != "near")
             if not self.chord:
                 self.orbits[c] = (rev.orbit.jacobian, rev.orbit.gradient) if rev.orbit is not None else None
             if win is not None and f is not None:
@@ -208,6 +208,18 @@ class Simulator:
         evaluation and the one it perturbs only, whatever ran before: a fit is as repeatable as
         without it."""
         self.chord = True
+        try:
+            yield
+        finally:
+            self.chord = False
+
+    @contextmanager
+    def near(self):
+        """Evaluations of other models near the last one (a fit's other starts, a screen's): each
+        cut's carry starts Newton from that evaluation's orbit, as in :meth:`perturbing`, and falls
+        back to the finite differences where that does not converge; the features' gradient, where
+        a window reads it, is each model's own. A function of this evaluation and that one only."""
+        self.chord = "near"
         try:
             yield
         finally:
@@ -257,11 +269,13 @@ class Simulator:
         e = rig.eccentricity_m
         self.cut_features = {}
 
-        def feats(xd, yd, th):  # the AVERAGED features of the model's samples of a left-out revolution, measured
+        def measured(xd, yd, th):  # the AVERAGED features of the model's samples of a left-out revolution, measured
             xs, ys = xd * e, yd * e
             for effect, params in chain:
                 xs, ys = effect.measure(xs, ys, th, params)
             return averaged(xs, ys, th)
+
+        feats = measured if chain else AveragedFeatures(e)
 
         samples = self._run(rig, m, y0, float(self.theta[0] + dphase), n_end, feats if clean and self.windows else None,
                             kept=True)

@@ -119,9 +119,13 @@ def screen(d, base, added: str, nominal) -> Screened:
 
     best = (math.inf, None, None)
     achieved = base.cost
-    for s in starts:
+    for i, s in enumerate(starts):
         u = u_of(s)
-        r = fun(u)
+        if i == 0:
+            r = fun(u)
+        else:
+            with d.sim.near():  # (started from the first start's periodic orbits)
+                r = fun(u)
         raw = cost(r)
         achieved = min(achieved, raw)
         if not math.isfinite(raw):
@@ -133,14 +137,16 @@ def screen(d, base, added: str, nominal) -> Screened:
     predicted = min(best[0], achieved)
     if best[1] is not None and new:
         _, u, r = best
-        J = np.column_stack([J0, forward_columns(fun, u, r, new, hi / scale)])
+        with d.sim.near():
+            J = np.column_stack([J0, forward_columns(fun, u, r, new, hi / scale)])
         step, *_ = np.linalg.lstsq(J, -r, rcond=None)
         if np.all(np.isfinite(step)):
             predicted = min(predicted, cost(r + J @ step))
             du = np.zeros(len(u))
             du[at] = step[:len(at)]
             du[new] = step[len(at):]
-            achieved = min(achieved, cost(fun(np.clip(u + du, lo / scale, hi / scale))))
+            with d.sim.near():
+                achieved = min(achieved, cost(fun(np.clip(u + du, lo / scale, hi / scale))))
     return Screened(names, achieved, min(predicted, achieved), len(starts), base.cost)
 
 
