@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -250,6 +251,31 @@ class Diagnosis:
             if bad:
                 raise InputError(f"{name} has {bad} NaN or infinite samples (an orbit that escaped, or a dropped channel)",
                                  run.path)
+        with ThreadPoolExecutor(1) as beside:
+            # the friction from the contact forces on a thread beside the rest of the setup: it is
+            # numpy and scipy on every sample (0.3 s of 40 s at 25.6 kHz), which let go of the GIL
+            friction = beside.submit(measured_friction, run, cfg)
+            self._setup(run, cfg, max_nfev, whole)
+            self.friction = friction.result()
+        # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
+        # and fastest plateau in contact (or of all plateaus, if none is)
+        touch = [p.speed for p, f in zip(self.sim.pls, self.rec[:, J["contact_fraction"]]) if f > 0.5] or [p.speed for p in self.sim.pls]
+        rd = self.rig.contact_radius_m
+        self.sliding_speeds = (min(touch) * rd, max(max(touch) * rd, 1.2 * min(touch) * rd))
+        # a typical sliding speed of the test (m/s): the surface speed at the median plateau
+        self.vsurf = float(np.median([p.speed for p in self.sim.pls])) * rd
+        self.mu0 = cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu
+        self.quantities = calibrated(self.rig)
+        self.n = int(self.active.sum())
+        self.noise_chi2: float | None = None  # set by noise_reference()
+        self.noise_chi2_sd: float | None = None
+        self.n_end: int | None = None  # during a stage of a fit: the samples its plateaus need
+        # set by the search outside the catalogue before it verifies library terms
+        self.term_estimates: dict = {}
+        self.calibration_start: dict = {}
+
+    def _setup(self, run, cfg: Config, max_nfev: int, whole: bool) -> None:
+        """The compared record, its features, noise and uncertainties."""
         self.sim = Simulator(run, cfg, whole)
         self.cfg = cfg
         self.rig = cfg.rig
@@ -281,23 +307,6 @@ class Diagnosis:
         self.motion = motion_power(run.x, run.y, self.sim.pls, self.noise)  # about each orbit's centre
         self.sig = sigmas(self.sim.pls, self.noise, r0, self.sim.ts, self.rec, self.unlocked,
                           run.extra.get("phase_sigma"), self.long_n, self.features.rivals(run.x, run.y), self.motion)
-        self.friction = measured_friction(self.original, cfg)
-        # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
-        # and fastest plateau in contact (or of all plateaus, if none is)
-        touch = [p.speed for p, f in zip(self.sim.pls, self.rec[:, J["contact_fraction"]]) if f > 0.5] or [p.speed for p in self.sim.pls]
-        rd = self.rig.contact_radius_m
-        self.sliding_speeds = (min(touch) * rd, max(max(touch) * rd, 1.2 * min(touch) * rd))
-        # a typical sliding speed of the test (m/s): the surface speed at the median plateau
-        self.vsurf = float(np.median([p.speed for p in self.sim.pls])) * rd
-        self.mu0 = cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu
-        self.quantities = calibrated(self.rig)
-        self.n = int(self.active.sum())
-        self.noise_chi2: float | None = None  # set by noise_reference()
-        self.noise_chi2_sd: float | None = None
-        self.n_end: int | None = None  # during a stage of a fit: the samples its plateaus need
-        # set by the search outside the catalogue before it verifies library terms
-        self.term_estimates: dict = {}
-        self.calibration_start: dict = {}
 
     def _two_windows(self, r0: float) -> None:
         """The trimmed dwells' AVERAGED features over two windows (compared.Compared.long): the
