@@ -35,7 +35,7 @@ CHORD_ITER = 3  # chord steps from a nearby model's Jacobian before the finite d
 CHORD_TOL = 1e-9  # ... to this |P(y) - y| (of R0): tighter than Newton's, as chord steps converge linearly ...
 NEAR_ITER, NEAR_SHRINK = 4, 0.5  # (another model's orbit as the chord: to Newton's tolerance)
 CHORD_SHRINK = 0.3  # ... and each cuts it to this share at least, else the model is too far for the chord
-GONE = math.log(1e-14)  # a transient that lam^n leaves under this share of R0 is not carried (its powers skipped)
+GONE_SHARE = 1e-14  # a transient that lam^n leaves under this share of R0 is not carried (its powers skipped)
 LINEAR = 0.02  # a transient of at most this share of R0 is carried by the linear map; a larger one is
 # integrated until it is this small. Its second-order error, measured in full annular rub over 60
 # revolutions: 2e-6 R0 for 4% at 0.59 omega0, 1.8e-5 at 0.67 (slow decay), 1.6e-4 for 12% there
@@ -373,11 +373,17 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
         d = z - orbit.state
     size = float(np.max(np.abs(d)))
 
-    def gone(n: int) -> bool:  # the transient after n more revolutions: nothing (spectral radius lam)
-        return lam < 1.0 and n * math.log(max(lam, 1e-300)) + math.log(max(size, 1e-300) / R0) < GONE
+    def under(n: int, share: float) -> bool:  # the transient after n more revolutions under share R0 (spectral radius lam)
+        return lam < 1.0 and n * math.log(max(lam, 1e-300)) + math.log(max(size, 1e-300) / R0) < math.log(share)
 
-    if want and chord is not None and not step and not exact and not gone(max(first, k) - k):
-        orbit = P.orbit = at_orbit(P, orbit, R0)  # (the window reads the gradient: this model's own)
+    def gone(n: int) -> bool:  # ... nothing
+        return under(n, GONE_SHARE)
+
+    # the window reads the features' gradient: this model's own, unless what is left of the
+    # transient when the window starts is under Newton's tolerance, below which the orbit itself
+    # is not known (another model's gradient errs there by less than the term it weighs)
+    if want and chord is not None and not step and not exact and not under(max(first, k) - k, NEWTON_TOL):
+        orbit = P.orbit = at_orbit(P, orbit, R0)
         lam = float(np.max(np.abs(orbit.multipliers)))
 
     carried = orbit.state if gone(revs - k) else orbit.state + _power(orbit.jacobian, revs - k) @ d

@@ -265,3 +265,31 @@ def test_a_carry_started_from_another_models_orbit_reads_the_window_as_its_own()
     mean = P.run(z, 60, 20)[1]  # the window's average from every revolution: the carry's is first order
     assert np.max(np.abs(f0 - mean)) < 2e-4 * PAPER.R0
     assert np.max(np.abs(P.run(z, 1, 0)[1] - mean)) > 1e-3 * PAPER.R0  # the transient is in the window
+
+
+def test_a_window_the_transient_has_left_is_read_without_this_models_own_gradient():
+    """Where what is left of the transient when the window starts is under Newton's tolerance (a
+    transient of 4e-4 of the clearance, 120 revolutions at multiplier 0.94 in full annular rub at
+    0.59 omega0), a carry from another start's orbit (friction 2% off) takes no finite
+    differences at its orbit: the revolutions of its Newton steps only, against seven where the
+    window starts 20 revolutions in. Its window's features are those of this model's own carry
+    and of integrating every revolution, to 1e-6 of the clearance."""
+    om = 0.59
+    R = theory.full_annular_radii(PAPER, om)[0]
+    z = _state(theory.full_annular_amplitude(PAPER, om, R) * 1.0003, om, 0.3)
+    other = replace(PAPER, mu=PAPER.mu * 1.02)
+
+    def run(chord, first):
+        P = _map(PAPER, om)
+        P.feats = AveragedFeatures(1.0)
+        y, how, f = carry(P, z, 160, PAPER.R0, first=first, chord=chord, step=False)
+        return y, f, P.steps // P.n
+
+    (y_own, f_own, _), (y_near, f_near, revs_late) = run(None, 120), run(_chord(other, om, z), 120)
+    revs_early = run(_chord(other, om, z), 20)[2]
+    assert revs_late <= 3 and revs_early >= revs_late + 4  # (at the orbit: a Jacobian's 4 revolutions)
+    assert np.max(np.abs(y_near[:2] - y_own[:2])) < 1e-6 * PAPER.R0
+    assert np.max(np.abs(f_near - f_own)) < 1e-6 * PAPER.R0
+    P = _map(PAPER, om)
+    P.feats = AveragedFeatures(1.0)
+    assert np.max(np.abs(f_near - P.run(z, 160, 120)[1])) < 1e-6 * PAPER.R0
