@@ -316,7 +316,8 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
     orbit's (Jacobian, gradient) for Newton (:func:`periodic_orbit`). ``step``: that model is a
     parameter's step away (a fit's Jacobian column), and its features' gradient stands for this
     one's; else (another start of a fit) the gradient is taken at the orbit wherever the
-    window's features read it. The orbit gone by is left in ``P.orbit`` (None: none).
+    window's features read it (but where what is left of the transient there is under NEWTON_TOL
+    R0). The orbit gone by is left in ``P.orbit`` (None: none).
 
     ``settle`` (revolutions): where no orbit is found near z, the map is integrated this many
     revolutions (the time a recording's transient is given to settle) and the orbit looked for
