@@ -459,11 +459,11 @@ def identify_friction(run, config=None, *, bootstrap: int = 300, seed: int = 0) 
 def _four_point(x, y, Fn, Ft, vrel, sliding) -> float | None:
     """The paper's estimate: the contact samples nearest the angles 0, 90, 180 and 270 degrees."""
     at = np.flatnonzero(sliding)  # (the sliding samples only: the nearest of them, as among all with the rest at inf)
+    if not len(at):
+        return None
     ang = np.degrees(np.arctan2(y[at], x[at])) % 360
     vals = []
     for a in (0, 90, 180, 270):
-        if not len(at):
-            break
         d = np.abs(((ang - a) + 180) % 360 - 180)
         j = int(np.argmin(d))
         i = at[j]

@@ -70,11 +70,7 @@ class Revolution:
         """The state after ``revs`` revolutions from ``y`` (NaN where the run diverged) and, with
         ``feats`` and ``first`` < revs, the mean of the features over revolutions first .. revs-1."""
         sampled = self.feats is not None and first is not None and first < revs
-        s, tau, th, buf = self._kernel(sampled, revs, 1)
-        ends = np.empty((1, self.dim))
-        _runs(self.p, np.ascontiguousarray(y, float)[None, :self.dim], s, tau, self._om, self.theta0, th,
-              self.n * revs if sampled else 0, ends, buf)
-        self.steps += self.n * revs
+        ends, buf = self._go(np.ascontiguousarray(y, float)[None, :self.dim], revs, sampled)
         if not np.all(np.isfinite(ends[0])):
             return ends[0], None
         return ends[0], (self._features(buf[0], max(first, 0) * self.n, self.n * revs) if sampled else None)
@@ -84,16 +80,23 @@ class Revolution:
         and, with ``feats`` and ``first`` = 0, the features of each revolution (rows; else None):
         the runs in one compiled call (a Jacobian's columns)."""
         sampled = self.feats is not None and first == 0
-        s, tau, th, buf = self._kernel(sampled, 1, len(Y))
-        ends = np.empty((len(Y), self.dim))
-        _runs(self.p, np.ascontiguousarray(Y, float), s, tau, self._om, self.theta0, th, self.n if sampled else 0,
-              ends, buf)
-        self.steps += self.n * len(Y)
+        ends, buf = self._go(Y, 1, sampled)
         if not sampled:
             return ends, None
         fs = [self._features(b, 0, self.n) if np.all(np.isfinite(e)) else None for b, e in zip(buf, ends)]
         width = next((len(f) for f in fs if f is not None), 0)
         return ends, np.array([f if f is not None else np.full(width, np.nan) for f in fs]).reshape(len(Y), width)
+
+    def _go(self, Y: np.ndarray, revs: int, sampled: bool):
+        """Each row of ``Y`` through ``revs`` revolutions, in one compiled call: the end states (rows
+        of NaN where a run diverged, or wrote fewer samples than a sampled run needs) and the
+        sample buffer, a run's samples a row."""
+        s, tau, th, buf = self._kernel(sampled, revs, len(Y))
+        ends = np.empty((len(Y), self.dim))
+        _runs(self.p, np.ascontiguousarray(Y, float), s, tau, self._om, self.theta0, th,
+              self.n * revs if sampled else 0, ends, buf)
+        self.steps += self.n * revs * len(Y)
+        return ends, buf
 
     def _features(self, samples: np.ndarray, a: int, b: int) -> np.ndarray:
         """``feats`` of samples a .. b - 1 of a run (read in place where ``feats`` can: ``of_samples``)."""

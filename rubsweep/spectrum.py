@@ -12,7 +12,6 @@ import functools
 import math
 
 import numpy as np
-from numba import njit
 
 # a sample counts as rolling when |vrel| is below this fraction of the surface speed Omega*Rd
 # (only for files without the simulator's exact stick flag)

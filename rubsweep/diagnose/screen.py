@@ -117,35 +117,32 @@ def screen(d, base, added: str, nominal) -> Screened:
     def cost(r):
         return float(r @ r) if np.all(np.isfinite(r)) else math.inf
 
+    us = [u_of(s) for s in starts]
+    rs = [fun(us[0])] if us else []
     best = (math.inf, None, None)
     achieved = base.cost
-    for i, s in enumerate(starts):
-        u = u_of(s)
-        if i == 0:
-            r = fun(u)
-        else:
-            with d.sim.near():  # (started from the first start's periodic orbits)
-                r = fun(u)
-        raw = cost(r)
-        achieved = min(achieved, raw)
-        if not math.isfinite(raw):
-            continue
-        step, *_ = np.linalg.lstsq(J0, -r, rcond=None)
-        lin = cost(r + J0 @ step)
-        if lin < best[0]:
-            best = (lin, u, r)
-    predicted = min(best[0], achieved)
-    if best[1] is not None and new:
-        _, u, r = best
-        with d.sim.near():
+    # all after the first start from its periodic orbits: the other starts, the added columns, the step
+    with d.sim.near():
+        rs += [fun(u) for u in us[1:]]
+        for u, r in zip(us, rs):
+            raw = cost(r)
+            achieved = min(achieved, raw)
+            if not math.isfinite(raw):
+                continue
+            step, *_ = np.linalg.lstsq(J0, -r, rcond=None)
+            lin = cost(r + J0 @ step)
+            if lin < best[0]:
+                best = (lin, u, r)
+        predicted = min(best[0], achieved)
+        if best[1] is not None and new:
+            _, u, r = best
             J = np.column_stack([J0, forward_columns(fun, u, r, new, hi / scale)])
-        step, *_ = np.linalg.lstsq(J, -r, rcond=None)
-        if np.all(np.isfinite(step)):
-            predicted = min(predicted, cost(r + J @ step))
-            du = np.zeros(len(u))
-            du[at] = step[:len(at)]
-            du[new] = step[len(at):]
-            with d.sim.near():
+            step, *_ = np.linalg.lstsq(J, -r, rcond=None)
+            if np.all(np.isfinite(step)):
+                predicted = min(predicted, cost(r + J @ step))
+                du = np.zeros(len(u))
+                du[at] = step[:len(at)]
+                du[new] = step[len(at):]
                 achieved = min(achieved, cost(fun(np.clip(u + du, lo / scale, hi / scale))))
     return Screened(names, achieved, min(predicted, achieved), len(starts), base.cost)
 
