@@ -88,13 +88,18 @@ class Revolution:
         return ends, np.array([f if f is not None else np.full(width, np.nan) for f in fs]).reshape(len(Y), width)
 
     def _go(self, Y: np.ndarray, revs: int, sampled: bool):
-        """Each row of ``Y`` through ``revs`` revolutions, in one compiled call: the end states (rows
-        of NaN where a run diverged, or wrote fewer samples than a sampled run needs) and the
-        sample buffer, a run's samples a row."""
+        """Each row of ``Y`` through ``revs`` revolutions: the end states (rows of NaN where a run
+        diverged, or wrote fewer samples than a sampled run needs) and the sample buffer, a run's
+        samples a row. The kernel is called from here, not from another compiled function: a
+        compiled caller carries a copy of it, optimised with its own fast-math arithmetic, and
+        which copy ran set the last bits (a Jacobian spread over processes then differed from
+        the one computed here, after another map had run in this process)."""
         s, tau, th, buf = self._kernel(sampled, revs, len(Y))
+        need = self.n * revs if sampled else 0
         ends = np.empty((len(Y), self.dim))
-        _runs(self.p, np.ascontiguousarray(Y, float), s, tau, self._om, self.theta0, th,
-              self.n * revs if sampled else 0, ends, buf)
+        for k, y in enumerate(np.ascontiguousarray(Y, float)):
+            status, got, y_end, _ = K.run_profile_into(buf[k], self.p, y.copy(), s, tau, self._om, self.theta0, th)
+            ends[k] = np.nan if status == STATUS_DIVERGED or got < need else y_end[:self.dim]
         self.steps += self.n * revs * len(Y)
         return ends, buf
 
@@ -222,63 +227,35 @@ def _broyden(P: Revolution, y, Py, fy, J, tol: float, steps: int, want, shrink: 
     """Newton on P(y) - y = 0 from y (image Py, features fy) with the map's Jacobian J, kept up to
     date by Broyden's update, at most ``steps`` steps: (found within ``tol``, y, P(y), its
     features, the Jacobian, the steps taken); given up where a step leaves more than ``shrink``
-    of the residual before it. The steps run compiled (:func:`_newton`), the features from the
-    samples of the last revolution."""
+    of the residual before it. The features are read once, from the samples of the last run."""
     sampled = P.feats is not None and want is not None
-    s, tau, th, buf = P._kernel(sampled, 1, 1)
-    found, y, Py, J, it, ran = _newton(P.p, np.ascontiguousarray(y, float), np.ascontiguousarray(Py, float),
-                                       np.ascontiguousarray(J, float), s, tau, P._om, P.theta0, th,
-                                       P.n if sampled else 0, tol, steps, shrink, buf)
-    P.steps += ran * P.n
-    if ran:
-        fy = P._features(buf[0], 0, P.n) if sampled and np.all(np.isfinite(Py)) else None
-    return found, y, Py, fy, J, it
-
-
-@njit(cache=True)
-def _runs(p, Y, s, tau, om, theta0, th, need, ends, samples):
-    """Each row of ``Y`` through the profile kernel over ``tau`` (settings ``s``): its end state into
-    the row of ``ends`` (NaN where the run diverged or wrote fewer than ``need`` samples), its
-    samples into ``samples[k]``: the runs of a map without a Python call each."""
-    dim = ends.shape[1]
-    for k in range(Y.shape[0]):
-        status, got, y_end, _ = K.run_profile_into(samples[k], p, Y[k].copy(), s, tau, om, theta0, th)
-        if status == STATUS_DIVERGED or got < need:
-            ends[k, :] = np.nan
-        else:
-            ends[k, :] = y_end[:dim]
-
-
-@njit(cache=True)
-def _newton(p, y, Py, J, s, tau, om, theta0, th, need, tol, steps, shrink, samples):
-    """:func:`_broyden`'s steps, compiled: (found, y, P(y), the Jacobian, the steps taken, the runs
-    made); the samples of the last run in ``samples[0]``."""
-    dim = len(y)
-    eye = np.eye(dim)
+    eye = np.eye(P.dim)
     G = J - eye
     F = Py - y
-    ends, Y = np.empty((1, dim)), np.empty((1, dim))
-    for it in range(steps + 1):
+    found, it, ran, buf = False, steps, 0, None
+    for i in range(steps + 1):
         if not (np.all(np.isfinite(F)) and np.all(np.isfinite(G))):
             break
         if np.max(np.abs(F)) < tol:
-            return True, y, Py, G + eye, it, it
-        if it == steps:
+            found, it = True, i
+            break
+        if i == steps:
             break
         try:
             dy = -np.linalg.solve(G, F)
-        except Exception:  # a singular Newton matrix
+        except np.linalg.LinAlgError:  # a singular Newton matrix
             break
         y = y + dy
-        Y[0, :] = y
-        _runs(p, Y, s, tau, om, theta0, th, need, ends, samples)
-        Py = ends[0].copy()
+        ends, buf = P._go(y[None, :], 1, sampled)
+        Py, ran = ends[0], ran + 1
         F_new = Py - y
         if np.max(np.abs(F_new)) > shrink * np.max(np.abs(F)):
-            return False, y, Py, G + eye, steps, it + 1
-        G = G + np.outer(F_new, dy) / np.dot(dy, dy)  # Broyden: G dy = F_new - F, as G dy = -F
+            break
+        G = G + np.outer(F_new, dy) / float(dy @ dy)  # Broyden: G dy = F_new - F, as G dy = -F
         F = F_new
-    return False, y, Py, G + eye, steps, it
+    if ran:
+        fy = P._features(buf[0], 0, P.n) if sampled and np.all(np.isfinite(Py)) else None
+    return found, y, Py, fy, G + eye, it
 
 
 @njit(cache=True)

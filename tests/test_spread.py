@@ -89,7 +89,6 @@ def test_read_only_arrays_are_simulated_by_the_kernels_compiled_for_writable_one
     from numba import types
 
     from rubsweep import integrate as K
-    from rubsweep import shooting as S
     from rubsweep.diagnose import features as F
 
     rig = CFG.rig
@@ -104,7 +103,7 @@ def test_read_only_arrays_are_simulated_by_the_kernels_compiled_for_writable_one
         a.flags.writeable = False
     again, _ = d.residual(rig, m)
     assert np.array_equal(here, again)
-    for kernel in (K.run_profile_into, F._segment_features, F._angle_means, F._averaged_rows, S._runs):
+    for kernel in (K.run_profile_into, F._segment_features, F._angle_means, F._averaged_rows):
         assert kernel.signatures
         for sig in kernel.signatures:
             assert not [t for t in sig if isinstance(t, types.Array) and not t.mutable], (kernel.__name__, sig)
