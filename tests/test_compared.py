@@ -176,7 +176,7 @@ def test_the_warm_up_compiles_the_feature_kernels_the_diagnosis_calls(long_dwell
     from rubsweep.diagnose import features as F
 
     F.warm()
-    kernels = (F._segment_features, F._angle_means, F._averaged, F.smoothed_max)
+    kernels = (F._segment_features, F._angle_means, F._averaged, F._averaged_rows, F.smoothed_max)
     before = [set(k.signatures) for k in kernels]
     d = Diagnosis(long_dwells, CFG)
     d.residual(RIG, RIG.model(0.12))

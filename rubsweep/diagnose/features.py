@@ -282,14 +282,15 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
         o[SAT] = sat / max(i1 - st, 1)
 
 
-@njit(cache=True)
-def _averaged(x, y, theta, out):
-    """Plain means of the AVERAGED products over the samples (as _segment_features takes them)."""
+@njit(cache=True, inline="always")
+def _mean_products(x, y, theta, e, out):
+    """Plain means of the AVERAGED products over the samples x, y (scaled by ``e``) at shaft angles
+    ``theta`` (as _segment_features takes them)."""
     v = np.empty(11)
     for j in range(11):
         out[j] = 0.0
     for i in range(len(x)):
-        _averaged_at(x[i], y[i], math.cos(theta[i]), math.sin(theta[i]), v)
+        _averaged_at(x[i] * e, y[i] * e, math.cos(theta[i]), math.sin(theta[i]), v)
         for j in range(11):
             out[j] += v[j]
     for j in range(11):
@@ -297,18 +298,15 @@ def _averaged(x, y, theta, out):
 
 
 @njit(cache=True)
+def _averaged(x, y, theta, out):
+    """:func:`_mean_products` of samples x, y (m) at shaft angles theta."""
+    _mean_products(x, y, theta, 1.0, out)
+
+
+@njit(cache=True)
 def _averaged_rows(samples, a, b, e, out):
-    """:func:`_averaged` of rows a .. b-1 of a kernel's samples, x and y scaled by ``e``."""
-    v = np.empty(11)
-    for j in range(11):
-        out[j] = 0.0
-    for i in range(a, b):
-        th = samples[i, C_THETA]
-        _averaged_at(samples[i, C_X] * e, samples[i, C_Y] * e, math.cos(th), math.sin(th), v)
-        for j in range(11):
-            out[j] += v[j]
-    for j in range(11):
-        out[j] /= max(b - a, 1)
+    """:func:`_mean_products` of rows a .. b-1 of a kernel's samples, x and y scaled by ``e``."""
+    _mean_products(samples[a:b, C_X], samples[a:b, C_Y], samples[a:b, C_THETA], e, out)
 
 
 class AveragedFeatures:
@@ -501,4 +499,5 @@ def warm() -> None:
     _segment_features.compile((a1, a1, a1, a1, i2, a1, f, f, f, f, a2))
     _angle_means.compile((a1, a1, a1, a1, a1, i1, i1, a2))
     _averaged.compile((a1, a1, a1, a1))
+    _averaged_rows.compile((a2, i, i, f, a1))
     smoothed_max.compile((a1, a1, i, i))
