@@ -71,7 +71,7 @@ class Revolution:
         ``feats`` and ``first`` < revs, the mean of the features over revolutions first .. revs-1."""
         sampled = self.feats is not None and first is not None and first < revs
         ends, buf = self._go(np.ascontiguousarray(y, float)[None, :self.dim], revs, sampled)
-        if not np.all(np.isfinite(ends[0])):
+        if not _finite(ends[0]):
             return ends[0], None
         return ends[0], (self._features(buf[0], max(first, 0) * self.n, self.n * revs) if sampled else None)
 
@@ -83,7 +83,7 @@ class Revolution:
         ends, buf = self._go(Y, 1, sampled)
         if not sampled:
             return ends, None
-        fs = [self._features(b, 0, self.n) if np.all(np.isfinite(e)) else None for b, e in zip(buf, ends)]
+        fs = [self._features(b, 0, self.n) if _finite(e) else None for b, e in zip(buf, ends)]
         width = next((len(f) for f in fs if f is not None), 0)
         return ends, np.array([f if f is not None else np.full(width, np.nan) for f in fs]).reshape(len(Y), width)
 
@@ -227,35 +227,87 @@ def _broyden(P: Revolution, y, Py, fy, J, tol: float, steps: int, want, shrink: 
     """Newton on P(y) - y = 0 from y (image Py, features fy) with the map's Jacobian J, kept up to
     date by Broyden's update, at most ``steps`` steps: (found within ``tol``, y, P(y), its
     features, the Jacobian, the steps taken); given up where a step leaves more than ``shrink``
-    of the residual before it. The features are read once, from the samples of the last run."""
+    of the residual before it. The features are read once, from the samples of the last run.
+    (Its arithmetic is compiled, :func:`_newton_step` and :func:`_broyden_update`, the runs are
+    the kernel called from here: a dwell's carry had spent two thirds of its time in numpy's
+    calls on 4-vectors.)"""
     sampled = P.feats is not None and want is not None
-    eye = np.eye(P.dim)
-    G = J - eye
+    G = J - np.eye(P.dim)
     F = Py - y
     found, it, ran, buf = False, steps, 0, None
     for i in range(steps + 1):
-        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(G))):
+        try:
+            code, dy = _newton_step(G, F, tol, i == steps)
+        except np.linalg.LinAlgError:  # a singular Newton matrix
             break
-        if np.max(np.abs(F)) < tol:
+        if code == 1:
             found, it = True, i
             break
-        if i == steps:
-            break
-        try:
-            dy = -np.linalg.solve(G, F)
-        except np.linalg.LinAlgError:  # a singular Newton matrix
+        if code == 2:  # not finite, or no steps left
             break
         y = y + dy
         ends, buf = P._go(y[None, :], 1, sampled)
         Py, ran = ends[0], ran + 1
         F_new = Py - y
-        if np.max(np.abs(F_new)) > shrink * np.max(np.abs(F)):
+        ok, G = _broyden_update(G, F, F_new, dy, shrink)
+        if not ok:
             break
-        G = G + np.outer(F_new, dy) / float(dy @ dy)  # Broyden: G dy = F_new - F, as G dy = -F
         F = F_new
     if ran:
-        fy = P._features(buf[0], 0, P.n) if sampled and np.all(np.isfinite(Py)) else None
-    return found, y, Py, fy, G + eye, it
+        fy = P._features(buf[0], 0, P.n) if sampled and _finite(Py) else None
+    return found, y, Py, fy, G + np.eye(P.dim), it
+
+
+@njit(cache=True)
+def _finite(v: np.ndarray) -> bool:
+    """Every element of ``v`` finite."""
+    for x in v.ravel():
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _max_abs(v: np.ndarray) -> float:
+    """max |v| (NaN where any is: as numpy's), without numpy's calls on a few numbers."""
+    out = 0.0
+    for x in v.ravel():
+        a = abs(x)
+        if a != a:
+            return math.nan
+        if a > out:
+            out = a
+    return out
+
+
+@njit(cache=True)
+def _newton_step(G: np.ndarray, F: np.ndarray, tol: float, last: bool):
+    """Newton's step on the residual F with the matrix G (= J - I): (0, -G^-1 F); (1, F) where
+    max |F| is under ``tol`` already; (2, F) where F or G is not finite, or ``last`` (no step left)."""
+    if not (_finite(F) and _finite(G)):
+        return 2, F
+    if _max_abs(F) < tol:
+        return 1, F
+    if last:
+        return 2, F
+    return 0, -np.linalg.solve(G, F)
+
+
+@njit(cache=True)
+def _broyden_update(G: np.ndarray, F: np.ndarray, F_new: np.ndarray, dy: np.ndarray, shrink: float):
+    """Broyden's update of G after the step dy took the residual from F to F_new (G dy = F_new - F,
+    as G dy = -F): (whether max |F_new| is at most ``shrink`` of max |F|, the updated G); G unchanged
+    where it is not."""
+    if _max_abs(F_new) > shrink * _max_abs(F):
+        return False, G
+    dd = 0.0
+    for k in range(len(dy)):
+        dd += dy[k] * dy[k]
+    out = G.copy()
+    for a in range(G.shape[0]):
+        for b in range(G.shape[1]):
+            out[a, b] += F_new[a] * dy[b] / dd
+    return True, out
 
 
 @njit(cache=True)
@@ -323,7 +375,7 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
         if settle is None or revs <= 2 * settle:
             return integrated()
         z1, f1 = P.run(z, settle, first if want and first < settle else None)
-        if not np.all(np.isfinite(z1)):
+        if not _finite(z1):
             return z1, "integrated", None
         y, how, f2 = carry(P, z1, revs - settle, R0, max(first - settle, 0) if want else None, settle=0)
         if f1 is None or f2 is None:
@@ -331,14 +383,14 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
         n1, n2 = settle - first, revs - settle
         return y, how, (n1 * f1 + n2 * f2) / (n1 + n2)
     d = z - orbit.state
-    size = float(np.max(np.abs(d[:2])))
-    lam = float(np.max(np.abs(orbit.multipliers)))
+    size = _max_abs(d[:2])
+    lam = _max_abs(orbit.multipliers)
     # the Jacobian at the orbit itself (also after chord steps: the decay over the cut depends on the
     # model, and where it matters, a nearby model's Jacobian would lose that derivative)
     exact = lam > MARGINAL or lam**revs * size > EXACT_J * R0
     if exact:
         orbit = at_orbit(P, orbit, R0)
-        lam = float(np.max(np.abs(orbit.multipliers)))
+        lam = _max_abs(orbit.multipliers)
     P.orbit = orbit
     k, f_int = 0, None
     if lam >= 1.0:
@@ -352,7 +404,7 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
             return integrated()
         z, f_int = P.run(z, k, first if want and first < k else None)
         d = z - orbit.state
-    size = float(np.max(np.abs(d)))
+    size = _max_abs(d)
 
     def under(n: int, share: float) -> bool:  # the transient after n more revolutions under share R0 (spectral radius lam)
         return lam < 1.0 and n * math.log(max(lam, 1e-300)) + math.log(max(size, 1e-300) / R0) < math.log(share)
@@ -365,10 +417,10 @@ def carry(P: Revolution, z: np.ndarray, revs: int, R0: float, first: int | None 
     # is not known (another model's gradient errs there by less than the term it weighs)
     if want and chord is not None and not step and not exact and not under(max(first, k) - k, NEWTON_TOL):
         orbit = P.orbit = at_orbit(P, orbit, R0)
-        lam = float(np.max(np.abs(orbit.multipliers)))
+        lam = _max_abs(orbit.multipliers)
 
     carried = orbit.state if gone(revs - k) else orbit.state + _power(orbit.jacobian, revs - k) @ d
-    if not want or orbit.features is None or orbit.gradient is None or not np.all(np.isfinite(orbit.gradient)):
+    if not want or orbit.features is None or orbit.gradient is None or not _finite(orbit.gradient):
         return carried, "linear", None
     a = max(first, k)  # the revolutions of the window carried linearly: a .. revs-1
     f_lin = orbit.features if gone(a - k) else orbit.features + orbit.gradient @ (

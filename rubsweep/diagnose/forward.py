@@ -51,6 +51,8 @@ class Simulator:
         self.orbits: dict = {}
         self.chord = False
         self._samples = None  # the buffer the kernel writes a whole record's samples into (_run)
+        self._prep = None  # the last model's step and packed parameters (_prepared) ...
+        self._profile = None  # ... and the buffers of its speed profile (omega0, tau, Omega)
         t = run.t
         w_fast = self.rig.omega0 * math.sqrt(1.0 + self.rig.ks_N_per_m / self.rig.kb_N_per_m)
         pls, kind = segments(t, run.speed, w_fast)
@@ -115,13 +117,7 @@ class Simulator:
         of it is returned: read it before the next kept run), else into an array of this run's."""
         w0 = rig.omega0
         end = len(self.t_rel) if n_samples is None else min(n_samples + 1, len(self.t_rel))
-        prof_tau = self.t_rel[:end] * w0
-        prof_om = self.speed[:end] / w0
-        om_max = float(np.max(prof_om))
-        dt = self.ts * w0
-        # samples closer than the physics' step are taken between the steps (dense output)
-        h, every, dense = sample_step(profile_step(m, om_max, self.cfg.solver)[0], dt, dense=True)
-        r_div = divergence_radius(m, om_max)
+        prof_tau, prof_om, dt, h, every, dense, r_div, p = self._prepared(rig, m, end)
 
         def steps(tau):
             """The settings of a run over ``tau`` and its steps: densely sampled, a whole number of
@@ -132,7 +128,6 @@ class Simulator:
             n = max(1, int(math.ceil(span / h - 1e-9)))
             return settings(span / n * (1.0 + 1e-12), 1, r_div, sample_dt=dt), n
 
-        p = pack(m, float(prof_om[0]))
         shift = theta0 - float(self.theta_prof[0])
         a, y = 0, np.asarray(y0, float)
         # the samples go into one buffer, each segment's after the last; a simulation's is kept
@@ -191,11 +186,38 @@ class Simulator:
         self.kernel_steps += n_steps
         return buf[:a + got]
 
+    def _prepared(self, rig, m: Model, end: int):
+        """What a run of model ``m`` over the first ``end`` profile points needs besides its start:
+        the profile (tau, Omega dimensionless), the sample spacing, the step and how samples are
+        taken, the divergence radius and the packed model. The profile is written into buffers
+        kept between simulations (a fresh pair of them at every run, with the kernel's samples
+        and the features' arrays, made the process page its memory in anew), and the rest is kept
+        for the last model: a simulation runs it six times (its start window's five, then the
+        record)."""
+        w0 = rig.omega0
+        if self._profile is None or self._profile[0] != w0:
+            if self._profile is None:
+                self._profile = [None, np.empty(len(self.t_rel)), np.empty(len(self.speed))]
+            self._profile[0] = w0
+            np.multiply(self.t_rel, w0, out=self._profile[1])
+            np.divide(self.speed, w0, out=self._profile[2])
+        prof_tau, prof_om = self._profile[1][:end], self._profile[2][:end]
+        kept = self._prep
+        if kept is not None and kept[0] is m and kept[1] == w0 and kept[2] == end:
+            return (prof_tau, prof_om) + kept[3]
+        om_max = float(np.max(prof_om))
+        dt = self.ts * w0
+        # samples closer than the physics' step are taken between the steps (dense output)
+        h, every, dense = sample_step(profile_step(m, om_max, self.cfg.solver)[0], dt, dense=True)
+        out = (dt, h, every, dense, divergence_radius(m, om_max), pack(m, float(prof_om[0])))
+        self._prep = (m, w0, end, out)
+        return (prof_tau, prof_om) + out
+
     # what stays in the process that read the recording: the recording as given, at its full rate,
     # and its shaft angle (the setup's two windows, the friction and discovery read them; a fit on a
     # worker reads only the compared part). A 40 s recording at 25.6 kHz pickled 55 MB into every
     # screen and fit sent to a worker, and its screens took 4x the short recording's time.
-    LOCAL = ("original", "theta_original", "_samples")  # (and the samples buffer: each process has its own)
+    LOCAL = ("original", "theta_original", "_samples", "_prep", "_profile")  # (and the buffers: each process has its own)
 
     def __getstate__(self):
         return {k: (None if k in self.LOCAL else v) for k, v in self.__dict__.items()}
