@@ -31,7 +31,7 @@ def full_spectrum(t: np.ndarray, z: np.ndarray, pad: int = 1, fast: bool = False
     if n < 4:
         return np.zeros(0), np.zeros(0)
     dt = (t[-1] - t[0]) / (n - 1)
-    win = _hann(n)
+    win = hann(n)
     m = _fast_length(n * pad) if fast else n * pad
     spec = np.fft.fftshift(np.fft.fft((z - z.mean()) * win, m)) / win.sum()
     return _frequencies(m, float(dt)), np.abs(spec)
@@ -90,7 +90,7 @@ def whirl_line(t: np.ndarray, z: np.ndarray) -> float | None:
     if n < 4:
         return None
     dt = (t[-1] - t[0]) / (n - 1)
-    win = _hann(n)
+    win = hann(n)
     m = _fast_length(n)
     spec = np.fft.fft((z - z.mean()) * win, m)
     p = spec.real**2 + spec.imag**2  # (the power: the amplitude's order, without a square root a bin)
@@ -120,8 +120,11 @@ def rival_line(freq: np.ndarray, amp: np.ndarray, apart: int = 3) -> tuple[float
 
 
 @functools.lru_cache(maxsize=32)
-def _hann(n: int) -> np.ndarray:
-    return np.hanning(n)
+def hann(n: int) -> np.ndarray:
+    """np.hanning(n), kept for the lengths in use (read-only: shared by every caller)."""
+    w = np.hanning(n)
+    w.flags.writeable = False
+    return w
 
 
 def harmonics_1x(t: np.ndarray, z: np.ndarray, w: float, phase: np.ndarray | None = None) -> tuple[complex, complex]:

@@ -49,7 +49,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..integrate import writable
-from ..spectrum import whirl_line
+from ..spectrum import hann, whirl_line
 from ..speedrun import DENSE_BELOW, sample_step
 from .features import FLOOR, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau, carries_1x, orbit_power, smoothed_max
 
@@ -150,18 +150,23 @@ def kept_halves(rig, speed: float) -> tuple[float, float]:
     return max(TRIM_MIN_S, settling_s(rig)), max(TRIM_MIN_S, STEADY_REVS * 2.0 * math.pi / max(speed, 1e-9))
 
 
-def _window(x, y, theta, a, b, dt, speed):
+def _window(x, y, theta, a, b, dt, speed, dwell=None):
     """r_mean, forward and backward 1X (complex, Hann-weighted), the smoothed radius maximum and the whirl
     frequency (multiples of the speed) of samples a .. b, and whether the orbit is synchronous: its
     forward 1X carries QUASI_PERIODIC of the power of the orbit about the origin, or of its motion
     about its own centre (a side load or an offset stator holds a period-1 orbit hundreds of um
     off the bore's centre, its 1X circle a tenth of that: synchronous all the same, and carried
     over a cut by its periodic orbit like any other; wide seed 106 case 2 had seven such dwells of
-    3.5 s compared whole)."""
-    z = x[a:b] + 1j * y[a:b]
+    3.5 s compared whole). ``dwell``: (first sample, x + i y, e^(-i theta)) over a stretch that
+    holds the window, computed once for the windows of a dwell (:func:`settled`)."""
+    if dwell is None:
+        z, rot = x[a:b] + 1j * y[a:b], np.exp(-1j * theta[a:b])
+    else:
+        o, zz, ee = dwell
+        z, rot = zz[a - o:b - o], ee[a - o:b - o]
     r = np.abs(z)
-    hann = np.hanning(b - a)  # Hann-weighted: a window of no whole number of revolutions leaks
-    e = np.exp(-1j * theta[a:b]) * (hann / np.sum(hann))  # under 1e-4 of the orbit into backward 1X, not 1e-2
+    win = hann(b - a)  # Hann-weighted: a window of no whole number of revolutions leaks
+    e = rot * (win / np.sum(win))  # under 1e-4 of the orbit into backward 1X, not 1e-2
     f1, b1 = complex(np.sum(z * e)), complex(np.sum(np.conj(z) * e))
     k = min(SMOOTH, len(r))
     rmax = float(np.max(np.convolve(r, np.ones(k) / k, mode="valid")))
@@ -170,7 +175,7 @@ def _window(x, y, theta, a, b, dt, speed):
     # Hann-weighted too: an orbit off centre has a 1X in its radius, which a plain mean over no whole
     # number of revolutions does not average out (+-5 um from window to window of 5 revolutions, for
     # a 60 um circle 400 um off centre, where 2 um would say the dwell has not settled)
-    rmean = float(np.sum(r * hann) / np.sum(hann))
+    rmean = float(np.sum(r * win) / np.sum(win))
     # (the noise left in: a window trims only where the 1X carries the noise's power too)
     return rmean, f1, b1, rmax, whirl, bool(carries_1x(abs(f1) ** 2, rmean, orbit_power(z)))
 
@@ -212,14 +217,16 @@ def settled(x, y, theta, p: Plateau, nh: int, dt: float, noise: float, r0: float
     the shaft, whose phasors turn from window to window): mean and maximum radius within
     STATIONARY_SIGMAS of QP_SIGMA of the radius. The whirl frequency within two lines of the
     spectrum throughout. ``p.i1`` where even the last two windows differ."""
-    ref = _window(x, y, theta, p.i1 - nh, p.i1, dt, p.speed)
+    o = max(0, min(p.start, p.i1 - nh))
+    dwell = (o, x[o:p.i1] + 1j * y[o:p.i1], np.exp(-1j * theta[o:p.i1]))  # once for all its windows
+    ref = _window(x, y, theta, p.i1 - nh, p.i1, dt, p.speed, dwell)
     s_avg = math.hypot(math.sqrt(2.0) * noise / math.sqrt(nh), FLOOR * r0)
     s_max = math.hypot(math.sqrt(2.0) * noise / math.sqrt(SMOOTH), FLOOR * r0)
     bin_ = 2.0 * math.pi / (nh * dt * p.speed)
     first = p.i1
     a = p.i1 - nh - nh // 2
     while a >= p.start:
-        w = _window(x, y, theta, a, a + nh, dt, p.speed)
+        w = _window(x, y, theta, a, a + nh, dt, p.speed, dwell)
         if w[5] and ref[5]:
             tol = max(STATIONARY_SIGMAS * s_avg, SETTLED_SHARE * ref[0])
             tol_max = max(STATIONARY_SIGMAS * s_max, SETTLED_SHARE * ref[0])
