@@ -98,6 +98,7 @@ class Effect:
     acts_free: ClassVar[bool] = True  # it shows where the rotor runs free, out of contact (else only in contact)
     clips: ClassVar[bool] = False  # it shows only where the recording saturates
     imitated: ClassVar[tuple[str, ...]] = ()  # [rig] keys a model without the effect bends to imitate it
+    offsets_1x: ClassVar[bool] = False  # it adds a constant to the free rotor's forward 1X (FitContext.linear_offset)
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -550,6 +551,7 @@ class ProbeRunout(Effect):
     doc = "a once-per-revolution signal locked to the shaft (electrical or mechanical runout)"
     params = (Param("amplitude_m", "m", minimum=0.0), Param("phase_deg", "deg"))
     example = {"amplitude_m": 5e-6, "phase_deg": 30.0}
+    offsets_1x = True
 
     def measure(self, x, y, theta, p):
         a, ph = p["amplitude_m"], math.radians(p["phase_deg"])
@@ -569,6 +571,11 @@ class ProbeRunout(Effect):
         # unbalance that fit bent to take up the runout: 5.08 um against this 5.70 and the truth's
         # 5.81 (blind seed 12 case 8). As an estimate it is polished as given, at the config's
         # calibration, whatever the early stages do (Diagnosis._fit)
+        # (where there are OFFSET_WINDOWS free plateaus or run-up windows, the constant beside the
+        # response's own e, ks, zeta and phase: Diagnosis.linear_offset; a run-up has no plateau)
+        if ctx.linear_offset is not None:
+            r = ctx.linear_offset
+            return abs(r), math.degrees(math.atan2(r.imag, r.real))
         free = ctx.free_plateaus
         if len(free) < 2:
             return None
@@ -578,9 +585,13 @@ class ProbeRunout(Effect):
         return abs(r), math.degrees(math.atan2(r.imag, r.real))
 
     def starts(self, ctx):
-        # the recorded minus the simulated forward 1X at the slowest plateau is the runout
+        # the recorded minus the simulated forward 1X at the slowest plateau is the runout (and the
+        # constant beside the free response, where it is fitted: estimate)
         d = ctx.fwd1x_excess
-        return [(abs(d), math.degrees(math.atan2(d.imag, d.real)))]
+        out = [(abs(d), math.degrees(math.atan2(d.imag, d.real)))]
+        if ctx.linear_offset is not None:
+            out.append(self.estimate(ctx))
+        return out
 
     def nested(self, ctx):
         return (0.0, 0.0)

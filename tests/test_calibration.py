@@ -7,6 +7,7 @@ configs/paper_rig.toml."""
 from __future__ import annotations
 
 import json
+import math
 import re
 from dataclasses import replace
 from types import SimpleNamespace
@@ -351,6 +352,31 @@ def test_a_slow_run_up_below_contact_gives_the_linear_response():
     (e2, z2), (e4, z4) = err
     assert e4 < 0.015 and z4 < 0.05, err
     assert e4 < e2 and z4 < z2, err
+
+
+@pytest.mark.slow  # a run-up through rigsim: 4 s
+def test_a_runout_on_a_run_up_is_read_beside_the_free_response():
+    """A probe runout adds a constant to the forward 1X of every window below contact. Fitted
+    without it, the linear response bends e and zeta to take it up; fitted with it
+    (Diagnosis.linear_offset), the runout comes out within 5% and 3 degrees and e within 2% (e 8%
+    down, zeta 13% down, a 5 um runout: held-out blind seed 42 case 12, whose runout the diagnosis
+    had left `unexplained` without it)."""
+    from rubsweep.diagnose import Diagnosis
+    from rubsweep.effects import CATALOGUE
+
+    rig = replace(RIG, eccentricity_m=RIG.eccentricity_m * 0.92, zeta=RIG.zeta * 0.87)
+    runout = {"amplitude_m": 5e-6, "phase_deg": -120.0}
+    d = Diagnosis(rig_recording(rig, {"probe_runout": runout}, plan=(100.0, 250.0, 4.0), seed=7)[0], CFG)
+    assert d.free() == [] and len(d.linear_windows()) >= 4
+    cal, r = d.linear_offset
+    assert abs(abs(r) / runout["amplitude_m"] - 1) < 0.05, abs(r)
+    assert abs((math.degrees(math.atan2(r.imag, r.real)) - runout["phase_deg"] + 180) % 360 - 180) < 3.0
+    assert abs(math.exp(cal["cal.eccentricity_m"]) / 0.92 - 1) < 0.02, cal
+    bent = math.exp(d.linear_start["cal.eccentricity_m"]) / 0.92 - 1
+    assert abs(bent) > 0.02, bent  # without the constant, e takes the runout up
+    ctx = d.context(d._fit((), None, [{c.name: 0.0 for c in d.coordinates((), None)} | {"mu": RIG.mu}], staged=False))
+    amp, ph = CATALOGUE["probe_runout"].estimate(ctx)  # the runout's own estimate is that constant
+    assert amp == abs(r) and ph == math.degrees(math.atan2(r.imag, r.real))
 
 
 @pytest.mark.slow
