@@ -716,8 +716,9 @@ class Diagnosis:
         probe runout's, and the calibration beside it. Without it the response's e, zeta and phase
         bend to take the runout up: on a run-up with a 5.7 um runout (held-out blind seed 42 case
         12) the runout's fit from those ended at reduced chi^2 10, the diagnosis `unexplained`
-        after 273 s, where this start gives e -7.3% (the truth's -8.2%), the runout 5.82 um at
-        -121.7 deg (5.70 at -121.9) and the fit ends at 0.26. None with fewer than
+        after 273 s, where this fit gives e -7.3% (the truth's -8.2%), the runout 5.82 um at
+        -121.7 deg (5.70 at -121.9), and the runout's fit from there alone ends at chi^2 221 (the
+        truth's 203; the diagnosis names it at reduced chi^2 1.27). None with fewer than
         OFFSET_WINDOWS such plateaus or windows (the constant and the response's four numbers
         need them; a stepped test's two or three free plateaus give the runout's own estimate
         at the config's ks and zeta, :class:`~rubsweep.effects.ProbeRunout`)."""

@@ -189,11 +189,11 @@ class Simulator:
     def _prepared(self, rig, m: Model, end: int):
         """What a run of model ``m`` over the first ``end`` profile points needs besides its start:
         the profile (tau, Omega dimensionless), the sample spacing, the step and how samples are
-        taken, the divergence radius and the packed model. The profile is written into buffers
-        kept between simulations (a fresh pair of them at every run, with the kernel's samples
-        and the features' arrays, made the process page its memory in anew), and the rest is kept
-        for the last model: a simulation runs it six times (its start window's five, then the
-        record)."""
+        taken, the divergence radius and the packed model, once per simulation (it runs the kernel
+        six times: its start window's five runs, then the record). The profile goes into buffers
+        kept between simulations: a first version kept each run's own arrays instead, and the
+        next simulation's samples then paged fresh memory in (the short recording's evaluation
+        3.7 -> 4.8 ms)."""
         w0 = rig.omega0
         if self._profile is None or self._profile[0] != w0:
             if self._profile is None:
