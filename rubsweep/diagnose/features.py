@@ -165,12 +165,18 @@ class FeatureTable:
         self.seg = np.array([[p.i0, p.i1, p.start] for p in pls], dtype=np.int64).reshape(-1, 3)
         self.speed = np.array([p.speed for p in pls], float)
         self.dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+        self._rad = None  # the radii's buffer (_segment_features), each process its own
+
+    def __getstate__(self):
+        return dict(self.__dict__, _rad=None)
 
     def __call__(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         out = np.zeros((len(self.pls), len(FEATURES)))
         top = max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - self.tol
+        if self._rad is None or len(self._rad) != len(x):
+            self._rad = np.empty(len(x))
         _segment_features(*(writable(np.ascontiguousarray(a, float)) for a in (x, y, self.cos, self.sin)),
-                          writable(self.seg), writable(self.speed), self.r0, self.rd, top, self.dt, out)
+                          writable(self.seg), writable(self.speed), self.r0, self.rd, top, self.dt, out, self._rad)
         for k, p in enumerate(self.pls):
             if not self.whirl:
                 out[k, J["whirl_frequency"]] = 1.0
@@ -199,20 +205,30 @@ RMAX, CF, TSTD, TMAX, SAT, VREL = (J[k] for k in ("r_max", "contact_fraction", "
 def smoothed_max(x, y, a, b):
     """The largest SMOOTH-sample moving average of the radius over samples a .. b (the plain
     maximum where there are fewer)."""
+    n = max(b - a, 0)
+    r = np.empty(n)
+    for i in range(n):
+        r[i] = math.sqrt(x[a + i] * x[a + i] + y[a + i] * y[a + i])
+    return _smoothed_max_r(r, 0, n)
+
+
+@njit(cache=True, inline="always")
+def _smoothed_max_r(r, a, b):
+    """:func:`smoothed_max` of the radii ``r`` (computed once for every feature that reads them)."""
     n = b - a
     if n <= 0:
         return 0.0
     if n < SMOOTH:
         m = 0.0
         for i in range(a, b):
-            m = max(m, math.sqrt(x[i] * x[i] + y[i] * y[i]))
+            m = max(m, r[i])
         return m
     s = 0.0
     for i in range(a, a + SMOOTH):
-        s += math.sqrt(x[i] * x[i] + y[i] * y[i])
+        s += r[i]
     best = s
     for i in range(a + SMOOTH, b):
-        s += math.sqrt(x[i] * x[i] + y[i] * y[i]) - math.sqrt(x[i - SMOOTH] * x[i - SMOOTH] + y[i - SMOOTH] * y[i - SMOOTH])
+        s += r[i] - r[i - SMOOTH]
         if s > best:
             best = s
     return best / SMOOTH
@@ -222,29 +238,40 @@ def smoothed_max(x, y, a, b):
 def _averaged_at(x, y, c, s, v):
     """The AVERAGED products of one sample (x, y, shaft angle's cos c and sin s) into ``v``:
     z e^-i theta, z e^i theta, z e^-2i theta, z e^2i theta (re, im), z, |z|."""
+    _products_at(x, y, c, s, math.sqrt(x * x + y * y), v)
+
+
+@njit(cache=True, inline="always")
+def _products_at(x, y, c, s, r, v):
+    """:func:`_averaged_at` with the sample's radius ``r`` given."""
     c2, s2 = c * c - s * s, 2.0 * c * s
     v[0], v[1] = x * c + y * s, y * c - x * s
     v[2], v[3] = x * c - y * s, y * c + x * s
     v[4], v[5] = x * c2 + y * s2, y * c2 - x * s2
     v[6], v[7] = x * c2 - y * s2, y * c2 + x * s2
-    v[8], v[9], v[10] = x, y, math.sqrt(x * x + y * y)
+    v[8], v[9], v[10] = x, y, r
 
 
 @njit(cache=True)
-def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
+def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out, rad):
     """All features but the whirl frequency, for every segment (i0, i1, start) of ``seg``: the
-    steady part i0 .. i1, the transient start .. i0. c1, s1: cos and sin of the shaft angle."""
+    steady part i0 .. i1, the transient start .. i0. c1, s1: cos and sin of the shaft angle.
+    ``rad``: a buffer as long as x for the radii, each computed once for every feature that
+    reads it (the phasors' products, both maxima, the transient's spread: three square roots a
+    sample had been a third of the features' time)."""
     v = np.empty(11)
     acc = np.empty(11)
     for k in range(seg.shape[0]):
         i0, i1, st = seg[k, 0], seg[k, 1], seg[k, 2]
+        for i in range(min(st, i0), i1):
+            rad[i] = math.sqrt(x[i] * x[i] + y[i] * y[i])
         n = i1 - i0
         vsum = 0.0
         acc[:] = 0.0
         touch = 0
         for i in range(i0, i1):
             zx, zy = x[i], y[i]
-            _averaged_at(zx, zy, c1[i], s1[i], v)  # the phasors' products, the centre and the radius
+            _products_at(zx, zy, c1[i], s1[i], rad[i], v)  # the phasors' products, the centre and the radius
             for j in range(11):
                 acc[j] += v[j]
             r = v[10]
@@ -261,7 +288,7 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
         o = out[k]
         for j in range(11):  # AVERAGED: the features' first 11 columns, in _averaged_at's order
             o[j] = acc[j] / n
-        o[RMAX] = smoothed_max(x, y, i0, i1)
+        o[RMAX] = _smoothed_max_r(rad, i0, i1)
         o[CF] = touch / n
         o[VREL] = (vsum / touch) / (speed[k] * rd) if touch > 0 else 1.0
         m = i0 - st
@@ -269,12 +296,12 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out):
             s1_ = 0.0
             s2_ = 0.0
             for i in range(st, i0):
-                r = math.sqrt(x[i] * x[i] + y[i] * y[i])
+                r = rad[i]
                 s1_ += r
                 s2_ += r * r
             mean = s1_ / m
             o[TSTD] = math.sqrt(max(s2_ / m - mean * mean, 0.0))
-            o[TMAX] = smoothed_max(x, y, st, i0)
+            o[TMAX] = _smoothed_max_r(rad, st, i0)
         sat = 0
         for i in range(st, i1):
             if abs(x[i]) >= top or abs(y[i]) >= top:
@@ -496,7 +523,7 @@ def warm() -> None:
 
     a1, a2 = types.float64[::1], types.float64[:, ::1]
     i1, i2, f, i = types.int64[::1], types.int64[:, ::1], types.float64, types.int64
-    _segment_features.compile((a1, a1, a1, a1, i2, a1, f, f, f, f, a2))
+    _segment_features.compile((a1, a1, a1, a1, i2, a1, f, f, f, f, a2, a1))
     _angle_means.compile((a1, a1, a1, a1, a1, i1, i1, a2))
     _averaged.compile((a1, a1, a1, a1))
     _averaged_rows.compile((a2, i, i, f, a1))
