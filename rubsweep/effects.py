@@ -571,8 +571,8 @@ class ProbeRunout(Effect):
         # unbalance that fit bent to take up the runout: 5.08 um against this 5.70 and the truth's
         # 5.81 (blind seed 12 case 8). As an estimate it is polished as given, at the config's
         # calibration, whatever the early stages do (Diagnosis._fit)
-        # (where there are OFFSET_WINDOWS free plateaus or run-up windows, the constant beside the
-        # response's own e, ks, zeta and phase: Diagnosis.linear_offset; a run-up has no plateau)
+        # (a run-up has no free plateau: there its windows below contact give the constant beside
+        # the response's own e, ks, zeta and phase, Diagnosis.linear_offset)
         if ctx.linear_offset is not None:
             r = ctx.linear_offset
             return abs(r), math.degrees(math.atan2(r.imag, r.real))
@@ -585,13 +585,9 @@ class ProbeRunout(Effect):
         return abs(r), math.degrees(math.atan2(r.imag, r.real))
 
     def starts(self, ctx):
-        # the recorded minus the simulated forward 1X at the slowest plateau is the runout (and the
-        # constant beside the free response, where it is fitted: estimate)
+        # the recorded minus the simulated forward 1X at the slowest plateau is the runout
         d = ctx.fwd1x_excess
-        out = [(abs(d), math.degrees(math.atan2(d.imag, d.real)))]
-        if ctx.linear_offset is not None:
-            out.append(self.estimate(ctx))
-        return out
+        return [(abs(d), math.degrees(math.atan2(d.imag, d.real)))]
 
     def nested(self, ctx):
         return (0.0, 0.0)

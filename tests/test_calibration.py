@@ -359,7 +359,7 @@ def test_a_runout_on_a_run_up_is_read_beside_the_free_response():
     """A probe runout adds a constant to the forward 1X of every window below contact. Fitted
     without it, the linear response bends e and zeta to take it up; fitted with it
     (Diagnosis.linear_offset), the runout comes out within 5% and 3 degrees and e within 2% (e 8%
-    down, zeta 13% down, a 5 um runout: held-out blind seed 42 case 12, whose runout the diagnosis
+    down, zeta 13% down, a 5 um runout: as on blind seed 42 case 12, whose runout the diagnosis
     had left `unexplained` without it)."""
     from rubsweep.diagnose import Diagnosis
     from rubsweep.effects import CATALOGUE

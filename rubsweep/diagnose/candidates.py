@@ -61,8 +61,8 @@ LINEAR_SHARE = 0.7  # plateaus whose recorded radius stays under this share of t
 # 1/s: |dw/dt| <= QUASI_STEADY s^2. The paper's rig run up at 33 rad/s^2 sits at 0.06 of it, and its
 # free windows give e within 0.2% and zeta within 1.5% of the truth (blind seed 32 case 12)
 QUASI_STEADY = 0.25
-OFFSET_WINDOWS = 4  # free plateaus or windows from which the linear response is fitted with a constant 1X beside it
-# (a probe runout's: two complex numbers more than the response's e, ks, zeta and phase)
+OFFSET_WINDOWS = 4  # a run-up's windows below contact from which the linear response is fitted with a constant 1X
+# beside it (a probe runout's: two complex numbers more than the response's e, ks, zeta and phase)
 TRANSIENT = ("transient_r_std", "transient_r_max")
 WHIP_RATIO = 0.5  # a backward whirl faster than this share of the speed: dry whip, at the coupled natural frequency
 PARTIAL = 0.05  # a plateau in contact for more than 1 - this of its samples is in contact throughout
@@ -714,15 +714,18 @@ class Diagnosis:
     def linear_offset(self) -> tuple[dict[str, float], complex] | None:
         """The linear response of :attr:`linear_start` plus a constant forward 1X (m, complex): a
         probe runout's, and the calibration beside it. Without it the response's e, zeta and phase
-        bend to take the runout up: on a run-up with a 5.7 um runout (held-out blind seed 42 case
-        12) the runout's fit from those ended at reduced chi^2 10, the diagnosis `unexplained`
+        bend to take the runout up: on a run-up with a 5.7 um runout (blind seed 42 case 12)
+        the runout's fit from those ended at reduced chi^2 10, the diagnosis `unexplained`
         after 273 s, where this fit gives e -7.3% (the truth's -8.2%), the runout 5.82 um at
         -121.7 deg (5.70 at -121.9), and the runout's fit from there alone ends at chi^2 221 (the
-        truth's 203; the diagnosis names it at reduced chi^2 1.27). None with fewer than
-        OFFSET_WINDOWS such plateaus or windows (the constant and the response's four numbers
-        need them; a stepped test's two or three free plateaus give the runout's own estimate
-        at the config's ks and zeta, :class:`~rubsweep.effects.ProbeRunout`)."""
-        return self._linear_response(offset=True) if len(self.linear_windows()) >= OFFSET_WINDOWS else None
+        truth's 203; the diagnosis names it at reduced chi^2 1.27). Only for a recording without a
+        free plateau (a run-up) and with OFFSET_WINDOWS windows below contact (the constant and
+        the response's four numbers need them): a stepped test's free plateaus give the runout's
+        own estimate at the config's ks and zeta (:class:`~rubsweep.effects.ProbeRunout`), and
+        this start beside it cost wide seed 116's runout 14% more evaluations for the same fit."""
+        if self.free() or len(self.linear_windows()) < OFFSET_WINDOWS:
+            return None
+        return self._linear_response(offset=True)
 
     def _linear_response(self, offset: bool):
         """(calibration coordinates, the constant forward 1X (m, complex; 0 without ``offset``)) of
@@ -890,9 +893,6 @@ class Diagnosis:
             if unbent(base, e) is not None:
                 # ... and with what it bent to imitate the effect at the config's values
                 bases += [unbent(b, e) or b for b in bases]
-            if e.offsets_1x and self.linear_offset is not None:
-                # ... and the calibration the free response gives beside the effect's constant 1X
-                bases.append(dict(base, **self.linear_offset[0]))
             for b in bases + [config_cal]:
                 for g in e.starts(ctx):
                     for mu in ([None] if owns_mu else ctx.mus):
