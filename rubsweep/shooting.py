@@ -78,7 +78,7 @@ class Revolution:
     def runs(self, Y: np.ndarray, first: int | None = None):
         """The states after one revolution from each row of ``Y`` (rows of NaN where a run diverged)
         and, with ``feats`` and ``first`` = 0, the features of each revolution (rows; else None):
-        the runs in one compiled call (a Jacobian's columns)."""
+        a Jacobian's columns, through one buffer (:meth:`_go`)."""
         sampled = self.feats is not None and first == 0
         ends, buf = self._go(Y, 1, sampled)
         if not sampled:

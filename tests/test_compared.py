@@ -176,7 +176,7 @@ def test_the_warm_up_compiles_the_feature_kernels_the_diagnosis_calls(long_dwell
     from rubsweep.diagnose import features as F
 
     F.warm()
-    kernels = (F._segment_features, F._angle_means, F._averaged, F._averaged_rows, F.smoothed_max)
+    kernels = (F._segment_features, F._angle_means, F._averaged, F._averaged_rows, F.smoothed_max, F.smoothed_radius_max)
     before = [set(k.signatures) for k in kernels]
     d = Diagnosis(long_dwells, CFG)
     d.residual(RIG, RIG.model(0.12))
@@ -249,7 +249,8 @@ def test_an_orbit_held_off_centre_is_synchronous_and_settled():
     for sign, sync in ((1, True), (-1, False)):
         z = c + 6e-5 * np.exp(1j * sign * theta)
         x, y = z.real + rng.normal(0, 1e-6, len(t)), z.imag + rng.normal(0, 1e-6, len(t))
-        assert _window(x, y, theta, len(t) - nh, len(t), 1 / fs, w)[5] is sync
+        a = len(t) - nh
+        assert _window(x[a:] + 1j * y[a:], np.exp(-1j * theta[a:]), 1 / fs, w)[5] is sync
         if sync:
             assert settled(x, y, theta, p, nh, 1 / fs, 1e-6, 7e-4) / fs < 0.3
 

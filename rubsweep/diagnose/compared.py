@@ -51,7 +51,8 @@ import numpy as np
 from ..integrate import writable
 from ..spectrum import hann, whirl_line
 from ..speedrun import DENSE_BELOW, sample_step
-from .features import FLOOR, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau, carries_1x, orbit_power, smoothed_max
+from .features import (FLOOR, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau, carries_1x, orbit_power, smoothed_max,
+                       smoothed_radius_max)
 
 COMPARE_PER_PERIOD = 40  # samples per period of the fastest motion the features read
 TRIM_OVER = 1.5  # a dwell is trimmed where it is longer than this many times what it keeps
@@ -150,27 +151,21 @@ def kept_halves(rig, speed: float) -> tuple[float, float]:
     return max(TRIM_MIN_S, settling_s(rig)), max(TRIM_MIN_S, STEADY_REVS * 2.0 * math.pi / max(speed, 1e-9))
 
 
-def _window(x, y, theta, a, b, dt, speed, dwell=None):
+def _window(z, rot, dt, speed):
     """r_mean, forward and backward 1X (complex, Hann-weighted), the smoothed radius maximum and the whirl
-    frequency (multiples of the speed) of samples a .. b, and whether the orbit is synchronous: its
+    frequency (multiples of the speed) of a window's samples z = x + i y (m) with rot = e^(-i theta)
+    at them, and whether the orbit is synchronous: its
     forward 1X carries QUASI_PERIODIC of the power of the orbit about the origin, or of its motion
     about its own centre (a side load or an offset stator holds a period-1 orbit hundreds of um
     off the bore's centre, its 1X circle a tenth of that: synchronous all the same, and carried
     over a cut by its periodic orbit like any other; wide seed 106 case 2 had seven such dwells of
-    3.5 s compared whole). ``dwell``: (first sample, x + i y, e^(-i theta)) over a stretch that
-    holds the window, computed once for the windows of a dwell (:func:`settled`)."""
-    if dwell is None:
-        z, rot = x[a:b] + 1j * y[a:b], np.exp(-1j * theta[a:b])
-    else:
-        o, zz, ee = dwell
-        z, rot = zz[a - o:b - o], ee[a - o:b - o]
+    3.5 s compared whole). :func:`settled` slices z and rot of its windows from the dwell's, computed once."""
     r = np.abs(z)
-    win = hann(b - a)  # Hann-weighted: a window of no whole number of revolutions leaks
+    win = hann(len(z))  # Hann-weighted: a window of no whole number of revolutions leaks
     e = rot * (win / np.sum(win))  # under 1e-4 of the orbit into backward 1X, not 1e-2
     f1, b1 = complex(np.sum(z * e)), complex(np.sum(np.conj(z) * e))
-    k = min(SMOOTH, len(r))
-    rmax = float(np.max(np.convolve(r, np.ones(k) / k, mode="valid")))
-    w = whirl_line(np.arange(b - a) * dt, z)
+    rmax = float(smoothed_radius_max(r, 0, len(r)))  # the features' own r_max
+    w = whirl_line(np.arange(len(z)) * dt, z)
     whirl = w / speed if w is not None else 1.0
     # Hann-weighted too: an orbit off centre has a 1X in its radius, which a plain mean over no whole
     # number of revolutions does not average out (+-5 um from window to window of 5 revolutions, for
@@ -218,15 +213,15 @@ def settled(x, y, theta, p: Plateau, nh: int, dt: float, noise: float, r0: float
     STATIONARY_SIGMAS of QP_SIGMA of the radius. The whirl frequency within two lines of the
     spectrum throughout. ``p.i1`` where even the last two windows differ."""
     o = max(0, min(p.start, p.i1 - nh))
-    dwell = (o, x[o:p.i1] + 1j * y[o:p.i1], np.exp(-1j * theta[o:p.i1]))  # once for all its windows
-    ref = _window(x, y, theta, p.i1 - nh, p.i1, dt, p.speed, dwell)
+    z, rot = x[o:p.i1] + 1j * y[o:p.i1], np.exp(-1j * theta[o:p.i1])  # once for all its windows
+    ref = _window(z[p.i1 - nh - o:], rot[p.i1 - nh - o:], dt, p.speed)
     s_avg = math.hypot(math.sqrt(2.0) * noise / math.sqrt(nh), FLOOR * r0)
     s_max = math.hypot(math.sqrt(2.0) * noise / math.sqrt(SMOOTH), FLOOR * r0)
     bin_ = 2.0 * math.pi / (nh * dt * p.speed)
     first = p.i1
     a = p.i1 - nh - nh // 2
     while a >= p.start:
-        w = _window(x, y, theta, a, a + nh, dt, p.speed, dwell)
+        w = _window(z[a - o:a + nh - o], rot[a - o:a + nh - o], dt, p.speed)
         if w[5] and ref[5]:
             tol = max(STATIONARY_SIGMAS * s_avg, SETTLED_SHARE * ref[0])
             tol_max = max(STATIONARY_SIGMAS * s_max, SETTLED_SHARE * ref[0])
@@ -278,8 +273,8 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
             # (over the dwell's steady half where that is shorter than the steady window: a 0.45 s
             # dwell at 56 rad/s is shorter than its 5 revolutions, and a window reaching before the
             # recording's first sample had crashed the diagnosis, wide seed 105 case 4)
-            sync = [_window(run.x, run.y, theta, max(p.i1 - n1, p.i0), p.i1, dt, p.speed)[5]
-                    for p, (_, n1) in zip(segs, halves)]
+            sync = [_window(run.x[a:p.i1] + 1j * run.y[a:p.i1], np.exp(-1j * theta[a:p.i1]), dt, p.speed)[5]
+                    for p, (_, n1) in zip(segs, halves) for a in [max(p.i1 - n1, p.i0)]]
             seeding = seeds_of(growing, sync)
             for k, (p, (n0, n1)) in enumerate(zip(segs, halves)):
                 if (p.i1 - p.start) <= TRIM_OVER * (n0 + n1) or k in seeding:

@@ -209,11 +209,11 @@ def smoothed_max(x, y, a, b):
     r = np.empty(n)
     for i in range(n):
         r[i] = math.sqrt(x[a + i] * x[a + i] + y[a + i] * y[a + i])
-    return _smoothed_max_r(r, 0, n)
+    return smoothed_radius_max(r, 0, n)
 
 
 @njit(cache=True, inline="always")
-def _smoothed_max_r(r, a, b):
+def smoothed_radius_max(r, a, b):
     """:func:`smoothed_max` of the radii ``r`` (computed once for every feature that reads them)."""
     n = b - a
     if n <= 0:
@@ -288,7 +288,7 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out, rad):
         o = out[k]
         for j in range(11):  # AVERAGED: the features' first 11 columns, in _averaged_at's order
             o[j] = acc[j] / n
-        o[RMAX] = _smoothed_max_r(rad, i0, i1)
+        o[RMAX] = smoothed_radius_max(rad, i0, i1)
         o[CF] = touch / n
         o[VREL] = (vsum / touch) / (speed[k] * rd) if touch > 0 else 1.0
         m = i0 - st
@@ -301,7 +301,7 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out, rad):
                 s2_ += r * r
             mean = s1_ / m
             o[TSTD] = math.sqrt(max(s2_ / m - mean * mean, 0.0))
-            o[TMAX] = _smoothed_max_r(rad, st, i0)
+            o[TMAX] = smoothed_radius_max(rad, st, i0)
         sat = 0
         for i in range(st, i1):
             if abs(x[i]) >= top or abs(y[i]) >= top:
@@ -528,3 +528,4 @@ def warm() -> None:
     _averaged.compile((a1, a1, a1, a1))
     _averaged_rows.compile((a2, i, i, f, a1))
     smoothed_max.compile((a1, a1, i, i))
+    smoothed_radius_max.compile((a1, i, i))
