@@ -12,7 +12,7 @@ from rubsweep import config
 from rubsweep.catalogue import lookup
 from rubsweep.diagnose import Diagnosis
 from rubsweep.diagnose.compared import COMPARE_PER_PERIOD, STEADY_REVS, decimation, kept_halves, settled
-from rubsweep.diagnose.features import QP_SIGMA, J, Plateau
+from rubsweep.diagnose.features import AVERAGED, QP_SIGMA, TSTD, J, Plateau, expected_spread, rice_mean
 from rubsweep.io import RunData
 from rubsweep.synth import recording, stepped_plan
 
@@ -72,11 +72,11 @@ def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells
     d = Diagnosis(long_dwells, CFG)
     c = d.sim.compared
     dt = float(long_dwells.t[1] - long_dwells.t[0])
-    # 12.8 kHz is kept whole: every 2nd sample would take the kernel two whole steps per sample, as many as now
-    # (the decimation counts whole steps, so that no sample is given away to a tie the dense output makes);
+    # every 2nd sample of 12.8 kHz: the kernel takes the physics' steps at either rate, and the features
+    # whose evidence grows with the samples are read from the recording at its full rate (full_rate);
     # every dwell is cut, the two in full annular rub too (0.5 and 0.75 omega0, the second past the Hopf
     # point, but stationary over its 2.5 s): the model is carried over the cut by the map of a revolution
-    assert decimation(1 / dt, W_FAST, 0.75 * RIG.omega0) == 2 and c.step == 1
+    assert decimation(1 / dt, W_FAST, 0.75 * RIG.omega0) == 2 and c.step == 2 and c.full_rate
     assert [round(cut["speed_rad_s"] / RIG.omega0, 2) for cut in c.cuts] == [0.3, 0.5, 0.75]
     assert c.compared_s == pytest.approx(c.recorded_s - sum(cut["seconds_cut"] for cut in c.cuts), abs=4 * dt)
     full = d.sim.theta_original
@@ -96,8 +96,8 @@ def test_long_dwells_are_cut_by_whole_revolutions_and_keep_the_phase(long_dwells
         assert (p.i1 - p.i0) * ts == pytest.approx(last, abs=2 * math.pi / p.speed + 2 * ts)
     # a trimmed dwell's steady averages over two windows, each a whole number of revolutions (to half
     # a sample's turn): the recording's whole steady half, and the kept part of the model's
-    trimmed = [w for w in c.long if w is not None]
-    assert len(trimmed) == len(c.cuts)
+    trimmed = [w for w in c.long if w is not None and w[3] is not None]
+    assert len(trimmed) == len(c.cuts) == len(c.long)
     for k, ((ra, rn), (ca, cn), first, _) in enumerate(c.long):
         p = d.sim.pls[k]
         assert ca == p.i0 and c.theta[ca] + 2 * math.pi * cn <= c.theta[p.i1 - 1]  # the kept part's revolutions
@@ -428,3 +428,56 @@ def test_dwells_shorter_than_their_steady_window_are_compared_whole():
     d = Diagnosis(run, CFG)
     assert not d.sim.compared.cuts and d.sim.compared.step >= 1
     assert len(d.sim.pls) == 5
+
+
+def test_the_rice_mean_is_the_mean_radius_of_a_noisy_point():
+    """A point at radius rho measured with Gaussian noise sigma on each axis: its mean radius is the
+    Rice distribution's (numerical integration of r times its density), 1.2533 sigma at the origin,
+    rho + sigma^2 / (2 rho) far from it; and a noise-free orbit's spread with the noise's share added
+    is what its noisy realisations show, on average, to 0.15 of their own scatter (its mean over 1,000
+    realisations is known to 0.03 of it; without the noise's share it is 27-58 of it off)."""
+    from scipy import integrate, special
+
+    for k in (0.0, 0.3, 1.0, 2.5, 7.0, 20.0, 39.0, 41.0, 150.0):
+        dens = lambda r: r * np.exp(-(r - k) ** 2 / 2.0) * special.i0e(r * k)  # r exp(-(r^2 + k^2)/2) I0(r k)
+        want = integrate.quad(lambda r: r * dens(r), max(k - 12, 0), k + 12, limit=200)[0]
+        assert rice_mean(k, 1.0) == pytest.approx(want, rel=1e-6)
+    assert rice_mean(0.0, 2e-6) == pytest.approx(2e-6 * math.sqrt(math.pi / 2), rel=1e-7)
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 0.2, 2000)
+    for rho, wobble, sigma in ((40e-6, 3e-6, 1e-6), (4e-6, 2e-6, 3e-6), (1e-6, 0.5e-6, 5e-6)):
+        r = rho + wobble * np.exp(-t / 0.05) * np.cos(2 * math.pi * 90 * t)  # a decaying transient
+        x, y = r * np.cos(2 * math.pi * 60 * t), r * np.sin(2 * math.pi * 60 * t)
+        spreads = [np.std(np.hypot(x + sigma * rng.standard_normal(len(t)), y + sigma * rng.standard_normal(len(t))))
+                   for _ in range(1000)]
+        assert expected_spread(x, y, 0, len(t), sigma) == pytest.approx(np.mean(spreads), abs=0.15 * np.std(spreads))
+
+
+def test_a_decimated_recording_is_read_at_its_full_rate():
+    """At 25.6 kHz the paper's rig is compared every 4th sample (the kernel takes the physics' steps
+    at every 2nd, 3rd or 4th), and what a left-out sample would give away is read from the
+    recording at its full rate and from the model noise-free: every dwell's averages over the same
+    whole revolutions, and each transient's spread, the model's with the noise's share added. The
+    recording's own model, read so, explains it down to the noise (each such feature within 3.5
+    sigma, their sigmas those of one realisation over all the recording's samples); without the
+    noise's share its spreads would be tens of sigma off."""
+    m = RIG.model(0.12)
+    tau, om = stepped_plan(RIG, speeds=(0.3, 0.5, 0.7), holds_s=0.5)  # short dwells: none is cut
+    noise = 1.5e-6
+    cols, meta = recording(m, RIG, tau, om, seed=5, fs_hz=25_600.0, noise_m=noise)
+    d = Diagnosis(_run(cols, meta), CFG)
+    c = d.sim.compared
+    assert c.step == 4 and c.full_rate and not c.cuts
+    assert all(w is not None and w[3] is None for w in c.long) and len(d.spread_rows) == len(d.sim.pls)
+    for k in d.spread_rows:  # one realisation over the recording's samples (4x the compared ones)
+        p = d.sim.pls[k]
+        assert d.spread_n[int(k)] == pytest.approx(4 * (p.i0 - p.start), abs=4)
+        assert d.sig[k, TSTD] == pytest.approx(math.hypot(math.sqrt(2) * d.noise / math.sqrt(d.spread_n[int(k)]),
+                                                          2e-4 * RIG.clearance_m), rel=1e-9)
+    z, _ = d.residual(RIG, m)
+    tab = d.table(z)
+    assert float(np.max(np.abs(tab[:, AVERAGED]))) < 3.5
+    assert float(np.max(np.abs(tab[:, TSTD]))) < 3.5
+    _, _, xc, yc = d.sim.simulate(RIG, m, clean=True)
+    bare = [expected_spread(xc, yc, d.sim.pls[k].start, d.sim.pls[k].i0, 0.0) for k in d.spread_rows]
+    assert float(np.max(np.abs((np.array(bare) - d.rec[d.spread_rows, TSTD]) / d.sig[d.spread_rows, TSTD]))) > 20

@@ -28,8 +28,9 @@ from ..config import Config, Model
 from ..catalogue import lookup
 from ..effects import Coord, Effect, free_receptance, measuring_order
 from ..errors import InputError
-from .features import (AVERAGED, SATURATED, UNLOCKED, J, FeatureTable, angle_means, carries_1x, clip_level, motion_power,
-                       sigmas, unlocked_share)
+from ..integrate import writable
+from .features import (AVERAGED, SATURATED, TSTD, UNLOCKED, J, FeatureTable, angle_means, carries_1x, clip_level,
+                       expected_spread, motion_power, radius_spread, sigmas, unlocked_share)
 from .costs import charge, counted
 from .fit import N_POLISH, STUCK_ABOVE, Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
@@ -290,6 +291,7 @@ class Diagnosis:
         self.features = FeatureTable(run.t, self.sim.theta, r0, self.rig.contact_radius_m, self.sim.pls, self.noise)
         self.rec = self.features(run.x, run.y)
         self._two_windows(r0)
+        self._full_rate_spreads()
         # what is compared: every feature of every plateau, but a speed window's transient (it has none)
         self.active = np.ones(self.rec.shape, bool)
         ss = run.extra.get("speed_sigma")
@@ -309,7 +311,8 @@ class Diagnosis:
         self.unlocked = unlocked_share(run.x, run.y, self.sim.theta, self.sim.pls, self.noise)
         self.motion = motion_power(run.x, run.y, self.sim.pls, self.noise)  # about each orbit's centre
         self.sig = sigmas(self.sim.pls, self.noise, r0, self.sim.ts, self.rec, self.unlocked,
-                          run.extra.get("phase_sigma"), self.long_n, self.features.rivals(run.x, run.y), self.motion)
+                          run.extra.get("phase_sigma"), self.long_n, self.features.rivals(run.x, run.y), self.motion,
+                          self.spread_n)
 
     def _two_windows(self, r0: float) -> None:
         """The trimmed dwells' AVERAGED features over two windows (compared.Compared.long): the
@@ -333,6 +336,28 @@ class Diagnosis:
         # compared samples against recorded ones: the noise reference scales the kept part's noise by it
         n_kept = [_samples(self.sim.theta, w) for w in kept]
         self.long_share = np.sqrt(np.array(n_kept) / np.array([self.long_n[k] for k in rows]))
+
+    def _full_rate_spreads(self) -> None:
+        """Where the compared record is decimated (:attr:`.compared.Compared.full_rate`), each
+        transient's spread as the recording shows it at its full rate (it replaces the compared
+        samples' in ``rec``; ``spread_n``: plateau -> the samples it is read over), against the
+        model's noise-free with the noise's share added (:meth:`_spreads`): one realisation of noise
+        over all the recording's samples, where two over the compared ones had set its sigma."""
+        tr = self.sim.compared.transients if self.sim.compared.full_rate else []
+        self.spread_rows = np.array([k for k, w in enumerate(tr) if w is not None], dtype=int)
+        self.spread_n = {}
+        orig = self.original
+        for k in self.spread_rows:
+            a, b = tr[k]
+            self.rec[k, TSTD] = radius_spread(writable(orig.x), writable(orig.y), a, b)
+            self.spread_n[int(k)] = b - a
+
+    def _spreads(self, xc: np.ndarray, yc: np.ndarray) -> np.ndarray:
+        """The model's transient spreads (``spread_rows``) from its noise-free x, y (m, through the
+        measuring chain) as the recording's noise would leave them (:func:`.features.expected_spread`)."""
+        xc, yc = writable(np.ascontiguousarray(xc, float)), writable(np.ascontiguousarray(yc, float))
+        return np.array([expected_spread(xc, yc, self.sim.pls[k].start, self.sim.pls[k].i0, self.noise)
+                         for k in self.spread_rows])
 
     def _long(self, xc: np.ndarray, yc: np.ndarray, carried: bool = True) -> np.ndarray:
         """The model's AVERAGED features of the trimmed dwells over the recording's steady window:
@@ -411,8 +436,13 @@ class Diagnosis:
 
         # the noise of a realisation over the kept part, against the same part noise-free, scaled to
         # the recording's steady window
-        clean = self._long(*measured(x, y), carried=False) if self.long else None
+        xm, ym = measured(x, y)
+        clean = self._long(xm, ym, carried=False) if self.long else None
+        clean_spread = self._spreads(xm, ym)
         rows = np.ix_(self.long_rows, AVERAGED)
+        # the compared samples against the recording's: a realisation's spread over the first, scaled to the second
+        spread_share = np.sqrt([(self.sim.pls[k].i0 - self.sim.pls[k].start) / self.spread_n[int(k)]
+                                for k in self.spread_rows])
         rng = np.random.default_rng(NOISE_REFERENCE_SEED)
         chis = []
         for _ in range(NOISE_REALISATIONS):
@@ -424,6 +454,8 @@ class Diagnosis:
             diff = fs[0] - fs[1]
             if self.long:  # one realisation over the recording's long window, against the noise-free model
                 diff[rows] = (self.long_features(*noisy[0]) - clean) * self.long_share[:, None]
+            if len(self.spread_rows):  # and over the recording's whole transient, at its full rate
+                diff[self.spread_rows, TSTD] = (fs[0][self.spread_rows, TSTD] - clean_spread) * spread_share
             chis.append(float(np.sum(((diff / self.sig)[self.active]) ** 2)))
         self.noise_chi2, self.noise_chi2_sd = float(np.mean(chis)), float(np.std(chis))
 
@@ -476,15 +508,17 @@ class Diagnosis:
     def residual(self, rig, m: Model, chain=(), dphase: float = 0.0):
         """Normalised feature residuals of model ``m`` (measured through ``chain``), over the
         compared features, and its (x, y)."""
-        if self.long:
+        if self.long or len(self.spread_rows):
             x, y, xc, yc = self.sim.simulate(rig, m, chain, dphase, self.noise_xy, self.n_end, clean=True)
         else:
             x, y = self.sim.simulate(rig, m, chain, dphase, self.noise_xy, self.n_end)
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             return np.full(self.n, 1e6), (x, y)
         f = self.features(x, y)
-        if self.long:  # a trimmed dwell's steady averages: the model's noise-free (two windows)
+        if self.long:  # a trimmed dwell's steady averages (every segment's, decimated): the model's noise-free (two windows)
             f[np.ix_(self.long_rows, AVERAGED)] = self._long(xc, yc)
+        if len(self.spread_rows):  # and, decimated, the transients' spreads
+            f[self.spread_rows, TSTD] = self._spreads(xc, yc)
         return ((f - self.rec) / self.sig)[self.active], (x, y)
 
     def table(self, z: np.ndarray) -> np.ndarray:

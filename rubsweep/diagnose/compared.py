@@ -89,6 +89,11 @@ class Compared:
     # revolution inside the recording's window, and the index of its cut in ``joins``
     long: list = field(default_factory=list)
     growing: list[float] = field(default_factory=list)  # speeds (rad/s) of the dwells whose orbit grows: none that seeds them is cut
+    # decimated and not clipped: every segment's averages are read over two windows as a trimmed dwell's
+    # are (``long``: the recording's at its full rate, the model's noise-free), and so is the spread
+    # of its transient (``transients``: per segment, None or the recording's samples a .. b of it)
+    full_rate: bool = False
+    transients: list = field(default_factory=list)
 
     @property
     def compared_s(self) -> float:
@@ -98,7 +103,7 @@ class Compared:
     def to_dict(self) -> dict:
         return {"decimation": self.step, "sample_rate_hz": 1.0 / float(self.run.t[1] - self.run.t[0]),
                 "recorded_s": self.recorded_s, "compared_s": self.compared_s, "trimmed": self.cuts,
-                "growing_rad_s": self.growing}
+                "growing_rad_s": self.growing, "full_rate": self.full_rate}
 
 
 def revolutions(theta: np.ndarray, a: int, b: int) -> tuple[int, int]:
@@ -107,7 +112,7 @@ def revolutions(theta: np.ndarray, a: int, b: int) -> tuple[int, int]:
     return a, int((theta[b - 1] - theta[a]) // (2.0 * math.pi))
 
 
-def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None = None) -> int:
+def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None = None, full_rate: bool = False) -> int:
     """The subsampling step that leaves at least COMPARE_PER_PERIOD samples per period of the
     faster of the coupled mode ``w_fast`` and the 2X line of ``top_speed`` (rad/s) at rate ``fs``
     (Hz). With the kernel's own step ``step_s`` (s: what the physics needs), the step among those
@@ -124,7 +129,13 @@ def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None 
     counted so, every decimation would cost the kernel the same and the largest would win, and a
     sample left out is evidence given away (an averaged feature's sigma grows as one over the root
     of its samples: held-out wide seed 110 case 6, a contact damping at 5 kHz compared every 2nd
-    sample, lost half its chi^2 gain and was missed)."""
+    sample, lost half its chi^2 gain and was missed).
+
+    ``full_rate``: the features whose evidence grows with the samples (the averages, the
+    transient's spread) are read from the recording at its full rate and from the model noise-free
+    (:class:`Compared`'s ``full_rate``), so a sample left out gives nothing away: the step among
+    those the kernel runs in the fewest steps (as it runs them, between the steps where whole ones
+    would be short) is the largest."""
     f = max(w_fast, 2.0 * top_speed) / (2.0 * math.pi)
     most = max(1, int(fs // (COMPARE_PER_PERIOD * f)))
     if step_s is None:
@@ -132,6 +143,8 @@ def decimation(fs: float, w_fast: float, top_speed: float, step_s: float | None 
 
     def steps_per_s(k: int) -> float:
         dt = k / fs
+        if full_rate:
+            return 1.0 / sample_step(step_s, dt, dense=True)[0]
         return 1.0 / (step_s if dt < DENSE_BELOW * step_s else sample_step(step_s, dt)[0])
 
     return min(range(1, most + 1), key=lambda k: (round(steps_per_s(k), 6), -k))
@@ -250,7 +263,8 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     dt = float(t[1] - t[0])
     if whole:
         return Compared(run, theta, segs, 1, float(t[-1] - t[0]))
-    step = decimation(1.0 / dt, w_fast, float(np.max(np.abs(run.speed))), step_s)
+    clip = clipped(run, theta, segs, rig, noise)
+    step = decimation(1.0 / dt, w_fast, float(np.max(np.abs(run.speed))), step_s, full_rate=not clip)
     cuts_at = []  # (k, a, target): dwell k is cut from sample a to about target
     growing = []
     if kind == "plateaus":
@@ -269,7 +283,7 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
         # A clipped probe: the mean of a clipped noisy signal is not that of the clipped clean one, so
         # the model's steady state cannot be read noise-free: compared whole
         growing = [k for k, (p, (_, n1)) in enumerate(zip(segs, halves)) if grows(run.x, run.y, p, n1)]
-        if not clipped(run, theta, segs, rig, noise):
+        if not clip:
             # (over the dwell's steady half where that is shorter than the steady window: a 0.45 s
             # dwell at 56 rad/s is shorter than its 5 revolutions, and a window reaching before the
             # recording's first sample had crashed the diagnosis, wide seed 105 case 4)
@@ -326,7 +340,8 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     def at(i: int) -> int:
         return int(np.searchsorted(keep, i))
 
-    out, long = [], []
+    full_rate = step > 1 and not clip
+    out, long, transients = [], [], []
     for k, p in enumerate(segs):
         mid = at(junction[k]) if k in junction else at(p.i0)
         out.append(Plateau(mid, at(p.i1), p.speed, at(p.start)))
@@ -335,10 +350,18 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
             cmp_w = revolutions(theta_c, mid, at(p.i1))  # the model's kept part
             first = int(round((theta[rec_w[0]] - cut_from[k]) / (2.0 * math.pi)))  # its first left-out revolution
             long.append((rec_w, cmp_w, first, sorted(junction).index(k)))
+        elif full_rate:
+            # the same revolutions in both: from the first compared sample of the steady part, as many
+            # whole ones as the recording's samples and the compared ones both cover
+            (ra, rn), (ca, cn) = revolutions(theta, int(keep[mid]), p.i1), revolutions(theta_c, mid, at(p.i1))
+            long.append(((ra, min(rn, cn)), (ca, min(rn, cn)), None, None) if min(rn, cn) >= 1 else None)
         else:
             long.append(None)
+        # the transient's samples in the recording: those its compared samples stand for, each step of them
+        s0 = at(p.start)
+        transients.append((int(keep[s0]), int(keep[mid - 1]) + step) if full_rate and mid > s0 else None)
     joins = [(at(junction[k]), c["revolutions_cut"], w) for (k, _, _), c, w in zip(cuts_at, cuts, rates)]
-    return Compared(reduced, theta_c, out, step, float(t[-1] - t[0]), cuts, joins, long, speeds)
+    return Compared(reduced, theta_c, out, step, float(t[-1] - t[0]), cuts, joins, long, speeds, full_rate, transients)
 
 
 def clipped(run, theta: np.ndarray, segs: list[Plateau], rig, noise: float) -> bool:

@@ -235,6 +235,84 @@ def smoothed_radius_max(r, a, b):
 
 
 @njit(cache=True, inline="always")
+def _spread(r, a, b):
+    """The standard deviation of the radii r[a:b] (m): the transient's spread."""
+    m = b - a
+    s1, s2 = 0.0, 0.0
+    for i in range(a, b):
+        s1 += r[i]
+        s2 += r[i] * r[i]
+    mean = s1 / m
+    return math.sqrt(max(s2 / m - mean * mean, 0.0))
+
+
+@njit(cache=True)
+def radius_spread(x, y, a, b):
+    """The transient's spread (``transient_r_std``) of samples x, y (m) a .. b - 1: the standard
+    deviation of their radius (0 for no samples)."""
+    if b <= a:
+        return 0.0
+    r = np.empty(b - a)
+    for i in range(b - a):
+        r[i] = math.sqrt(x[a + i] * x[a + i] + y[a + i] * y[a + i])
+    return _spread(r, 0, b - a)
+
+
+@njit(cache=True, inline="always")
+def _i0e_i1e(u):
+    """exp(-u) I0(u) and exp(-u) I1(u) for u >= 0 (Abramowitz and Stegun 9.8.1-9.8.4, relative
+    error under 2e-7)."""
+    if u <= 3.75:
+        t = (u / 3.75) ** 2
+        i0 = 1.0 + t * (3.5156229 + t * (3.0899424 + t * (1.2067492 + t * (0.2659732 + t * (0.0360768 + t * 0.0045813)))))
+        i1 = u * (0.5 + t * (0.87890594 + t * (0.51498869 + t * (0.15084934 + t * (0.02658733 + t * (0.00301532
+                                                                                                    + t * 0.00032411))))))
+        e = math.exp(-u)
+        return i0 * e, i1 * e
+    t = 3.75 / u
+    g = 1.0 / math.sqrt(u)
+    i0 = g * (0.39894228 + t * (0.01328592 + t * (0.00225319 + t * (-0.00157565 + t * (0.00916281 + t * (
+        -0.02057706 + t * (0.02635537 + t * (-0.01647633 + t * 0.00392377))))))))
+    i1 = g * (0.39894228 + t * (-0.03988024 + t * (-0.00362018 + t * (0.00163801 + t * (-0.01031555 + t * (
+        0.02282967 + t * (-0.02895312 + t * (0.01787654 - t * 0.00420059))))))))
+    return i0, i1
+
+
+@njit(cache=True, inline="always")
+def rice_mean(rho, sigma):
+    """The mean radius (m) of a point at radius ``rho`` (m) measured with Gaussian noise of
+    ``sigma`` (m) on each axis: the Rice distribution's, sigma sqrt(pi/2) L_1/2(-rho^2 / 2 sigma^2);
+    rho + sigma^2 / (2 rho) far from the origin, 1.25 sigma at it."""
+    if sigma <= 0.0:
+        return rho
+    k = rho / sigma
+    if k > 40.0:  # (the series' next term is under 1e-9 sigma there)
+        return rho + sigma * sigma / (2.0 * rho) + sigma**4 / (8.0 * rho**3)
+    u = 0.25 * k * k
+    i0, i1 = _i0e_i1e(u)
+    return sigma * math.sqrt(0.5 * math.pi) * ((1.0 + 2.0 * u) * i0 + 2.0 * u * i1)
+
+
+@njit(cache=True)
+def expected_spread(x, y, a, b, sigma):
+    """The transient's spread that samples x, y (m, noise-free) a .. b - 1 would show measured with
+    Gaussian noise of ``sigma`` (m) on each axis: sqrt(mean E[R^2] - (mean E[R])^2), with E[R^2] =
+    rho^2 + 2 sigma^2 and E[R] the Rice mean (:func:`rice_mean`), each sample's radius R. Its own
+    fluctuation (the noise's, over the samples) is left out: a model read this way is compared
+    with the recording's spread at the recording's full rate, one realisation of noise."""
+    m = b - a
+    if m <= 0:
+        return 0.0
+    s1, s2 = 0.0, 0.0
+    for i in range(a, b):
+        rho2 = x[i] * x[i] + y[i] * y[i]
+        s1 += rice_mean(math.sqrt(rho2), sigma)
+        s2 += rho2 + 2.0 * sigma * sigma
+    mean = s1 / m
+    return math.sqrt(max(s2 / m - mean * mean, 0.0))
+
+
+@njit(cache=True, inline="always")
 def _averaged_at(x, y, c, s, v):
     """The AVERAGED products of one sample (x, y, shaft angle's cos c and sin s) into ``v``:
     z e^-i theta, z e^i theta, z e^-2i theta, z e^2i theta (re, im), z, |z|."""
@@ -291,16 +369,8 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out, rad):
         o[RMAX] = smoothed_radius_max(rad, i0, i1)
         o[CF] = touch / n
         o[VREL] = (vsum / touch) / (speed[k] * rd) if touch > 0 else 1.0
-        m = i0 - st
-        if m > 0:
-            s1_ = 0.0
-            s2_ = 0.0
-            for i in range(st, i0):
-                r = rad[i]
-                s1_ += r
-                s2_ += r * r
-            mean = s1_ / m
-            o[TSTD] = math.sqrt(max(s2_ / m - mean * mean, 0.0))
+        if i0 > st:
+            o[TSTD] = _spread(rad, st, i0)
             o[TMAX] = smoothed_radius_max(rad, st, i0)
         sat = 0
         for i in range(st, i1):
@@ -464,7 +534,8 @@ def unlocked_share(x: np.ndarray, y: np.ndarray, theta: np.ndarray, pls: list[Pl
 
 def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarray,
            unlocked: np.ndarray | None = None, phase_sigma: np.ndarray | None = None,
-           long_n: dict | None = None, rivals: np.ndarray | None = None, motion: np.ndarray | None = None) -> np.ndarray:
+           long_n: dict | None = None, rivals: np.ndarray | None = None, motion: np.ndarray | None = None,
+           spread_n: dict | None = None) -> np.ndarray:
     """Uncertainty of each feature: the noise of two independent realisations (the recording's and
     the one the simulation is measured with) over the plateau's samples, plus the model floor.
     On a plateau whose recorded orbit is not synchronous (partial rub, backward whirl, dry whip),
@@ -480,7 +551,9 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
     with the model's noise-free ones): one realisation of noise over that many samples.
     ``rivals``: each plateau's second line of the recorded full spectrum (:meth:`FeatureTable.rivals`);
     where it comes within LINE_TIE of the strongest, which of the two is the whirl frequency is a
-    tie a trifle settles, and its sigma widens towards TIE_WIDTH of the distance between them."""
+    tie a trifle settles, and its sigma widens towards TIE_WIDTH of the distance between them.
+    ``spread_n``: plateau -> samples of the recording's transient, where its spread is read at the
+    full rate against the model's noise-free one: one realisation of noise over that many samples."""
     out = np.zeros((len(pls), len(FEATURES)))
     noise = math.sqrt(2.0) * noise
     for k, p in enumerate(pls):
@@ -492,6 +565,8 @@ def sigmas(pls: list[Plateau], noise: float, r0: float, ts: float, rec: np.ndarr
         out[k, J["r_max"]] = math.hypot(noise / math.sqrt(SMOOTH), FLOOR * r0)  # a maximum of the smoothed radius
         out[k, J["contact_fraction"]] = 0.02 + 1.0 / math.sqrt(n)
         out[k, J["transient_r_std"]] = math.hypot(noise / math.sqrt(max(p.i0 - p.start, 1) / 2.0), FLOOR * r0)
+        if spread_n and k in spread_n:  # the recording's noise over its full rate; the model's has none
+            out[k, J["transient_r_std"]] = math.hypot(noise / math.sqrt(max(spread_n[k], 1)), FLOOR * r0)
         out[k, J["transient_r_max"]] = out[k, J["r_max"]]
         n_all = max(p.i1 - p.start, 1)
         out[k, J["saturated"]] = SAT_SIGMA + 3.0 * math.sqrt(rec[k, J["saturated"]] / n_all)
@@ -529,3 +604,5 @@ def warm() -> None:
     _averaged_rows.compile((a2, i, i, f, a1))
     smoothed_max.compile((a1, a1, i, i))
     smoothed_radius_max.compile((a1, i, i))
+    radius_spread.compile((a1, a1, i, i))
+    expected_spread.compile((a1, a1, i, i, f))

@@ -76,7 +76,7 @@ class Simulator:
                                 step_s=h / self.rig.omega0)
         run = self.run = self.compared.run
         # cut (index in joins) -> (dwell, its first left-out revolution in the recording's steady window)
-        self.windows = {w[3]: (k, w[2]) for k, w in enumerate(self.compared.long) if w is not None}
+        self.windows = {w[3]: (k, w[2]) for k, w in enumerate(self.compared.long) if w is not None and w[3] is not None}
         self.theta, self.pls, self.kind = self.compared.theta, self.compared.segments, kind
         t = run.t
         self.n = len(t)
