@@ -176,7 +176,8 @@ def test_the_warm_up_compiles_the_feature_kernels_the_diagnosis_calls(long_dwell
     from rubsweep.diagnose import features as F
 
     F.warm()
-    kernels = (F._segment_features, F._angle_means, F._averaged, F._averaged_rows, F.smoothed_max, F.smoothed_radius_max)
+    kernels = (F._segment_features, F._angle_means, F._averaged, F._averaged_rows, F.smoothed_max, F.smoothed_radius_max,
+               F.radius_spread, F.expected_spreads)
     before = [set(k.signatures) for k in kernels]
     d = Diagnosis(long_dwells, CFG)
     d.residual(RIG, RIG.model(0.12))

@@ -30,7 +30,7 @@ from ..effects import Coord, Effect, free_receptance, measuring_order
 from ..errors import InputError
 from ..integrate import writable
 from .features import (AVERAGED, SATURATED, TSTD, UNLOCKED, J, FeatureTable, angle_means, carries_1x, clip_level,
-                       expected_spread, motion_power, radius_spread, sigmas, unlocked_share)
+                       expected_spreads, motion_power, radius_spread, sigmas, unlocked_share)
 from .costs import charge, counted
 from .fit import N_POLISH, STUCK_ABOVE, Problem, Solution, fit, profile_sigmas
 from .forward import Simulator
@@ -346,6 +346,8 @@ class Diagnosis:
         tr = self.sim.compared.transients if self.sim.compared.full_rate else []
         self.spread_rows = np.array([k for k, w in enumerate(tr) if w is not None], dtype=int)
         self.spread_n = {}
+        self._spread_a = np.array([self.sim.pls[k].start for k in self.spread_rows], dtype=np.int64)  # compared samples
+        self._spread_b = np.array([self.sim.pls[k].i0 for k in self.spread_rows], dtype=np.int64)
         orig = self.original
         for k in self.spread_rows:
             a, b = tr[k]
@@ -356,8 +358,7 @@ class Diagnosis:
         """The model's transient spreads (``spread_rows``) from its noise-free x, y (m, through the
         measuring chain) as the recording's noise would leave them (:func:`.features.expected_spread`)."""
         xc, yc = writable(np.ascontiguousarray(xc, float)), writable(np.ascontiguousarray(yc, float))
-        return np.array([expected_spread(xc, yc, self.sim.pls[k].start, self.sim.pls[k].i0, self.noise)
-                         for k in self.spread_rows])
+        return expected_spreads(xc, yc, self._spread_a, self._spread_b, self.noise)
 
     def _long(self, xc: np.ndarray, yc: np.ndarray, carried: bool = True) -> np.ndarray:
         """The model's AVERAGED features of the trimmed dwells over the recording's steady window:
@@ -514,7 +515,7 @@ class Diagnosis:
             x, y = self.sim.simulate(rig, m, chain, dphase, self.noise_xy, self.n_end)
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             return np.full(self.n, 1e6), (x, y)
-        f = self.features(x, y)
+        f = self.features(x, y, self.long_rows)
         if self.long:  # a trimmed dwell's steady averages (every segment's, decimated): the model's noise-free (two windows)
             f[np.ix_(self.long_rows, AVERAGED)] = self._long(xc, yc)
         if len(self.spread_rows):  # and, decimated, the transients' spreads

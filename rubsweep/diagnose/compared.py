@@ -8,7 +8,17 @@ fitted:
 * **decimation**: every ``step``-th sample, down to COMPARE_PER_PERIOD samples per period of the
   fastest motion the features read (the coupled rotor/stator mode, or the 2X line of the top
   speed). Plain subsampling, no filter: each kept sample carries the probe noise it had, so the
-  noise level measured on the full-rate recording still holds.
+  noise level measured on the full-rate recording still holds. What a left-out sample would
+  give away is read from the recording at its full rate (``full_rate``): every segment's
+  averages over two windows, as a trimmed dwell's (below), and each transient's spread, against
+  the model's noise-free with the noise's share added (:func:`.features.expected_spread`). The
+  maxima, contact share, whirl line and sliding speed are read on the compared samples of both,
+  the model's with noise of the recording's level added; their sigmas do not depend on the
+  samples' number (the maxima are of a moving average of SMOOTH samples), but for the contact
+  share's 0.02 + 1/sqrt(n), which a coarser step widens (0.035 -> 0.041 at every 4th sample of
+  25.6 kHz against every 2nd, over a dwell's 0.2 s steady window). A clipped recording is compared at the
+  rate that keeps the most samples for the kernel's steps, as before: the mean of a clipped
+  noisy signal is not that of the clipped clean one.
 * **trimming**: a dwell longer than TRIM_OVER times what it needs keeps its first ``half`` (the
   transient after the ramp, compared as it was) and its last ``half`` (the steady state), where
   the first lasts SETTLE_DECAYS decay times of the free rotor (1/(zeta omega0)) and the last

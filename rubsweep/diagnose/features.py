@@ -162,7 +162,9 @@ class FeatureTable:
         self.t, self.r0, self.rd, self.pls, self.tol = t, r0, rd, pls, SATURATION_TOL * noise
         self.whirl = whirl  # False: the whirl frequency is not computed (left 1)
         self.cos, self.sin = np.cos(theta), np.sin(theta)
-        self.seg = np.array([[p.i0, p.i1, p.start] for p in pls], dtype=np.int64).reshape(-1, 3)
+        # (i0, i1, start, whether its AVERAGED features are computed here)
+        self.seg = np.array([[p.i0, p.i1, p.start, 1] for p in pls], dtype=np.int64).reshape(-1, 4)
+        self._lean: dict = {}  # the plateaus whose averages are read elsewhere -> seg with them off
         self.speed = np.array([p.speed for p in pls], float)
         self.dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
         self._rad = None  # the radii's buffer (_segment_features), each process its own
@@ -170,13 +172,22 @@ class FeatureTable:
     def __getstate__(self):
         return dict(self.__dict__, _rad=None)
 
-    def __call__(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def __call__(self, x: np.ndarray, y: np.ndarray, elsewhere: np.ndarray | None = None) -> np.ndarray:
+        """The features of x, y (m). ``elsewhere``: the plateaus (indices) whose AVERAGED features
+        the caller reads elsewhere (over two windows, noise-free): left 0 here, not computed."""
+        seg = self.seg
+        if elsewhere is not None and len(elsewhere):
+            key = tuple(int(k) for k in elsewhere)
+            if key not in self._lean:
+                self._lean[key] = self.seg.copy()
+                self._lean[key][list(key), 3] = 0
+            seg = self._lean[key]
         out = np.zeros((len(self.pls), len(FEATURES)))
         top = max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - self.tol
         if self._rad is None or len(self._rad) != len(x):
             self._rad = np.empty(len(x))
         _segment_features(*(writable(np.ascontiguousarray(a, float)) for a in (x, y, self.cos, self.sin)),
-                          writable(self.seg), writable(self.speed), self.r0, self.rd, top, self.dt, out, self._rad)
+                          writable(seg), writable(self.speed), self.r0, self.rd, top, self.dt, out, self._rad)
         for k, p in enumerate(self.pls):
             if not self.whirl:
                 out[k, J["whirl_frequency"]] = 1.0
@@ -312,6 +323,15 @@ def expected_spread(x, y, a, b, sigma):
     return math.sqrt(max(s2 / m - mean * mean, 0.0))
 
 
+@njit(cache=True)
+def expected_spreads(x, y, a, b, sigma):
+    """:func:`expected_spread` of samples a[k] .. b[k] - 1 for each k, in one call."""
+    out = np.empty(len(a))
+    for k in range(len(a)):
+        out[k] = expected_spread(x, y, a[k], b[k], sigma)
+    return out
+
+
 @njit(cache=True, inline="always")
 def _averaged_at(x, y, c, s, v):
     """The AVERAGED products of one sample (x, y, shaft angle's cos c and sin s) into ``v``:
@@ -332,8 +352,9 @@ def _products_at(x, y, c, s, r, v):
 
 @njit(cache=True)
 def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out, rad):
-    """All features but the whirl frequency, for every segment (i0, i1, start) of ``seg``: the
-    steady part i0 .. i1, the transient start .. i0. c1, s1: cos and sin of the shaft angle.
+    """All features but the whirl frequency, for every segment (i0, i1, start, averaged) of ``seg``:
+    the steady part i0 .. i1, the transient start .. i0, the AVERAGED features left 0 where
+    ``averaged`` is 0 (read elsewhere). c1, s1: cos and sin of the shaft angle.
     ``rad``: a buffer as long as x for the radii, each computed once for every feature that
     reads it (the phasors' products, both maxima, the transient's spread: three square roots a
     sample had been a third of the features' time)."""
@@ -347,12 +368,14 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out, rad):
         vsum = 0.0
         acc[:] = 0.0
         touch = 0
+        avg = seg[k, 3] != 0
         for i in range(i0, i1):
             zx, zy = x[i], y[i]
-            _products_at(zx, zy, c1[i], s1[i], rad[i], v)  # the phasors' products, the centre and the radius
-            for j in range(11):
-                acc[j] += v[j]
-            r = v[10]
+            r = rad[i]
+            if avg:
+                _products_at(zx, zy, c1[i], s1[i], r, v)  # the phasors' products, the centre and the radius
+                for j in range(11):
+                    acc[j] += v[j]
             if r > r0:
                 touch += 1
                 # velocity: central differences inside, one-sided at the ends (as numpy.gradient)
@@ -606,3 +629,4 @@ def warm() -> None:
     smoothed_radius_max.compile((a1, i, i))
     radius_spread.compile((a1, a1, i, i))
     expected_spread.compile((a1, a1, i, i, f))
+    expected_spreads.compile((a1, a1, i1, i1, f))
