@@ -203,13 +203,11 @@ def test_two_windows_read_the_model_over_the_recording_s_steady_window():
     assert len(rows) == 4
     th = d.sim.theta_original
     xw, yw = Diagnosis(run, CFG, whole=True).sim.simulate(RIG, m)
-    want = angle_means(xw, yw, th, [d.long[k][0] for k in rows])
+    # (both read as the recording's noise would leave them on average: each radius its Rice mean)
+    want = angle_means(xw, yw, th, [d.long[k][0] for k in rows], sigma=d.noise)
     _, _, xc, yc = d.sim.simulate(RIG, m, clean=True)
     sig = d.sig[np.ix_(rows, AVERAGED)]
-    bias = np.zeros(len(AVERAGED))
-    bias[-1] = 1.0  # the mean radius' noise bias, which the simulation has not
     f = d._long(xc, yc)
-    f = f - bias * d.noise**2 / (2.0 * f[:, -1:])
     assert float(np.max(np.abs(f - want) / sig)) < 0.05
 
 

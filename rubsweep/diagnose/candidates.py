@@ -331,7 +331,9 @@ class Diagnosis:
         self.rec[np.ix_(rows, AVERAGED)] = rec
         kept = [self.long[k][1] for k in rows]
         cs = (self.features.cos, self.features.sin)  # of the compared samples' shaft angle, kept once
-        self.long_features = lambda x, y: angle_means(x, y, self.sim.theta, kept, cs)
+        # the model's noise-free samples, read as the recording's noise would leave them on average
+        # (sigma = 0: a noisy realisation of them, the noise reference's, read as it is)
+        self.long_features = lambda x, y, sigma=self.noise: angle_means(x, y, self.sim.theta, kept, cs, sigma)
         self.long_kept_s = np.array([n * 2.0 * math.pi / self.sim.pls[k].speed for k, (_, n) in zip(rows, kept)])
         # compared samples against recorded ones: the noise reference scales the kept part's noise by it
         n_kept = [_samples(self.sim.theta, w) for w in kept]
@@ -364,16 +366,17 @@ class Diagnosis:
         """The model's AVERAGED features of the trimmed dwells over the recording's steady window:
         its noise-free x, y (m, through the measuring chain) over the kept part, and the left-out
         revolutions inside the window as the simulator carried them (Simulator.cut_features),
-        weighted by their seconds; as the recording's noise would leave them: the mean radius of a
-        noisy orbit is larger by noise^2 / (2 r). ``carried=False``: the kept part alone."""
+        weighted by their seconds; as the recording's noise would leave them on average: each
+        sample's radius is its Rice mean (:func:`.features.rice_mean`; r + noise^2 / (2 r) far from
+        the centre, which an orbit held off the centre comes near: the mean of noise^2 / (2 r) over
+        its revolution, not noise^2 / (2 r_mean), is its mean radius' bias, 5 sigma more on a side
+        load's dwell of wide seed 118 case 2). ``carried=False``: the kept part alone."""
         f = self.long_features(xc, yc)
         for i, k in enumerate(self.long_rows if carried else ()):
             cut = self.sim.cut_features.get(int(k))
             if cut is not None:
                 fc, t_cut = cut
                 f[i] = (t_cut * fc + self.long_kept_s[i] * f[i]) / (t_cut + self.long_kept_s[i])
-        r = f[:, J["r_mean"]]
-        f[:, J["r_mean"]] = r + self.noise**2 / (2.0 * np.maximum(r, 1e-30))
         return f
 
     def stages(self, effects=()) -> list[np.ndarray]:
@@ -454,7 +457,7 @@ class Diagnosis:
                 noisy.append((xn, yn))
             diff = fs[0] - fs[1]
             if self.long:  # one realisation over the recording's long window, against the noise-free model
-                diff[rows] = (self.long_features(*noisy[0]) - clean) * self.long_share[:, None]
+                diff[rows] = (self.long_features(*noisy[0], 0.0) - clean) * self.long_share[:, None]
             if len(self.spread_rows):  # and over the recording's whole transient, at its full rate
                 diff[self.spread_rows, TSTD] = (fs[0][self.spread_rows, TSTD] - clean_spread) * spread_share
             chis.append(float(np.sum(((diff / self.sig)[self.active]) ** 2)))

@@ -293,12 +293,15 @@ def _i0e_i1e(u):
 def rice_mean(rho, sigma):
     """The mean radius (m) of a point at radius ``rho`` (m) measured with Gaussian noise of
     ``sigma`` (m) on each axis: the Rice distribution's, sigma sqrt(pi/2) L_1/2(-rho^2 / 2 sigma^2);
-    rho + sigma^2 / (2 rho) far from the origin, 1.25 sigma at it."""
+    rho + sigma^2 / (2 rho) far from the origin, 1.25 sigma at it. A model read noise-free takes
+    it for each sample's radius: the mean radius of an orbit off the centre, whose radius varies
+    over a revolution, is not biased by sigma^2 / (2 r_mean) but by the mean of sigma^2 / (2 r)."""
     if sigma <= 0.0:
         return rho
     k = rho / sigma
-    if k > 40.0:  # (the series' next term is under 1e-9 sigma there)
-        return rho + sigma * sigma / (2.0 * rho) + sigma**4 / (8.0 * rho**3)
+    if k > 8.0:  # its asymptotic series, to 3e-9 sigma there
+        q = 1.0 / (k * k)
+        return rho * (1.0 + q * (0.5 + q * (0.125 + q * (0.1875 + q * (75.0 / 128.0 + q * 735.0 / 256.0)))))
     u = 0.25 * k * k
     i0, i1 = _i0e_i1e(u)
     return sigma * math.sqrt(0.5 * math.pi) * ((1.0 + 2.0 * u) * i0 + 2.0 * u * i1)
@@ -333,10 +336,12 @@ def expected_spreads(x, y, a, b, sigma):
 
 
 @njit(cache=True, inline="always")
-def _averaged_at(x, y, c, s, v):
+def _averaged_at(x, y, c, s, v, sigma):
     """The AVERAGED products of one sample (x, y, shaft angle's cos c and sin s) into ``v``:
-    z e^-i theta, z e^i theta, z e^-2i theta, z e^2i theta (re, im), z, |z|."""
-    _products_at(x, y, c, s, math.sqrt(x * x + y * y), v)
+    z e^-i theta, z e^i theta, z e^-2i theta, z e^2i theta (re, im), z, |z|; with ``sigma`` > 0
+    (a noise-free model read as a recording with that noise, m) the radius measured so, on average
+    (:func:`rice_mean`): the noise's bias of every other product is nothing."""
+    _products_at(x, y, c, s, rice_mean(math.sqrt(x * x + y * y), sigma), v)
 
 
 @njit(cache=True, inline="always")
@@ -403,14 +408,14 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out, rad):
 
 
 @njit(cache=True, inline="always")
-def _mean_products(x, y, theta, e, out):
+def _mean_products(x, y, theta, e, out, sigma):
     """Plain means of the AVERAGED products over the samples x, y (scaled by ``e``) at shaft angles
-    ``theta`` (as _segment_features takes them)."""
+    ``theta`` (as _segment_features takes them; the radius as :func:`_averaged_at` with ``sigma``)."""
     v = np.empty(11)
     for j in range(11):
         out[j] = 0.0
     for i in range(len(x)):
-        _averaged_at(x[i] * e, y[i] * e, math.cos(theta[i]), math.sin(theta[i]), v)
+        _averaged_at(x[i] * e, y[i] * e, math.cos(theta[i]), math.sin(theta[i]), v, sigma)
         for j in range(11):
             out[j] += v[j]
     for j in range(11):
@@ -418,46 +423,48 @@ def _mean_products(x, y, theta, e, out):
 
 
 @njit(cache=True)
-def _averaged(x, y, theta, out):
+def _averaged(x, y, theta, out, sigma):
     """:func:`_mean_products` of samples x, y (m) at shaft angles theta."""
-    _mean_products(x, y, theta, 1.0, out)
+    _mean_products(x, y, theta, 1.0, out, sigma)
 
 
 @njit(cache=True)
-def _averaged_rows(samples, a, b, e, out):
+def _averaged_rows(samples, a, b, e, out, sigma):
     """:func:`_mean_products` of rows a .. b-1 of a kernel's samples, x and y scaled by ``e``."""
-    _mean_products(samples[a:b, C_X], samples[a:b, C_Y], samples[a:b, C_THETA], e, out)
+    _mean_products(samples[a:b, C_X], samples[a:b, C_Y], samples[a:b, C_THETA], e, out, sigma)
 
 
 class AveragedFeatures:
     """The AVERAGED features of a model's samples (dimensionless x, y times ``e``: m) through no
     measuring chain: a once-per-revolution map's ``feats`` that reads a run's samples where the
     kernel wrote them (``of_samples``: a Python function of x, y and theta took 25 us a revolution,
-    a fifth of a long recording's carries)."""
+    a fifth of a long recording's carries). ``sigma``: the noise (m) the model is read as if
+    measured with, on average (:func:`_averaged_at`)."""
 
-    def __init__(self, e: float):
-        self.e = float(e)
+    def __init__(self, e: float, sigma: float = 0.0):
+        self.e, self.sigma = float(e), float(sigma)
 
     def __call__(self, xd: np.ndarray, yd: np.ndarray, th: np.ndarray) -> np.ndarray:
-        return averaged(xd * self.e, yd * self.e, th)
+        return averaged(xd * self.e, yd * self.e, th, self.sigma)
 
     def of_samples(self, samples: np.ndarray, a: int, b: int) -> np.ndarray:
         """The features of rows a .. b - 1 of a kernel's samples."""
         out = np.empty(len(AVERAGED))
-        _averaged_rows(samples, a, b, self.e, out)
+        _averaged_rows(samples, a, b, self.e, out, self.sigma)
         return out
 
 
-def averaged(x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray:
+def averaged(x: np.ndarray, y: np.ndarray, theta: np.ndarray, sigma: float = 0.0) -> np.ndarray:
     """The AVERAGED features (fwd1, bwd1, fwd2, bwd2 as re, im; dc_x, dc_y, r_mean) of samples x, y
-    (m) at shaft angles ``theta`` (rad), as :func:`_segment_features` gives them for a window."""
+    (m) at shaft angles ``theta`` (rad), as :func:`_segment_features` gives them for a window; with
+    ``sigma`` (m), as a noise-free model measured with that noise would give them on average."""
     out = np.empty(len(AVERAGED))
-    _averaged(*(writable(np.ascontiguousarray(a, float)) for a in (x, y, theta)), out)
+    _averaged(*(writable(np.ascontiguousarray(a, float)) for a in (x, y, theta)), out, float(sigma))
     return out
 
 
 @njit(cache=True)
-def _angle_means(x, y, theta, cos, sin, first, revs, out):
+def _angle_means(x, y, theta, cos, sin, first, revs, out, sigma):
     """The trapezoid rule in the angle of :func:`angle_means`, window k from sample first[k] over
     revs[k] whole revolutions."""
     va, vb, ve = np.empty(11), np.empty(11), np.empty(11)
@@ -470,15 +477,15 @@ def _angle_means(x, y, theta, cos, sin, first, revs, out):
         frac = (end - theta[b - 1]) / (theta[b] - theta[b - 1])
         for j in range(11):
             out[k, j] = 0.0
-        _averaged_at(x[a], y[a], cos[a], sin[a], va)
+        _averaged_at(x[a], y[a], cos[a], sin[a], va, sigma)
         for i in range(a, b - 1):
-            _averaged_at(x[i + 1], y[i + 1], cos[i + 1], sin[i + 1], vb)
+            _averaged_at(x[i + 1], y[i + 1], cos[i + 1], sin[i + 1], vb, sigma)
             d = theta[i + 1] - theta[i]
             for j in range(11):
                 out[k, j] += 0.5 * (va[j] + vb[j]) * d
                 va[j] = vb[j]
         # the last interval up to where the revolutions end, the value there linear between samples
-        _averaged_at(x[b], y[b], cos[b], sin[b], vb)
+        _averaged_at(x[b], y[b], cos[b], sin[b], vb, sigma)
         d = end - theta[b - 1]
         for j in range(11):
             ve[j] = va[j] + frac * (vb[j] - va[j])
@@ -487,21 +494,24 @@ def _angle_means(x, y, theta, cos, sin, first, revs, out):
 
 
 def angle_means(x: np.ndarray, y: np.ndarray, theta: np.ndarray, windows: list[tuple[int, int]],
-                cos_sin: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+                cos_sin: tuple[np.ndarray, np.ndarray] | None = None, sigma: float = 0.0) -> np.ndarray:
     """The AVERAGED features of each window (a, revs) of samples x, y (m) at shaft angles ``theta``
     (rad, continuous): means over exactly ``revs`` revolutions from sample a, by the trapezoid rule
     in the angle, the last interval cut where the angle completes them. A plain mean over samples
     spans a whole number of revolutions only to within a sample, and the orbit's own forward 1X
     leaks that share of itself into every other average (up to half the model floor over tens of
     revolutions at 200 samples a revolution); over whole revolutions exactly, the trapezoid rule
-    leaves the square of it. ``cos_sin``: cos and sin of ``theta``, where the caller keeps them."""
+    leaves the square of it. ``cos_sin``: cos and sin of ``theta``, where the caller keeps them.
+    ``sigma`` (m): as a noise-free model measured with that noise would give them on average
+    (:func:`_averaged_at`)."""
     out = np.zeros((len(windows), len(AVERAGED)))
     if windows:
         theta = np.ascontiguousarray(theta, float)
         c, s = cos_sin if cos_sin is not None else (np.cos(theta), np.sin(theta))
         first = np.array([w[0] for w in windows], dtype=np.int64)
         revs = np.array([w[1] for w in windows], dtype=np.int64)
-        _angle_means(*(writable(np.ascontiguousarray(a, float)) for a in (x, y, theta, c, s)), first, revs, out)
+        _angle_means(*(writable(np.ascontiguousarray(a, float)) for a in (x, y, theta, c, s)), first, revs, out,
+                     float(sigma))
     return out
 
 
@@ -622,9 +632,9 @@ def warm() -> None:
     a1, a2 = types.float64[::1], types.float64[:, ::1]
     i1, i2, f, i = types.int64[::1], types.int64[:, ::1], types.float64, types.int64
     _segment_features.compile((a1, a1, a1, a1, i2, a1, f, f, f, f, a2, a1))
-    _angle_means.compile((a1, a1, a1, a1, a1, i1, i1, a2))
-    _averaged.compile((a1, a1, a1, a1))
-    _averaged_rows.compile((a2, i, i, f, a1))
+    _angle_means.compile((a1, a1, a1, a1, a1, i1, i1, a2, f))
+    _averaged.compile((a1, a1, a1, a1, f))
+    _averaged_rows.compile((a2, i, i, f, a1, f))
     smoothed_max.compile((a1, a1, i, i))
     smoothed_radius_max.compile((a1, i, i))
     radius_spread.compile((a1, a1, i, i))

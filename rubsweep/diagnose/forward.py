@@ -295,9 +295,10 @@ class Simulator:
             xs, ys = xd * e, yd * e
             for effect, params in chain:
                 xs, ys = effect.measure(xs, ys, th, params)
-            return averaged(xs, ys, th)
+            return averaged(xs, ys, th, self.noise)
 
-        feats = measured if chain else AveragedFeatures(e)
+        # (read as the recording's noise would leave them on average: its mean radius, features.rice_mean)
+        feats = measured if chain else AveragedFeatures(e, self.noise)
 
         samples = self._run(rig, m, y0, float(self.theta[0] + dphase), n_end, feats if clean and self.windows else None,
                             kept=True)
