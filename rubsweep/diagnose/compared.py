@@ -15,7 +15,7 @@ fitted:
   maxima, contact share, whirl line and sliding speed are read on the compared samples of both,
   the model's with noise of the recording's level added; their sigmas do not depend on the
   samples' number (the maxima are of a moving average of SMOOTH samples), but for the contact
-  share's 0.02 + 1/sqrt(n), which a coarser step widens (0.035 -> 0.041 at every 4th sample of
+  share's 0.02 + 1/sqrt(n), which a coarser step widens (0.040 -> 0.048 at every 4th sample of
   25.6 kHz against every 2nd, over a dwell's 0.2 s steady window). A clipped recording is compared at the
   rate that keeps the most samples for the kernel's steps, as before: the mean of a clipped
   noisy signal is not that of the clipped clean one.
