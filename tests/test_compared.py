@@ -480,3 +480,25 @@ def test_a_decimated_recording_is_read_at_its_full_rate():
     _, _, xc, yc = d.sim.simulate(RIG, m, clean=True)
     bare = [expected_spread(xc, yc, d.sim.pls[k].start, d.sim.pls[k].i0, 0.0) for k in d.spread_rows]
     assert float(np.max(np.abs((np.array(bare) - d.rec[d.spread_rows, TSTD]) / d.sig[d.spread_rows, TSTD]))) > 20
+
+
+def test_an_off_centre_orbit_s_mean_radius_is_read_as_its_noisy_realisations_show_it():
+    """A noise-free orbit held off the centre (a side load's: a 35 um circle about a point 40 um
+    out, passing 5 um from the centre), read as measured with 3.7 um of noise on each axis: its
+    mean radius is its noisy realisations' mean to 0.1 of their scatter (each sample's radius its
+    Rice mean). The noise's bias taken at the mean radius instead, noise^2 / (2 r_mean), is 0.1 um
+    off, over four times that scatter (the mean of noise^2 / (2 r) over a revolution is larger):
+    on a side load of this kind (wide seed 118 case 2) it was 5 sigma of a dwell's mean radius."""
+    from rubsweep.diagnose.features import averaged
+
+    rng = np.random.default_rng(11)
+    th = np.linspace(0.0, 20 * 2 * math.pi, 20_000, endpoint=False)
+    z = 40e-6 + 35e-6 * np.exp(1j * th)
+    sigma = 3.7e-6
+    read = averaged(z.real, z.imag, th, sigma)[-1]
+    means = [np.mean(np.abs(z + sigma * (rng.standard_normal(len(z)) + 1j * rng.standard_normal(len(z)))))
+             for _ in range(200)]
+    scatter = np.std(means)
+    assert read == pytest.approx(np.mean(means), abs=0.1 * scatter)
+    r = np.mean(np.abs(z))
+    assert abs(r + sigma**2 / (2 * r) - np.mean(means)) > 4 * scatter
