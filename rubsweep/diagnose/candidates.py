@@ -315,9 +315,10 @@ class Diagnosis:
                           self.spread_n)
 
     def _two_windows(self, r0: float) -> None:
-        """The trimmed dwells' AVERAGED features over two windows (compared.Compared.long): the
-        recording's over its whole steady half at the full rate (they replace those of the kept
-        part in ``rec``), and the model's over the kept part, noise-free (``long_features``)."""
+        """The trimmed dwells' AVERAGED features over two windows (compared.Compared.long; every
+        segment's where the compared record is decimated): the recording's over its whole steady
+        half at the full rate (they replace those of the kept part in ``rec``), and the model's
+        over the kept part, noise-free (``long_features``)."""
         self.long = {k: w for k, w in enumerate(self.sim.compared.long) if w is not None}
         self.long_rows = np.array(sorted(self.long), dtype=int)
         self.long_features, self.long_n = None, {}
