@@ -351,10 +351,11 @@ class Diagnosis:
         self.spread_n = {}
         self._spread_a = np.array([self.sim.pls[k].start for k in self.spread_rows], dtype=np.int64)  # compared samples
         self._spread_b = np.array([self.sim.pls[k].i0 for k in self.spread_rows], dtype=np.int64)
-        orig = self.original
+        # (a read-only recording, a file's columns, copied once, not once a transient)
+        x, y = (writable(c) for c in (self.original.x, self.original.y)) if len(self.spread_rows) else (None, None)
         for k in self.spread_rows:
             a, b = tr[k]
-            self.rec[k, TSTD] = radius_spread(writable(orig.x), writable(orig.y), a, b)
+            self.rec[k, TSTD] = radius_spread(x, y, a, b)
             self.spread_n[int(k)] = b - a
 
     def _spreads(self, xc: np.ndarray, yc: np.ndarray) -> np.ndarray:
