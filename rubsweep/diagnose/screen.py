@@ -42,6 +42,9 @@ SCREEN_SHARE = 0.2  # ... and every one whose achieved gain reaches this share o
 # over the held-out blind seed 10's 29 full fits, which spread from 5 to 90 times their screen
 FIT_OVER_SCREEN = 16.0
 SCREEN_FLOOR = 6.0  # ... and this much chi^2 (BIC_SIGNIFICANT: a smaller gain could never name the effect)
+# an evaluation of a slow model (the mounted stator's small step) against one of the rotor alone: 161k
+# kernel steps against 62k on the bench's long recording (the stator mount's and the side load's screens)
+SLOW_EVALUATION = 2.5
 
 
 @dataclass
@@ -159,12 +162,26 @@ def _screen(d, base, added, nominal) -> Screened:
     return s
 
 
+def expected_cost(base, added: str, ctx) -> float:
+    """What the screen of ``base`` with ``added`` costs, in evaluations of the rotor alone: one a
+    start, one a Jacobian column of the added effect, one for the step; SLOW_EVALUATION each
+    where the model is slow to simulate (:func:`~rubsweep.catalogue.slow`)."""
+    effect = lookup(added)
+    n = len(_starts(base, effect, ctx)) + len(effect.coordinates(ctx)) + 1
+    return n * (SLOW_EVALUATION if slow(tuple(base.effects) + (added,)) else 1.0)
+
+
 def screen_all(d, tasks: list[tuple], nominal, jobs: int) -> list[Screened]:
     """The screens of ``tasks`` ((base fit, added effect) pairs), side by side on ``jobs``
-    processes, in their order."""
+    processes, in their order. The costliest are dispatched first, so that no process idles at
+    the end while another runs a long one (Stribeck's grid of 104 starts dispatched after the
+    mounted stator's: the bench's long recording's screens took 1.6 s on two processes where the
+    costliest alone takes 1.2)."""
     from joblib import Parallel, delayed
 
-    order = sorted(range(len(tasks)), key=lambda i: not slow((tasks[i][1],)))  # the slowest first
+    ctx = d.context(nominal)
+    cost = [expected_cost(base, added, ctx) for base, added in tasks]
+    order = sorted(range(len(tasks)), key=lambda i: -cost[i])
     done = Parallel(n_jobs=jobs)(delayed(_screen)(d, *tasks[i], nominal) for i in order)
     out = [None] * len(tasks)
     for i, s in zip(order, done):
