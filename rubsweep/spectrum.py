@@ -89,17 +89,27 @@ def whirl_line(t: np.ndarray, z: np.ndarray) -> float | None:
     n = len(z)
     if n < 4:
         return None
-    dt = (t[-1] - t[0]) / (n - 1)
+    return float(whirl_lines((t[-1] - t[0]) / (n - 1), np.asarray(z)[None, :])[0])
+
+
+def whirl_lines(dt: float, Z: np.ndarray) -> np.ndarray:
+    """:func:`whirl_line` of each row of ``Z`` (windows of 4 samples or more, ``dt`` apart): one
+    transform of them all (a dwell's stationarity windows, some forty of them)."""
+    n = Z.shape[1]
     win = hann(n)
     m = _fast_length(n)
-    spec = np.fft.fft((z - z.mean()) * win, m)
+    spec = np.fft.fft((Z - Z.mean(axis=1, keepdims=True)) * win, m, axis=1)
     p = spec.real**2 + spec.imag**2  # (the power: the amplitude's order, without a square root a bin)
     h = m - m // 2  # the sorted spectrum is p[h:], then p[:h]
-    i1, i2 = int(np.argmax(p[h:])), int(np.argmax(p[:h]))
-    i = i1 if p[h + i1] >= p[i2] else m // 2 + i2  # the strongest's place in it (the first, as argmax there)
-    lo, hi = max(i - 1, 0), min(i + 2, m)
-    amp = np.abs(spec[(np.arange(lo, hi) - m // 2) % m] / win.sum())  # full_spectrum's amplitudes there
-    return _line(_frequencies(m, float(dt))[lo:hi], amp, i - lo)[0]
+    freq = _frequencies(m, float(dt))
+    out = np.empty(len(Z))
+    for r in range(len(Z)):
+        i1, i2 = int(np.argmax(p[r, h:])), int(np.argmax(p[r, :h]))
+        i = i1 if p[r, h + i1] >= p[r, i2] else m // 2 + i2  # the strongest's place in it (the first, as argmax there)
+        lo, hi = max(i - 1, 0), min(i + 2, m)
+        amp = np.abs(spec[r, (np.arange(lo, hi) - m // 2) % m] / win.sum())  # full_spectrum's amplitudes there
+        out[r] = _line(freq[lo:hi], amp, i - lo)[0]
+    return out
 
 
 def rival_line(freq: np.ndarray, amp: np.ndarray, apart: int = 3) -> tuple[float, float]:

@@ -11,7 +11,8 @@ import pytest
 from rubsweep import config
 from rubsweep.catalogue import lookup
 from rubsweep.diagnose import Diagnosis
-from rubsweep.diagnose.compared import COMPARE_PER_PERIOD, STEADY_REVS, decimation, kept_halves, settled
+from rubsweep.diagnose.compared import (COMPARE_PER_PERIOD, SETTLED_BATCH, STEADY_REVS, _window, _windows, decimation,
+                                       kept_halves, settled)
 from rubsweep.diagnose.features import AVERAGED, QP_SIGMA, TSTD, J, Plateau, expected_spread, rice_mean
 from rubsweep.io import RunData
 from rubsweep.synth import recording, stepped_plan
@@ -232,12 +233,32 @@ def test_a_dwell_that_changes_is_not_cut():
     assert a / fs < 0.3
 
 
+def test_a_dwell_read_in_many_windows_settles_where_its_orbit_stops_growing():
+    """A synchronous orbit growing for 6 s of a 10 s dwell, read in windows of 0.2 s (more than one
+    batch of SETTLED_BATCH from the end back to 6 s), settles at 6 s to within a window; each
+    window of a batch is the window read alone (_window), to the last bit."""
+    fs, w = 10_000.0, 300.0
+    t = np.arange(int(10.0 * fs)) / fs
+    theta = w * t
+    rng = np.random.default_rng(8)
+    z = 1e-4 * (1.0 + 0.5 * np.minimum(t, 6.0) / 6.0) * np.exp(1j * theta)
+    x, y = z.real + rng.normal(0, 1e-6, len(t)), z.imag + rng.normal(0, 1e-6, len(t))
+    nh = int(0.2 * fs)
+    assert (4.0 * fs) / (nh // 2) > SETTLED_BATCH
+    a = settled(x, y, theta, Plateau(len(t) // 2, len(t), w, 0), nh, 1 / fs, 1e-6, 2e-4)
+    assert 6.0 - 0.2 <= a / fs <= 6.0 + 0.2, a / fs
+    zz, rot = x + 1j * y, np.exp(-1j * theta)
+    starts = [0, 777, 50_000, len(t) - nh]
+    batch = _windows(zz, rot, 1 / fs, w, starts, nh)
+    for j, b in enumerate(starts):
+        alone = _window(zz[b:b + nh], rot[b:b + nh], 1 / fs, w)
+        assert tuple(v[j] for v in batch) == alone
+
+
 def test_an_orbit_held_off_centre_is_synchronous_and_settled():
     """A 60 um circle 400 um off centre (a side load's orbit) is a period-1 orbit: synchronous, and
     settled from its start in windows of no whole number of revolutions (the radius' 1X must not
     read as a change); the same circle whirling backward about that centre is not synchronous."""
-    from rubsweep.diagnose.compared import _window
-
     fs, w = 10_000.0, 200.0
     t = np.arange(int(3.0 * fs)) / fs
     theta = w * t

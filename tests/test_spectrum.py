@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rubsweep.spectrum import full_spectrum, strongest_line, whirl_line
+from rubsweep.spectrum import full_spectrum, strongest_line, whirl_line, whirl_lines
 
 
 @pytest.mark.parametrize("w", [-648.3, -251.7, 314.159, 486.0 + 0.37 * 2 * math.pi])
@@ -70,3 +70,16 @@ def test_the_lean_line_is_the_sorted_spectrums_line(n, w, a, noise, seed):
     z = a * np.exp(1j * w * t) + noise * (rng.standard_normal(n) + 1j * rng.standard_normal(n)) + 0.3
     want = strongest_line(*full_spectrum(t, z, fast=True))
     assert whirl_line(t, z) == want
+
+
+def test_the_lines_of_many_windows_at_once_are_each_window_s_line():
+    """whirl_lines (one transform of a dwell's stationarity windows) reads each row's line as
+    whirl_line reads it alone, bit for bit: forward, backward, off centre, in noise."""
+    rng = np.random.default_rng(11)
+    for n in (4, 37, 2503, 5120):
+        t = np.arange(n) * 1e-4
+        rows = [a * np.exp(1j * w * t) + c + noise * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
+                for a, w, c, noise in zip(rng.uniform(0, 2, 6), rng.uniform(-3e4, 3e4, 6), rng.uniform(-1, 1, 6),
+                                          10.0 ** rng.uniform(-6, 0, 6))]
+        got = whirl_lines((t[-1] - t[0]) / (n - 1), np.array(rows))
+        assert [float(g) for g in got] == [whirl_line(t, z) for z in rows]

@@ -59,9 +59,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..integrate import writable
-from ..spectrum import hann, whirl_line
+from ..spectrum import hann, whirl_lines
 from ..speedrun import DENSE_BELOW, sample_step
-from .features import (FLOOR, QP_SIGMA, SATURATED, SMOOTH, FeatureTable, J, Plateau, carries_1x, orbit_power, smoothed_max,
+from .features import (FLOOR, QP_SIGMA, SATURATED, SMOOTH, Plateau, carries_1x, saturated, smoothed_max,
                        smoothed_radius_max)
 
 COMPARE_PER_PERIOD = 40  # samples per period of the fastest motion the features read
@@ -75,6 +75,7 @@ STEADY_REVS = 5
 STATIONARY_SIGMAS = 3.0  # a window of a dwell differs from its last one where a feature moves by this many of its sigmas
 SETTLED_SHARE = 0.005  # ... and, on a synchronous orbit, by this share of the radius (1 um of 200: a slowly
 # decaying whirl near a Hopf point is not settled, and cutting it would change the seed of the next dwell's instability)
+SETTLED_BATCH = 32  # stationarity windows computed at once (a dwell of a minute at 51.2 kHz has hundreds)
 GROWS = 1.5  # a dwell whose smoothed radius peaks this many times higher at the end of its steady window than at its start is an instability's
 
 
@@ -182,20 +183,31 @@ def _window(z, rot, dt, speed):
     about its own centre (a side load or an offset stator holds a period-1 orbit hundreds of um
     off the bore's centre, its 1X circle a tenth of that: synchronous all the same, and carried
     over a cut by its periodic orbit like any other; wide seed 106 case 2 had seven such dwells of
-    3.5 s compared whole). :func:`settled` slices z and rot of its windows from the dwell's, computed once."""
-    r = np.abs(z)
-    win = hann(len(z))  # Hann-weighted: a window of no whole number of revolutions leaks
-    e = rot * (win / np.sum(win))  # under 1e-4 of the orbit into backward 1X, not 1e-2
-    f1, b1 = complex(np.sum(z * e)), complex(np.sum(np.conj(z) * e))
-    rmax = float(smoothed_radius_max(r, 0, len(r)))  # the features' own r_max
-    w = whirl_line(np.arange(len(z)) * dt, z)
-    whirl = w / speed if w is not None else 1.0
+    3.5 s compared whole). :func:`_windows` of the one window."""
+    rmean, f1, b1, rmax, whirl, sync = (v[0] for v in _windows(z, rot, dt, speed, np.zeros(1, np.int64), len(z)))
+    return float(rmean), complex(f1), complex(b1), float(rmax), float(whirl), bool(sync)
+
+
+def _windows(z, rot, dt, speed, starts, nh):
+    """:func:`_window` of the windows z[a:a + nh] (rot likewise) at each a of ``starts``, as arrays
+    (:func:`settled` reads a dwell's some forty windows at once: one at a time, they had been half
+    the setup of a 40 s recording at 25.6 kHz)."""
+    idx = np.asarray(starts, np.int64)[:, None] + np.arange(nh)
+    Z, E = z[idx], rot[idx]
+    R = np.abs(Z)
+    win = hann(nh)
+    E = E * (win / np.sum(win))  # Hann-weighted: a window of no whole number of revolutions leaks under 1e-4 of the orbit into backward 1X, not 1e-2
+    f1, b1 = np.sum(Z * E, axis=1), np.sum(np.conj(Z) * E, axis=1)
+    rmax = np.array([smoothed_radius_max(r, 0, nh) for r in R])  # the features' own r_max
+    w = whirl_lines((nh - 1) * dt / (nh - 1), Z) if nh >= 4 else np.full(len(Z), np.nan)
+    whirl = np.where(np.isfinite(w), w / speed, 1.0)
     # Hann-weighted too: an orbit off centre has a 1X in its radius, which a plain mean over no whole
     # number of revolutions does not average out (+-5 um from window to window of 5 revolutions, for
     # a 60 um circle 400 um off centre, where 2 um would say the dwell has not settled)
-    rmean = float(np.sum(r * win) / np.sum(win))
+    rmean = np.sum(R * win, axis=1) / np.sum(win)
     # (the noise left in: a window trims only where the 1X carries the noise's power too)
-    return rmean, f1, b1, rmax, whirl, bool(carries_1x(abs(f1) ** 2, rmean, orbit_power(z)))
+    power = np.mean(np.abs(Z - np.mean(Z, axis=1, keepdims=True)) ** 2, axis=1)  # orbit_power's, of each window
+    return rmean, f1, b1, rmax, whirl, carries_1x(np.abs(f1) ** 2, rmean, power)
 
 
 def grows(x, y, p: Plateau, nh: int) -> bool:
@@ -237,14 +249,16 @@ def settled(x, y, theta, p: Plateau, nh: int, dt: float, noise: float, r0: float
     spectrum throughout. ``p.i1`` where even the last two windows differ."""
     o = max(0, min(p.start, p.i1 - nh))
     z, rot = x[o:p.i1] + 1j * y[o:p.i1], np.exp(-1j * theta[o:p.i1])  # once for all its windows
-    ref = _window(z[p.i1 - nh - o:], rot[p.i1 - nh - o:], dt, p.speed)
     s_avg = math.hypot(math.sqrt(2.0) * noise / math.sqrt(nh), FLOOR * r0)
     s_max = math.hypot(math.sqrt(2.0) * noise / math.sqrt(SMOOTH), FLOOR * r0)
     bin_ = 2.0 * math.pi / (nh * dt * p.speed)
-    first = p.i1
-    a = p.i1 - nh - nh // 2
-    while a >= p.start:
-        w = _window(z[a - o:a + nh - o], rot[a - o:a + nh - o], dt, p.speed)
+    starts = list(range(p.i1 - nh - nh // 2, p.start - 1, -(nh // 2))) if nh // 2 > 0 else []
+    ref = _window(z[p.i1 - nh - o:], rot[p.i1 - nh - o:], dt, p.speed)
+    first, ws = p.i1, None
+    for j, a in enumerate(starts):
+        if j % SETTLED_BATCH == 0:  # the next windows, at once
+            ws = _windows(z, rot, dt, p.speed, [b - o for b in starts[j:j + SETTLED_BATCH]], nh)
+        w = tuple(v[j % SETTLED_BATCH] for v in ws)
         if w[5] and ref[5]:
             tol = max(STATIONARY_SIGMAS * s_avg, SETTLED_SHARE * ref[0])
             tol_max = max(STATIONARY_SIGMAS * s_max, SETTLED_SHARE * ref[0])
@@ -257,7 +271,6 @@ def settled(x, y, theta, p: Plateau, nh: int, dt: float, noise: float, r0: float
         if not same:
             break
         first = a
-        a -= nh // 2
     return first
 
 
@@ -273,7 +286,7 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     dt = float(t[1] - t[0])
     if whole:
         return Compared(run, theta, segs, 1, float(t[-1] - t[0]))
-    clip = clipped(run, theta, segs, rig, noise)
+    clip = clipped(run, segs, noise)
     step = decimation(1.0 / dt, w_fast, float(np.max(np.abs(run.speed))), step_s, full_rate=not clip)
     cuts_at = []  # (k, a, target): dwell k is cut from sample a to about target
     growing = []
@@ -374,8 +387,7 @@ def compare(run, theta: np.ndarray, segs: list[Plateau], kind: str, rig, w_fast:
     return Compared(reduced, theta_c, out, step, float(t[-1] - t[0]), cuts, joins, long, speeds, full_rate, transients)
 
 
-def clipped(run, theta: np.ndarray, segs: list[Plateau], rig, noise: float) -> bool:
+def clipped(run, segs: list[Plateau], noise: float) -> bool:
     """Whether any dwell of the recording is clipped: its ``saturated`` feature (the share of its
     samples at the probe's extreme) at SATURATED or more, as the diagnosis reads it."""
-    table = FeatureTable(run.t, theta, rig.clearance_m, rig.contact_radius_m, segs, noise, whirl=False)
-    return bool(np.any(table(run.x, run.y)[:, J["saturated"]] >= SATURATED))
+    return bool(np.any(saturated(run.x, run.y, segs, noise) >= SATURATED))

@@ -400,11 +400,35 @@ def _segment_features(x, y, c1, s1, seg, speed, r0, rd, top, dt, out, rad):
         if i0 > st:
             o[TSTD] = _spread(rad, st, i0)
             o[TMAX] = smoothed_radius_max(rad, st, i0)
-        sat = 0
-        for i in range(st, i1):
-            if abs(x[i]) >= top or abs(y[i]) >= top:
-                sat += 1
-        o[SAT] = sat / max(i1 - st, 1)
+        o[SAT] = _saturated(x, y, st, i1, top)
+
+
+@njit(cache=True, inline="always")
+def _saturated(x, y, a, b, top):
+    """The share of samples a .. b - 1 with |x| or |y| at ``top`` or beyond."""
+    sat = 0
+    for i in range(a, b):
+        if abs(x[i]) >= top or abs(y[i]) >= top:
+            sat += 1
+    return sat / max(b - a, 1)
+
+
+@njit(cache=True)
+def _saturated_shares(x, y, seg, top, out):
+    """:func:`_saturated` of every segment (i0, i1, start) of ``seg``, from its start."""
+    for k in range(seg.shape[0]):
+        out[k] = _saturated(x, y, seg[k, 2], seg[k, 1], top)
+
+
+def saturated(x: np.ndarray, y: np.ndarray, pls: list[Plateau], noise: float) -> np.ndarray:
+    """Per segment, the ``saturated`` feature of x, y (m), as :class:`FeatureTable` gives it,
+    without the others (the setup's check for a clipped recording, on every sample of it)."""
+    out = np.zeros(len(pls))
+    if len(pls):
+        top = max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - SATURATION_TOL * noise
+        seg = np.array([[p.i0, p.i1, p.start] for p in pls], dtype=np.int64)
+        _saturated_shares(writable(np.ascontiguousarray(x, float)), writable(np.ascontiguousarray(y, float)), seg, top, out)
+    return out
 
 
 @njit(cache=True, inline="always")
