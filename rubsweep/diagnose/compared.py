@@ -61,7 +61,7 @@ import numpy as np
 from ..integrate import writable
 from ..spectrum import hann, whirl_lines
 from ..speedrun import DENSE_BELOW, sample_step
-from .features import (FLOOR, QP_SIGMA, SATURATED, SMOOTH, Plateau, carries_1x, saturated, smoothed_max,
+from .features import (FLOOR, QP_SIGMA, SATURATED, SMOOTH, Plateau, carries_1x, orbit_power, saturated, smoothed_max,
                        smoothed_radius_max)
 
 COMPARE_PER_PERIOD = 40  # samples per period of the fastest motion the features read
@@ -206,8 +206,7 @@ def _windows(z, rot, dt, speed, starts, nh):
     # a 60 um circle 400 um off centre, where 2 um would say the dwell has not settled)
     rmean = np.sum(R * win, axis=1) / np.sum(win)
     # (the noise left in: a window trims only where the 1X carries the noise's power too)
-    power = np.mean(np.abs(Z - np.mean(Z, axis=1, keepdims=True)) ** 2, axis=1)  # orbit_power's, of each window
-    return rmean, f1, b1, rmax, whirl, carries_1x(np.abs(f1) ** 2, rmean, power)
+    return rmean, f1, b1, rmax, whirl, carries_1x(np.abs(f1) ** 2, rmean, orbit_power(Z))
 
 
 def grows(x, y, p: Plateau, nh: int) -> bool:

@@ -562,10 +562,14 @@ def carries_1x(f1sq, r_mean, motion=None):
     return ok
 
 
-def orbit_power(z: np.ndarray, noise: float = 0.0) -> float:
+def orbit_power(z: np.ndarray, noise: float = 0.0):
     """The power of an orbit z = x + iy about its own centre, mean |z - mean z|^2 (m^2), with the
-    noise's 2 noise^2 taken out (0 for no samples)."""
-    return max(float(np.mean(np.abs(z - np.mean(z)) ** 2)) - 2.0 * noise**2, 0.0) if len(z) else 0.0
+    noise's 2 noise^2 taken out (0 for no samples); of each row where z has rows (an array)."""
+    z = np.asarray(z)
+    if z.shape[-1] == 0:
+        return 0.0 if z.ndim == 1 else np.zeros(z.shape[0])
+    p = np.maximum(np.mean(np.abs(z - np.mean(z, axis=-1, keepdims=True)) ** 2, axis=-1) - 2.0 * noise**2, 0.0)
+    return float(p) if z.ndim == 1 else p
 
 
 def motion_power(x: np.ndarray, y: np.ndarray, pls: list[Plateau], noise: float) -> np.ndarray:
