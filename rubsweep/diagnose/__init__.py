@@ -273,8 +273,6 @@ def _candidate_row(fit: Fit, nominal: Fit, n: int) -> dict:
         row["indistinct"] = fit.indistinct
     if fit.abandoned:  # runs cut short far above a better model: this row's cost is where they stood
         row["runs_abandoned"] = fit.abandoned
-    if fit.joined:  # runs stopped where they reached an earlier run's minimum: evaluations saved, the same end
-        row["runs_joined"] = fit.joined
     if fit.error:
         row["error"] = fit.error
     elif row["bic_gain"] < -(FIT_ERROR + (fit.k - nominal.k) * math.log(n)):

@@ -98,7 +98,6 @@ class Fit:
     noise_chi2: float | None = None  # the chi^2 noise alone gives on these features (Diagnosis.noise_reference)
     solution: Solution | None = field(repr=False, default=None)  # the fitter's own result
     abandoned: int = 0  # least-squares runs abandoned as stuck far above a better model (fit.STUCK_EVALS)
-    joined: int = 0  # least-squares runs stopped in the minimum an earlier run of the fit ended in (fit.JOIN_CHI2)
     nominal_cost: float | None = None  # the cost of the nominal fit it was fitted beside (its starts came from it)
     parts: tuple = ()  # the effects of the fits it started from (a pair: its singles' fits)
 
@@ -620,7 +619,7 @@ class Diagnosis:
         given by the last fit, as the nested one is; ``held``: coordinates held at the starts' values
         in the last fit)."""
         effects = tuple(lookup(n) for n in names)
-        carried, abandoned, far, joined = False, 0, False, 0
+        carried, abandoned, far = False, 0, False
         # the nested start as given: the stages move every start, so the last fit evaluates it
         # again as it was, and the model never ends above the one it contains; and so are the
         # starts from the fits of a pair's singles, which it contains too (blind seed 32 case 11: a
@@ -647,7 +646,6 @@ class Diagnosis:
                 finally:
                     self._restrict(None)
                 abandoned += prob.abandoned
-                joined += prob.joined
                 if prob.hold:
                     # every start takes what these plateaus determined, and keeps its own held coordinates
                     starts = [dict(s0, **{k: v for k, v in sol.values.items() if k not in prob.hold}) for s0 in starts]
@@ -691,7 +689,6 @@ class Diagnosis:
         sol = fit(prob)
         out = self._result(names, effects, ctx, prob, sol, nested)
         out.abandoned = abandoned + prob.abandoned
-        out.joined = joined + prob.joined
         return out
 
     def _result(self, names, effects, ctx, prob: Problem, sol: Solution, nested) -> Fit:

@@ -83,21 +83,10 @@ STUCK_EVALS = 6
 STUCK_ABOVE = 1000.0
 STUCK_FALL = 2.0
 STUCK_SHARE = 0.075
-# a polish that arrives in the minimum an earlier run of the same fit ended in is stopped there:
-# a point least squares asks for within JOIN_CHI2 of that end, both in cost and as the end's own
-# Jacobian measures the distance (|J (u - u_end)|^2, chi^2 units: under a third of a sigma), can only
-# go on to the same end. The bench's long recording's nominal fit polished its second start 13
-# steps (109 evaluations) to within 0.001 of the first's chi^2 (12.9436 against 12.9445); it had
-# come within 0.1 by its 7th step
-JOIN_CHI2 = 0.1
 
 
 class Abandoned(Exception):
     """A least-squares run stuck far above its fit's best (STUCK_EVALS)."""
-
-
-class Joined(Exception):
-    """A least-squares run arrived in the minimum an earlier run of its fit ended in (JOIN_CHI2)."""
 
 
 @dataclass
@@ -128,7 +117,6 @@ class Problem:
     # another process are added to it
     counter: object = None
     abandoned: int = 0  # least-squares runs abandoned as stuck (STUCK_EVALS)
-    joined: int = 0  # least-squares runs stopped in an earlier run's end (JOIN_CHI2)
     # a cost from outside the fit that a run must come near to matter (STUCK_EVALS; None: none)
     beat: float | None = None
     wide: bool = False  # the best end polished again with Jacobians across FD_WIDE (the ripple of partial rub)
@@ -181,12 +169,11 @@ class ForwardDifferences:
     at the point itself is kept from the call least squares has just made."""
 
     def __init__(self, fun, hi: np.ndarray, h: float = FD_STEP, perturbing=None, counter=None,
-                 best: float | None = None, lo: np.ndarray | None = None, end=None):
+                 best: float | None = None, lo: np.ndarray | None = None):
         self.fun, self.hi, self.h, self.lo = fun, hi, h, lo
         self.perturbing = perturbing or nullcontext
         self.counter = counter
         self.best = best  # the cost a run must come near (None: none, this is the fit's first run)
-        self.end = end  # an earlier run's end: its point, Jacobian and sum of squares (JOIN_CHI2), or None
         self._last = (None, None)
         self.costs: list[float] = []  # the cost at each point least squares asked for, in order
         self.lowest = (np.inf, None)  # the lowest cost seen, and its point (a run abandoned leaves it)
@@ -199,16 +186,7 @@ class ForwardDifferences:
                 self.lowest = (self.costs[-1], u.copy())
             if self.stuck():
                 raise Abandoned
-            if self.joined(u, self.costs[-1]):
-                raise Joined
         return self._last[1]
-
-    def joined(self, u: np.ndarray, cost: float) -> bool:
-        """Whether ``u`` (sum of squares ``cost``) lies in the earlier run's end (JOIN_CHI2)."""
-        if self.end is None:
-            return False
-        x, jac, c = self.end
-        return abs(cost - c) <= JOIN_CHI2 and float(np.sum((jac @ (u - x)) ** 2)) <= JOIN_CHI2
 
     def stuck(self) -> bool:
         """Whether this run crawls far above the fit's best (STUCK_EVALS)."""
@@ -393,7 +371,7 @@ def fit(problem: Problem) -> Solution:
     rest = sorted((tried[i] for i in range(len(tried)) if i not in always), key=lambda cu: cu[0])
     # cheapest start first, so that a later run stuck far above what it reached is known (STUCK_EVALS)
     polish = sorted([tried[i] for i in always] + rest[:max(problem.n_polish - len(first), 0)], key=lambda cu: cu[0])
-    best, settled = None, False
+    best = None
     lowest = (np.inf, None, None, None)  # the lowest point of the runs abandoned: cost, point, residuals, start
     move = np.array([c.name not in problem.hold for c in coords])
     seen = set()
@@ -411,11 +389,8 @@ def fit(problem: Problem) -> Solution:
         bars = ([] if best is None else [2.0 * best.cost]) + ([] if problem.beat is None else [problem.beat])
         reached = min(bars, default=None)
 
-        # (the end of an earlier run, where this one holds the same values: a run that arrives there stops)
-        end = (None if best is None or not settled or not np.array_equal(best.x[~move], u0[~move])
-               else (best.x[move], best.jac[:, move], 2.0 * best.cost))
         fd = ForwardDifferences(_moving(fun, u0, move), hi[move] / scale[move], perturbing=problem.perturbing,
-                                counter=problem.counter, best=reached, end=end)  # the held coordinates at this start's values
+                                counter=problem.counter, best=reached)  # the held coordinates at this start's values
         try:
             res = _until_converged(fd, u0[move], lo[move] / scale[move], hi[move] / scale[move], problem.max_nfev)
         except Abandoned:
@@ -423,12 +398,8 @@ def fit(problem: Problem) -> Solution:
             if fd.lowest[0] < lowest[0]:
                 lowest = (*fd.lowest, fd, u0)
             continue
-        except Joined:
-            problem.joined += 1
-            continue
         if best is None or res.cost < best.cost:
             best = _unheld(res.cost, res.x, res.jac, u0, move)
-            settled = res.status > 0  # ended by its tolerances, not by its cap: a minimum
     if lowest[1] is not None and (best is None or lowest[0] < 2.0 * best.cost):
         # every run abandoned (problem.beat), or one abandoned below those that ended: the lowest point reached
         _, w, fd, u0 = lowest
