@@ -208,13 +208,21 @@ def periodic_orbit(P: Revolution, guess: np.ndarray, R0: float, exact: bool = Fa
     Jacobian's dim), and the finite differences are taken only where that does not converge."""
     want = 0 if P.feats is not None else None
     y = np.asarray(guess, float)[:P.dim].copy()
-    Py, fy = P.run(y, 1, want)
-    if chord is not None and chord[0].shape == (P.dim, P.dim):
+    chorded = chord is not None and chord[0].shape == (P.dim, P.dim)
+    # with a chord, Newton steps from the guess (every one of a long recording's carries did) and
+    # the features are read from the last run: the guess's own revolution is run without its
+    # samples (its end is the same to the last bit) and sampled again only where they are needed
+    Py, fy = P.run(y, 1, None if chorded else want)
+    if chorded:
         tol, steps, shrink = (NEWTON_TOL, NEAR_ITER, NEAR_SHRINK) if near else (CHORD_TOL, CHORD_ITER, CHORD_SHRINK)
         found, yc, Pyc, fyc, J, it = _broyden(P, y, Py, fy, chord[0], tol * R0, steps, want, shrink)
         if found:
+            if fyc is None and want is not None:  # found at the guess itself: its revolution's features
+                fyc = P.run(y, 1, want)[1]
             return Orbit(yc, J, multipliers(J), True, it, fyc, chord[1], Pyc)
         # (not converging: the finite differences from the guess, as without a chord)
+        if want is not None:
+            Py, fy = P.run(y, 1, want)
     Jp, grad = jacobian(P, y, Py, R0, fy)
     found, y, Py, fy, J, it = _broyden(P, y, Py, fy, Jp, NEWTON_TOL * R0, NEWTON_ITER - 1, want)
     if found:

@@ -228,6 +228,29 @@ def test_newton_from_a_nearby_models_orbit_finds_this_models_orbit_in_fewer_revo
     assert Q.steps <= 0.5 * P.steps
 
 
+def test_an_orbit_found_at_the_guess_itself_reads_its_own_revolution():
+    """Newton from a nearby model's orbit runs the guess's revolution without its samples (the
+    end of a revolution is the same to the last bit whether its samples are kept or not); where
+    the guess is this model's orbit already (within the chord's tolerance) and Newton takes no
+    step, the orbit's features are still those of its own revolution, the mean over it of the
+    once-per-revolution map's samples."""
+    om = 0.59
+    R = theory.full_annular_radii(PAPER, om)[0]
+    z = _state(theory.full_annular_amplitude(PAPER, om, R), om, 0.3)
+    P = _map(PAPER, om)
+    P.feats = AveragedFeatures(1.0)
+    own = periodic_orbit(P, z, PAPER.R0)
+    assert own.found
+    assert np.array_equal(P.run(own.state, 1, None)[0], P.run(own.state, 1, 0)[0])
+    Q = _map(PAPER, om)
+    Q.feats = AveragedFeatures(1.0)
+    at = periodic_orbit(Q, own.image, PAPER.R0, chord=(own.jacobian, own.gradient))
+    assert at.found and at.iterations == 0 and at.features is not None
+    assert np.array_equal(at.features, Q.run(own.image, 1, 0)[1])
+    # the mean radius of a full annular orbit of radius R (dimensionless): R to the Newton tolerance
+    assert abs(at.features[-1] - R) < 1e-5 * PAPER.R0
+
+
 def test_newton_from_a_far_models_orbit_falls_back_to_this_models_own():
     """Where the other model's orbit is too far for its Jacobian to converge (a stiffness 40%
     off), Newton starts over from the guess with this model's finite differences: the orbit found
