@@ -192,6 +192,18 @@ def _critical_damping(rig) -> float:
     return 2.0 * math.sqrt(rig.kb_N_per_m * rig.mass_kg)
 
 
+# the least contact damping, as a share of critical (2 sqrt(kb m)), that is a rub's: a restitution
+# of 0.97. Metal rub contacts lose far more at impact (restitution 0.3-0.9: 3-36% of critical);
+# the catalogue's draws are 5-39%
+CONTACT_DAMPING_MIN = 0.01
+
+
+def _restitution(ratio: float) -> float:
+    """The coefficient of restitution of a contact whose damping is ``ratio`` of critical:
+    exp(-pi z / sqrt(1 - z^2)) (0 at critical and over)."""
+    return math.exp(-math.pi * ratio / math.sqrt(1.0 - ratio * ratio)) if 0.0 <= ratio < 1.0 else 0.0
+
+
 # The paper's rig (configs/paper_rig.toml), the unit in which the stator mount's masses and the
 # dampings' natural sizes were first written: on another rig they scale with it (a 5 g stator
 # on a 32 kg rotor, against a 4.9e7 N/m contact, has a mode at 170,000 rad/s that the kernel's
@@ -540,6 +552,24 @@ class ContactDamping(Effect):
 
     def nested(self, ctx):
         return (0.0,)
+
+    def extra(self, v, sd, ctx):
+        cc = _critical_damping(ctx.rig)
+        return {"contact_damping_ratio": {"ratio": v["damping_Ns_per_m"] / cc,
+                                          "sigma": sd.get("damping_Ns_per_m", math.nan) / cc}}
+
+    def indistinct(self, extra, sigmas):
+        # a damping under CONTACT_DAMPING_MIN of the contact's critical damping leaves a restitution
+        # over 0.97: no rub's contact dissipates so little at impact, and a fit that asks for one
+        # is taking up a mismatch elsewhere, the model's with the rig at its floor (wide seed 118
+        # case 1: an eccentricity 30% high, calibrated to 0.05%, then 10 Ns/m on a 20 kg rig, 3e-4
+        # of critical, took chi^2 from 64 to 26 in three plateaus' 1X phasors, and was named)
+        f = extra.get("contact_damping_ratio")
+        if not f or not math.isfinite(f["ratio"]) or f["ratio"] >= CONTACT_DAMPING_MIN:
+            return None
+        return (f"a damping of {f['ratio']:.2g} of the contact's critical one (a restitution of "
+                f"{_restitution(f['ratio']):.3f}) dissipates less than any rub contact: its gain is a "
+                f"mismatch elsewhere, not a contact damping")
 
     def draw(self, rng, rig):
         return {"damping_Ns_per_m": rng.uniform(50.0, 400.0)}

@@ -188,7 +188,7 @@ def run_case(case: dict, jobs: int = 1) -> dict:
            "adequate": v["adequate"], "reduced_chi2": v["reduced_chi2"], "calibration_named": v["calibration"],
            "calibration_rivals": v.get("calibration_rivals", []), "calibration": rep["calibration"], "fitted": {e["effect"]: e["parameters"] for e in v["effects"]},
            "sigma": {e["effect"]: e["parameter_sigma"] for e in v["effects"]}, "seconds": seconds,
-           "candidates": [{k: c.get(k) for k in ("effect", "bic_gain", "reduced_chi2", "error", "cost_after")} for c in rep["candidates"]],
+           "candidates": [{k: c.get(k) for k in ("effect", "bic_gain", "reduced_chi2", "error", "cost_after", "indistinct")} for c in rep["candidates"]],
            "screen": rep["screen"],
            "nominal": rep["nominal"], "cost_by_stage": rep["cost_by_stage"], "seconds_by_fit": rep["seconds_by_fit"]}
     truth_rig = case["rig"]

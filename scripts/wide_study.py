@@ -179,7 +179,7 @@ def run_case(case: dict, jobs: int = 1) -> dict:
     out.update(verdict=v["effect"], named=named, adequate=v["adequate"], reduced_chi2=v["reduced_chi2"],
                calibration_named=list(v["calibration"]), visibility=vis, compared=rep["compared"],
                fitted={e["effect"]: e["parameters"] for e in v["effects"]}, screen=rep["screen"],
-               candidates=[{k: c.get(k) for k in ("effect", "bic_gain", "cost_after", "error")} for c in rep["candidates"]],
+               candidates=[{k: c.get(k) for k in ("effect", "bic_gain", "cost_after", "error", "indistinct")} for c in rep["candidates"]],
                nominal_cost=rep["nominal"]["cost"], cost_by_stage=rep["cost_by_stage"])
     if case["class"] in ("none", "parameter"):
         right = v["effect"] == "none"

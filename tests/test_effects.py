@@ -4,6 +4,7 @@ to the kernel or the measuring chain, against closed-form limits (fast: a few ke
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -151,6 +152,40 @@ def test_a_stribeck_law_that_does_not_fall_is_coulomb(mu, sigma, flat):
     why = CATALOGUE["stribeck_friction"].indistinct(extra, 3.0)
     assert (why is not None and "Coulomb" in why) if flat else why is None
     assert CATALOGUE["side_load"].indistinct({}, 3.0) is None
+
+
+def test_a_contact_damping_that_dissipates_less_than_any_rub_is_not_named():
+    """A mass striking a spring and dashpot of damping ratio z rebounds at exp(-pi z / sqrt(1 -
+    z^2)) of its speed (integrated here through the contact: to 1e-3). A fitted contact damping
+    under 1% of the contact's critical damping (a restitution over 0.97; wide seed 118 case 1's 10
+    Ns/m on a 20 kg rig was 3e-4 of it) is not named: no rub's contact loses so little, and its
+    gain is a mismatch elsewhere. The catalogue's contact dampings (5-39% of critical) are."""
+    from rubsweep.effects import CONTACT_DAMPING_MIN, _restitution
+
+    for z in (CONTACT_DAMPING_MIN, 0.05, 0.3):
+        x, v, h = 0.0, -1.0, 1e-4  # in the contact's units: stiffness and mass 1, so omega = 1
+        while True:  # RK4 on x'' = -x - 2 z x' while the spring is compressed
+            f = lambda x, v: (v, -x - 2.0 * z * v)  # noqa: E731
+            k1 = f(x, v)
+            k2 = f(x + 0.5 * h * k1[0], v + 0.5 * h * k1[1])
+            k3 = f(x + 0.5 * h * k2[0], v + 0.5 * h * k2[1])
+            k4 = f(x + h * k3[0], v + h * k3[1])
+            xn = x + h / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+            vn = v + h / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+            if xn >= 0.0:  # leaving the contact (between steps, linearly)
+                v = v + (vn - v) * (-x) / (xn - x)
+                break
+            x, v = xn, vn
+        assert v == pytest.approx(_restitution(z), abs=1e-3)
+    cd = CATALOGUE["contact_damping"]
+    rig = config.load(ROOT / "configs" / "paper_rig.toml").rig
+    cc = 2.0 * math.sqrt(rig.kb_N_per_m * rig.mass_kg)
+
+    ctx = SimpleNamespace(rig=rig)  # what extra() reads of a fit's context
+    for c, named in ((3e-4 * cc, False), (0.049 * cc, True), (0.39 * cc, True)):
+        why = cd.indistinct(cd.extra({"damping_Ns_per_m": c}, {"damping_Ns_per_m": 0.1 * c}, ctx), 3.0)
+        assert (why is None) == named
+        assert named or "restitution" in why
 
 
 @pytest.mark.parametrize("name", ["stator_mount", "contact_damping"])
