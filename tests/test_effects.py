@@ -216,3 +216,23 @@ def test_a_similar_rig_is_searched_in_the_same_dimensionless_terms(name):
 
     (b0, s0), (b1, s1) = groups(RIG), groups(big)
     assert np.allclose(b0, b1, rtol=1e-12) and np.allclose(s0, s1, rtol=1e-12)
+
+
+def test_an_unexplained_verdict_says_why_a_model_at_the_noise_is_not_named():
+    """Where the only model that reaches the noise is not named (a contact damping no rub has),
+    the sentence says so and why, rather than that no model reaches the noise."""
+    import importlib
+
+    from rubsweep.diagnose.candidates import Fit
+
+    dg = importlib.import_module("rubsweep.diagnose")
+    rem = {"features": [{"feature": "fwd1_im"}], "speed_ranges": [{"speed_rad_s": [500.0, 501.0]}], "removed": 0.6}
+    nominal = Fit(effects=(), chi2=37.4, n=200, n_coords=8, noise_chi2=18.9)
+    weak = Fit(effects=("contact_damping",), chi2=25.9, n=200, n_coords=9, noise_chi2=18.9,
+               extra={"contact_damping_ratio": {"ratio": 3e-4, "sigma": 1e-4}})
+    assert weak.adequate and not nominal.adequate and weak.indistinct
+    s = dg._sentence_unexplained(weak, nominal, rem)
+    assert "is not named" in s and "restitution" in s and "No model" not in s
+    far = Fit(effects=("contact_damping",), chi2=80.0, n=200, n_coords=9, noise_chi2=18.9,
+              extra={"contact_damping_ratio": {"ratio": 0.1, "sigma": 0.01}})
+    assert dg._sentence_unexplained(far, nominal, rem).startswith("No model the tool can fit")

@@ -714,7 +714,9 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     elif not adequate:
         best = _best(nominal, singles + pairs, n)
         verdict["unexplained"] = _remaining(d, best, nominal)
-        verdict["sentence"] = _sentence_unexplained(best, nominal, verdict["unexplained"])
+        # (where the best reaches the noise and is not named, the sentence says where the nominal model's mismatch sits)
+        rem = _remaining(d, nominal, nominal) if best.adequate and best is not nominal else verdict["unexplained"]
+        verdict["sentence"] = _sentence_unexplained(best, nominal, rem)
         if discovery is not None:
             verdict["unexplained"]["leads"] = discovery.leads
             verdict["sentence"] += _sentence_leads(discovery)
@@ -813,6 +815,11 @@ def _sentence_leads(disc) -> str:
 def _sentence_unexplained(best: Fit, nominal: Fit, rem: dict) -> str:
     feats = ", ".join(f["feature"] for f in rem["features"][:3])
     sp = ", ".join(f"{s['speed_rad_s'][0]:.0f}-{s['speed_rad_s'][1]:.0f} rad/s" for s in rem["speed_ranges"][:2])
+    if best.adequate and best is not nominal:  # it reaches the noise, and is still not named: say why
+        why = best.indistinct or "its gain over the nominal model is not strong evidence (BIC)"
+        return (f"The nominal model does not explain the recording to the noise (reduced chi^2 "
+                f"{nominal.reduced_chi2:.3g}); the best model that does ({best.name}, reduced chi^2 "
+                f"{best.reduced_chi2:.3g}) is not named: {why}. The nominal model's mismatch sits in {feats}, at {sp}.")
     return (f"No model the tool can fit explains the recording to the noise: the best ({best.name}) leaves a reduced "
             f"chi^2 of {best.reduced_chi2:.3g} (it removed {100 * rem['removed']:.0f}% of the nominal model's excess); "
             f"the remaining mismatch sits in {feats}, at {sp}.")
