@@ -199,7 +199,7 @@ def _windows(z, rot, dt, speed, starts, nh):
     E = E * (win / np.sum(win))  # Hann-weighted: a window of no whole number of revolutions leaks under 1e-4 of the orbit into backward 1X, not 1e-2
     f1, b1 = np.sum(Z * E, axis=1), np.sum(np.conj(Z) * E, axis=1)
     rmax = np.array([smoothed_radius_max(r, 0, nh) for r in R])  # the features' own r_max
-    w = whirl_lines((nh - 1) * dt / (nh - 1), Z) if nh >= 4 else np.full(len(Z), np.nan)
+    w = whirl_lines(dt, Z) if nh >= 4 else np.full(len(Z), np.nan)  # (whirl_line's None under 4 samples)
     whirl = np.where(np.isfinite(w), w / speed, 1.0)
     # Hann-weighted too: an orbit off centre has a 1X in its radius, which a plain mean over no whole
     # number of revolutions does not average out (+-5 um from window to window of 5 revolutions, for

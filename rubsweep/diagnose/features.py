@@ -183,7 +183,7 @@ class FeatureTable:
                 self._lean[key][list(key), 3] = 0
             seg = self._lean[key]
         out = np.zeros((len(self.pls), len(FEATURES)))
-        top = max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - self.tol
+        top = _saturation_level(x, y, self.tol)
         if self._rad is None or len(self._rad) != len(x):
             self._rad = np.empty(len(x))
         _segment_features(*(writable(np.ascontiguousarray(a, float)) for a in (x, y, self.cos, self.sin)),
@@ -420,12 +420,18 @@ def _saturated_shares(x, y, seg, top, out):
         out[k] = _saturated(x, y, seg[k, 2], seg[k, 1], top)
 
 
+def _saturation_level(x: np.ndarray, y: np.ndarray, tol: float) -> float:
+    """The level (m) at or beyond which a sample counts as saturated: the signal's own extreme
+    |x| or |y|, less ``tol`` (a saturated DAQ repeats its full-scale value exactly)."""
+    return max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - tol
+
+
 def saturated(x: np.ndarray, y: np.ndarray, pls: list[Plateau], noise: float) -> np.ndarray:
     """Per segment, the ``saturated`` feature of x, y (m), as :class:`FeatureTable` gives it,
     without the others (the setup's check for a clipped recording, on every sample of it)."""
     out = np.zeros(len(pls))
     if len(pls):
-        top = max(float(np.max(np.abs(x))), float(np.max(np.abs(y)))) - SATURATION_TOL * noise
+        top = _saturation_level(x, y, SATURATION_TOL * noise)
         seg = np.array([[p.i0, p.i1, p.start] for p in pls], dtype=np.int64)
         _saturated_shares(writable(np.ascontiguousarray(x, float)), writable(np.ascontiguousarray(y, float)), seg, top, out)
     return out
