@@ -114,6 +114,34 @@ def test_saturation_share_sees_clipping_only():
     assert share == pytest.approx(2 * 2 * np.arccos(0.9) / np.pi, abs=0.02)
 
 
+def test_a_run_ups_windows_read_their_whirl_each_as_alone():
+    """A run-up's speed windows, most of equal length, have their whirl lines read a group of equal
+    windows at a time: each window's whirl frequency is its own line over its speed, bit for bit,
+    forward 1X while it runs free and the backward line where a backward whirl takes over."""
+    from rubsweep.diagnose.features import speed_windows
+    from rubsweep.spectrum import whirl_line
+
+    fs = 10_000.0
+    t = np.arange(60_000) / fs
+    speed = 100.0 + 400.0 * t / t[-1]
+    theta = np.cumsum(speed) / fs
+    rng = np.random.default_rng(3)
+    back = t > 4.0  # a backward whirl at -600 rad/s over the last 2 s
+    x = np.where(back, 5e-5 * np.cos(-600 * t), 1e-4 * np.cos(theta)) + rng.normal(0, 1e-6, len(t))
+    y = np.where(back, 5e-5 * np.sin(-600 * t), 1e-4 * np.sin(theta)) + rng.normal(0, 1e-6, len(t))
+    pls = speed_windows(t, speed, 600.0)
+    lengths = [p.i1 - p.i0 for p in pls]
+    assert len(set(lengths)) < len(pls) - 5  # windows of equal length: read together
+    got = FeatureTable(t, theta, 2e-4, 0.03, pls, 1e-6)(x, y)[:, FEATURES.index("whirl_frequency")]
+    alone = [whirl_line(t[p.i0:p.i1], x[p.i0:p.i1] + 1j * y[p.i0:p.i1]) / p.speed for p in pls]
+    assert [float(g) for g in got] == alone
+    for p, g in zip(pls, got):
+        if t[p.i0] > 4.0:
+            assert g * p.speed == pytest.approx(-600.0, rel=0.01)
+        elif t[p.i1 - 1] < 4.0:
+            assert g == pytest.approx(1.0, rel=0.01)
+
+
 @pytest.mark.slow
 def chromium() -> str | None:
     return shutil.which("chromium") or shutil.which("chromium-browser")

@@ -16,7 +16,7 @@ from numba import njit
 
 from ..integrate import writable
 from ..layout import C_THETA, C_X, C_Y
-from ..spectrum import full_spectrum, rival_line, whirl_line
+from ..spectrum import full_spectrum, rival_line, whirl_lines
 
 PLATEAU_TOL = 0.003  # relative speed variation within a plateau
 MIN_PLATEAU_S = 0.1
@@ -168,6 +168,14 @@ class FeatureTable:
         self.speed = np.array([p.speed for p in pls], float)
         self.dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
         self._rad = None  # the radii's buffer (_segment_features), each process its own
+        # the plateaus whose whirl line is read, grouped by their length and sample interval: each
+        # group one transform (a run-up's windows, most of equal length: a third of its evaluation)
+        groups: dict[tuple[int, float], list[int]] = {}
+        for k, p in enumerate(pls):
+            n = p.i1 - p.i0
+            if n >= 4:
+                groups.setdefault((n, float((t[p.i1 - 1] - t[p.i0]) / (n - 1))), []).append(k)
+        self._whirl_groups = [(n, h, np.array(ks)) for (n, h), ks in groups.items()]
 
     def __getstate__(self):
         return dict(self.__dict__, _rad=None)
@@ -188,12 +196,14 @@ class FeatureTable:
             self._rad = np.empty(len(x))
         _segment_features(*(writable(np.ascontiguousarray(a, float)) for a in (x, y, self.cos, self.sin)),
                           writable(seg), writable(self.speed), self.r0, self.rd, top, self.dt, out, self._rad)
-        for k, p in enumerate(self.pls):
-            if not self.whirl:
-                out[k, J["whirl_frequency"]] = 1.0
-                continue
-            w = whirl_line(self.t[p.i0:p.i1], x[p.i0:p.i1] + 1j * y[p.i0:p.i1])
-            out[k, J["whirl_frequency"]] = w / p.speed if w is not None else 1.0
+        out[:, WHIRL] = 1.0  # (where it is not read: fewer than 4 samples, or whirl=False)
+        if self.whirl:
+            for n, h, ks in self._whirl_groups:
+                Z = np.empty((len(ks), n), complex)
+                for j, k in enumerate(ks):
+                    p = self.pls[k]
+                    Z[j].real, Z[j].imag = x[p.i0:p.i1], y[p.i0:p.i1]
+                out[ks, WHIRL] = whirl_lines(h, Z) / self.speed[ks]
         return out
 
     def rivals(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -210,6 +220,7 @@ class FeatureTable:
 
 RMAX, CF, TSTD, TMAX, SAT, VREL = (J[k] for k in ("r_max", "contact_fraction", "transient_r_std", "transient_r_max",
                                                  "saturated", "vrel_ratio"))
+WHIRL = J["whirl_frequency"]
 
 
 @njit(cache=True, inline="always")
