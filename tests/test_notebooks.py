@@ -25,6 +25,7 @@ def run(name: str):
     return nb, "\n".join(text)
 
 
+@pytest.mark.slow  # a notebook's kernel and a map (7 s)
 def test_the_paper_map_notebook():
     nb, out = run("paper_map.ipynb")
     assert "RegimeMap(" in out and "hopf" in out and "fold" in out
