@@ -236,3 +236,7 @@ def test_an_unexplained_verdict_says_why_a_model_at_the_noise_is_not_named():
     far = Fit(effects=("contact_damping",), chi2=80.0, n=200, n_coords=9, noise_chi2=18.9,
               extra={"contact_damping_ratio": {"ratio": 0.1, "sigma": 0.01}})
     assert dg._sentence_unexplained(far, nominal, rem).startswith("No model the tool can fit")
+    # a dwell is one speed; a run-up's window a stretch of them
+    assert "at 500-501 rad/s." in s
+    rem["speed_ranges"] = [{"speed_rad_s": [121.0, 121.1]}, {"speed_rad_s": [300.0, 420.0]}]
+    assert "at 121 rad/s, 300-420 rad/s." in dg._sentence_unexplained(far, nominal, rem)

@@ -812,9 +812,15 @@ def _sentence_leads(disc) -> str:
     return (f" The residual force points to {lead['term']} ({lead['formula']}), not verified: {lead['why']}.")
 
 
+def _speed_range(lo: float, hi: float) -> str:
+    """A stretch of speeds (rad/s) in words: "121 rad/s" for a dwell, "300-420 rad/s" for a run-up's window."""
+    a, b = f"{lo:.0f}", f"{hi:.0f}"
+    return f"{a} rad/s" if a == b else f"{a}-{b} rad/s"
+
+
 def _sentence_unexplained(best: Fit, nominal: Fit, rem: dict) -> str:
     feats = ", ".join(f["feature"] for f in rem["features"][:3])
-    sp = ", ".join(f"{s['speed_rad_s'][0]:.0f}-{s['speed_rad_s'][1]:.0f} rad/s" for s in rem["speed_ranges"][:2])
+    sp = ", ".join(_speed_range(*s["speed_rad_s"]) for s in rem["speed_ranges"][:2])
     if best.adequate and best is not nominal:  # it reaches the noise, and is still not named: say why
         why = best.indistinct or "its gain over the nominal model is not strong evidence (BIC)"
         return (f"The nominal model does not explain the recording to the noise (reduced chi^2 "
