@@ -30,7 +30,7 @@ def full_spectrum(t: np.ndarray, z: np.ndarray, pad: int = 1, fast: bool = False
     n = len(z)
     if n < 4:
         return np.zeros(0), np.zeros(0)
-    dt = (t[-1] - t[0]) / (n - 1)
+    dt = sample_interval(t)
     win = hann(n)
     m = _fast_length(n * pad) if fast else n * pad
     spec = np.fft.fftshift(np.fft.fft((z - z.mean()) * win, m)) / win.sum()
@@ -79,6 +79,13 @@ def strongest_line(freq: np.ndarray, amp: np.ndarray) -> float:
     return _line(freq, amp, int(np.argmax(amp)))[0]
 
 
+def sample_interval(t: np.ndarray) -> float:
+    """The mean sample interval (s) of the times ``t`` (2 or more) that a window's spectrum is read at:
+    its span over its intervals. One expression for every reader, so that windows grouped by it
+    (:class:`~rubsweep.diagnose.features.FeatureTable`) read the line each reads alone, bit for bit."""
+    return float((t[-1] - t[0]) / (len(t) - 1))
+
+
 def whirl_line(t: np.ndarray, z: np.ndarray) -> float | None:
     """``strongest_line(*full_spectrum(t, z, fast=True))`` (rad/s; None for fewer than 4 samples),
     without building the sorted spectrum of amplitudes: the strongest bin by its power, found in
@@ -89,7 +96,7 @@ def whirl_line(t: np.ndarray, z: np.ndarray) -> float | None:
     n = len(z)
     if n < 4:
         return None
-    return float(whirl_lines((t[-1] - t[0]) / (n - 1), np.asarray(z)[None, :])[0])
+    return float(whirl_lines(sample_interval(t), np.asarray(z)[None, :])[0])
 
 
 def whirl_lines(dt: float, Z: np.ndarray) -> np.ndarray:

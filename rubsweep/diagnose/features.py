@@ -16,7 +16,7 @@ from numba import njit
 
 from ..integrate import writable
 from ..layout import C_THETA, C_X, C_Y
-from ..spectrum import full_spectrum, rival_line, whirl_lines
+from ..spectrum import full_spectrum, rival_line, sample_interval, whirl_lines
 
 PLATEAU_TOL = 0.003  # relative speed variation within a plateau
 MIN_PLATEAU_S = 0.1
@@ -174,7 +174,7 @@ class FeatureTable:
         for k, p in enumerate(pls):
             n = p.i1 - p.i0
             if n >= 4:
-                groups.setdefault((n, float((t[p.i1 - 1] - t[p.i0]) / (n - 1))), []).append(k)
+                groups.setdefault((n, sample_interval(t[p.i0:p.i1])), []).append(k)
         self._whirl_groups = [(n, h, np.array(ks)) for (n, h), ks in groups.items()]
 
     def __getstate__(self):
