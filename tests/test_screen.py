@@ -329,6 +329,35 @@ def test_beside_a_pair_at_the_noise_a_left_out_single_is_fitted_only_where_it_co
     assert dg._could_beat(pair, ["d", "e", "f", "g"], screens) == ["d", "e", "g"]
 
 
+def test_beside_a_pair_at_the_noise_a_single_the_screen_promised_much_is_fitted_though_its_step_failed():
+    """Blind seed 53 case 5, its screen as reported (base cost 2,298.5): a runout achieved 951, a
+    Stribeck law 114 (promising 2,063), a contact damping 274; the stator mount, the truth,
+    achieved nothing from its one linearised step but promised 506, ranked third by promise and
+    was left out (SCREEN_MIN = 2). Beside a pair at the noise (cost 31) its promised cost, 1,792,
+    is far out of the pair's reach, so only the rule of a large promise keeps it: 506 is over
+    SCREEN_SHARE of the best achieved gain. An anisotropy that achieved and promised 18.5 (under
+    that share) and a stator offset promising 2.7 (under SCREEN_FLOOR) stay out."""
+    dg = importlib.import_module("rubsweep.diagnose")
+    from rubsweep.diagnose.candidates import Fit
+
+    base = 2298.5
+    screens = [_s("probe_runout", base - 951.0, base - 1045.0, base=base),
+               _s("stribeck_friction", base - 114.0, base - 2063.0, base=base),
+               _s("contact_damping", base - 274.0, base - 274.0, base=base),
+               _s("stator_mount", base, base - 506.0, base=base),
+               _s("anisotropic_support", base - 18.5, base - 18.5, base=base),
+               _s("stator_offset", base, base - 2.7, base=base)]
+    kept = {s.effects[0] for s in survivors(screens)}
+    assert "stator_mount" not in kept and {"probe_runout", "stribeck_friction", "contact_damping"} <= kept
+    left = ["stator_mount", "anisotropic_support", "stator_offset"]
+    pair = Fit(("stribeck_friction", "contact_damping"), chi2=30.8, k=4, n=1000, noise_chi2=27.0, solution=object())
+    assert dg._could_beat(pair, left, screens) == []
+    assert SCREEN_SHARE * 951.0 < 506.0 and 18.5 < SCREEN_SHARE * 951.0 and 2.7 < SCREEN_FLOOR
+    assert dg._promised(left, screens) == ["stator_mount"]
+    # a failed screen is not a promise (it is fitted anyway, by _could_beat), nor is a pair's screen
+    assert dg._promised(["x"], screens + [_s("x", math.inf, -math.inf, "boom")]) == []
+
+
 def _singles_waves(monkeypatch, nominal_cost: float, costs: dict, predicted: dict, noise: float = 20.0):
     """diagnose._singles with the full fits replaced by a table (effect -> cost; n = 100, adequate
     below about noise + 3 sqrt(2 noise)): the waves of fits, and the screens marked fitted."""
