@@ -239,6 +239,36 @@ def test_a_runout_is_fitted_from_its_estimate_on_the_free_plateaus():
     assert f.mu == pytest.approx(0.1113, rel=0.03)
 
 
+@pytest.mark.slow
+def test_a_runout_beside_a_clearance_off_the_config_finds_the_calibration_the_runout_bent():
+    """Held-out blind seed 53 case 8 (a fresh noise seed): a 7.9 um runout on a rig whose clearance
+    is 9.6% over the config's, eight dwells of 1.4 s. The nominal model takes the runout up by
+    bending the unbalance, damping and stiffness (e -47%), and the free plateaus' linear response
+    is the runout's as much as the rotor's, so neither start is near the runout's basin and the
+    config's calibration is 9% off in the clearance: from them the fit ended at reduced chi^2 5.7.
+    Searched as the nominal fit searches its calibration, the runout at its estimate, it reaches
+    the noise with the runout and the rig's calibration."""
+    from rubsweep.diagnose import Diagnosis
+
+    effects = {"probe_runout": {"amplitude_m": 7.932e-6, "phase_deg": 179.13}}
+    rig = replace(RIG, eccentricity_m=6.697e-5, zeta=0.04012, clearance_m=1.0961e-4, mu=0.1282)
+    prof = rigsim.stepped_plan_si(RIG.omega0, holds=(1.4,) * 8)
+    cols = rigsim.record(rigsim.from_config_rig(rig, effects), *prof, seed=78)
+    run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta={"units": "SI"}, path="<rig>", speed=cols["speed"],
+                  keyphasor=cols["keyphasor"])
+    d = Diagnosis(run, CFG)
+    nominal = d.nominal()
+    assert not nominal.adequate, nominal.reduced_chi2
+    f = d.candidate(("probe_runout",), nominal)
+    assert f.adequate, f.reduced_chi2
+    p = f.parameters["probe_runout"]
+    assert p["amplitude_m"] == pytest.approx(7.932e-6, rel=0.03)
+    assert abs((p["phase_deg"] - 179.13 + 180) % 360 - 180) < 2.0
+    cal = f.calibration
+    assert cal["clearance_m"]["fitted"] == pytest.approx(1.0961e-4, rel=0.01)
+    assert cal["eccentricity_m"]["fitted"] == pytest.approx(6.697e-5, rel=0.02)
+
+
 def test_the_daq_clips_what_the_probe_sees_whatever_order_a_model_names_them():
     """A runout is a signal at the probe and the saturation is the DAQ's: the recorded sample is
     clip(x + runout), never clip(x) + runout, which would pass the DAQ's full scale. A pair the

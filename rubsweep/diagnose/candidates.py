@@ -813,12 +813,11 @@ class Diagnosis:
             return None
         return {c.name: float(np.clip(math.log(kb / rig.kb_N_per_m), c.lo, c.hi))}
 
-    def nominal(self, jobs: int = 1) -> Fit:
-        """The calibrated Eq. (1) with mu and the unbalance phase: the calibration starts at the
-        config's values and at the rotor's linear response on the free plateaus; mu from a scan of
-        MU_SCAN (the recording may be in another regime than the rig's mu gives, e.g. backward
-        whirl) and the friction identified from the recording's contact forces. ``jobs`` > 1: its
-        staged and its flat fit side by side."""
+    def scan_starts(self) -> list[dict]:
+        """The nominal fit's starts (calibration coordinates, mu, phase): the config's calibration
+        and the free plateaus' linear response (and the dry whip's kb), each at every mu of MU_SCAN,
+        the rig's and the friction identified from the recording; and one calibration quantity at a
+        time across its prior (CAL_SCAN), at the rig's mu and the identified one."""
         mus = sorted({self.mu0, *MU_SCAN} | ({self.friction.mu} if self.friction else set()))
         cal0 = {c.name: 0.0 for c in self.cal_coords()}
         cals = [dict(cal0, dphase=0.0)]
@@ -836,6 +835,15 @@ class Diagnosis:
             for f in CAL_SCAN:
                 for mu in sorted({self.mu0} | ({self.friction.mu} if self.friction else set())):
                     starts.append(dict(cal0, **{c.name: float(np.clip(f * c.prior, c.lo, c.hi))}, mu=mu, dphase=0.0))
+        return starts
+
+    def nominal(self, jobs: int = 1) -> Fit:
+        """The calibrated Eq. (1) with mu and the unbalance phase: the calibration starts at the
+        config's values and at the rotor's linear response on the free plateaus; mu from a scan of
+        MU_SCAN (the recording may be in another regime than the rig's mu gives, e.g. backward
+        whirl) and the friction identified from the recording's contact forces. ``jobs`` > 1: its
+        staged and its flat fit side by side."""
+        starts = self.scan_starts()
         # staged, and every start on every plateau at once: the staged fit ranks its starts on a
         # subset of the plateaus first, and a narrow basin in mu (a regime that only the plateaus
         # left out show) can be lost there. The two side by side where there are two jobs: nothing
@@ -977,6 +985,22 @@ class Diagnosis:
         starts = [dict(s, **at) for s in starts] if held else starts
         out = self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned), beat=beat, contains=contains,
                         wide=wide, held=held)
+        if grid and not held and len(effects) == 1 and effects[0].offsets_1x and not out.adequate:
+            # a constant 1X (a runout) bends the nominal fit's calibration to take it up, and the
+            # free plateaus' linear response with it, so neither start is near this model's basin,
+            # nor is the config's calibration where the clearance is some percent off: the
+            # calibration is searched again as the nominal fit searches it, the effect at its
+            # estimate, every start on every plateau (blind seed 53 case 8, a 7.9 um runout: its
+            # fit ended at chi^2 1,390, the runout estimated to 0.2 um and 0.6 deg, the clearance
+            # 9% over the config's; this scan, 350 evaluations, ends at 44.6 against the noise's
+            # 33.8, the truth's own fit at 30.9, and the diagnosis had gone on to 13,060
+            # evaluations of pairs, 201 s, to say `unexplained`)
+            est = estimates.get(effects[0].name) if estimates else effects[0].estimate(ctx)
+            if est is not None:
+                again = self._fit(names, ctx, [start(s, {effects[0].name: est}) for s in self.scan_starts()],
+                                  staged=False, beat=beat, wide=wide)
+                if again.cost < out.cost:
+                    out = again
         out.nominal_cost = nominal.cost
         return out
 
