@@ -990,15 +990,17 @@ class Diagnosis:
             # free plateaus' linear response with it, so neither start is near this model's basin,
             # nor is the config's calibration where the clearance is some percent off: the
             # calibration is searched again as the nominal fit searches it, the effect at its
-            # estimate, every start on every plateau (blind seed 53 case 8, a 7.9 um runout: its
-            # fit ended at chi^2 1,390, the runout estimated to 0.2 um and 0.6 deg, the clearance
-            # 9% over the config's; this scan, 350 evaluations, ends at 44.6 against the noise's
-            # 33.8, the truth's own fit at 30.9, and the diagnosis had gone on to 13,060
-            # evaluations of pairs, 201 s, to say `unexplained`)
+            # estimate, every start on every plateau, the end polished across the ripple (blind
+            # seed 53 case 8, a 7.9 um runout: its fit ended at chi^2 1,390, the runout estimated
+            # to 0.2 um and 0.6 deg, the clearance 9% over the config's; this scan, 350
+            # evaluations, ends at 44.6 against the noise's 33.8, the truth's own fit at 30.9, and
+            # the diagnosis had gone on to 13,060 evaluations of pairs, 201 s, to say
+            # `unexplained`. On the kernel's own recording of that rig the scan ended at reduced
+            # chi^2 4.17 without the polish across the ripple, 1.34 with it)
             est = estimates.get(effects[0].name) if estimates else effects[0].estimate(ctx)
             if est is not None:
                 again = self._fit(names, ctx, [start(s, {effects[0].name: est}) for s in self.scan_starts()],
-                                  staged=False, beat=beat, wide=wide)
+                                  staged=False, beat=beat, wide=True)
                 if again.cost < out.cost:
                     out = again
         out.nominal_cost = nominal.cost
