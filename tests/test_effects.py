@@ -4,6 +4,7 @@ to the kernel or the measuring chain, against closed-form limits (fast: a few ke
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -188,6 +189,33 @@ def test_a_contact_damping_that_dissipates_less_than_any_rub_is_not_named():
         assert named or "restitution" in why
 
 
+def test_a_runout_under_three_model_floors_is_not_named():
+    """A runout adds a e^(i(theta + phase)) to what the probe sees, so it moves the forward 1X
+    phasor of every plateau by exactly its amplitude (checked on an orbit of 30 um, to 1e-12 m).
+    A fitted runout under RUNOUT_FLOORS model floors of a length feature (features.FLOOR of the
+    clearance) moves each 1X by less than the model is known to, and is not named (held-out blind
+    seed 56 case 1: a kb error, calibrated, then 0.044 um at a 100 um clearance, 2.2 floors, had
+    been named); the catalogue's runouts (2-10 um) are, at any clearance up to 1 mm."""
+    from rubsweep.diagnose.features import FLOOR
+    from rubsweep.effects import RUNOUT_FLOORS
+
+    ro = CATALOGUE["probe_runout"]
+    theta = np.linspace(0.0, 2.0 * math.pi * 20, 20 * 64, endpoint=False)
+    z = 30e-6 * np.exp(1j * (theta + 0.7))
+    p = {"amplitude_m": 4.4e-8, "phase_deg": 41.0}
+    x, y = ro.measure(z.real, z.imag, theta, p)
+    f1 = lambda x, y: np.mean((x + 1j * y) * np.exp(-1j * theta))  # noqa: E731
+    assert abs(f1(x, y) - f1(z.real, z.imag) - 4.4e-8 * np.exp(1j * math.radians(41.0))) < 1e-12
+    rig = config.load(ROOT / "configs" / "paper_rig.toml").rig
+    assert rig.clearance_m == pytest.approx(1e-4)
+    ctx = SimpleNamespace(rig=rig)
+    why = ro.indistinct(ro.extra(p, {}, ctx), 3.0)
+    assert 4.4e-8 < RUNOUT_FLOORS * FLOOR * rig.clearance_m and "floor" in why
+    assert ro.indistinct(ro.extra({"amplitude_m": 2e-6, "phase_deg": 0.0}, {}, ctx), 3.0) is None
+    wide = SimpleNamespace(rig=replace(rig, clearance_m=1e-3))
+    assert ro.indistinct(ro.extra({"amplitude_m": 2e-6, "phase_deg": 0.0}, {}, wide), 3.0) is None
+
+
 @pytest.mark.parametrize("name", ["stator_mount", "contact_damping"])
 def test_a_similar_rig_is_searched_in_the_same_dimensionless_terms(name):
     """A rig 36 times the paper's in mass and in both stiffnesses has the same natural frequencies
@@ -196,7 +224,6 @@ def test_a_similar_rig_is_searched_in_the_same_dimensionless_terms(name):
     same dimensionless starts there, with the same natural sizes (its finite differences and steps
     mean the same); before, a mount's masses were grams whatever the rotor, and on a 32 kg rotor
     its 5 g stator's mode was 100 times faster than the rotor's (and a 1 kg stator out of reach)."""
-    from dataclasses import replace
     from types import SimpleNamespace
 
     s = 36.0
