@@ -37,6 +37,7 @@ from .forward import Simulator
 
 MU_SCAN = (0.02, 0.05, 0.08, 0.11, 0.14, 0.18, 0.24, 0.32, 0.45)  # nominal mu starts
 CAL_SCAN = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)  # calibration starts, one quantity at a time, in prior sigmas
+RESCAN_SHARE = 0.9  # a runout whose fit takes this share of the nominal fit's excess over the noise and misses the noise: searched again (Diagnosis.candidate)
 STAGE_SCAN = (-1.0, -0.5, 0.5, 1.0)  # ... around a stage's point, for the next stage
 STAGE_KEEP = 4  # the starts a stage ranked best that the next one evaluates again
 NOISE_SEED = 20250447  # the measuring noise of simulations: fixed, so a diagnosis is repeatable
@@ -985,7 +986,8 @@ class Diagnosis:
         starts = [dict(s, **at) for s in starts] if held else starts
         out = self._fit(names, ctx, starts, nested, staged=grid, pinned=tuple(pinned), beat=beat, contains=contains,
                         wide=wide, held=held)
-        if grid and not held and len(effects) == 1 and effects[0].offsets_1x and not out.adequate:
+        if (grid and not held and len(effects) == 1 and effects[0].offsets_1x and not out.adequate
+                and nominal.cost - out.cost >= RESCAN_SHARE * (nominal.cost - out.dof)):
             # a constant 1X (a runout) bends the nominal fit's calibration to take it up, and the
             # free plateaus' linear response with it, so neither start is near this model's basin,
             # nor is the config's calibration where the clearance is some percent off: the
@@ -996,7 +998,10 @@ class Diagnosis:
             # evaluations, ends at 44.6 against the noise's 33.8, the truth's own fit at 30.9, and
             # the diagnosis had gone on to 13,060 evaluations of pairs, 201 s, to say
             # `unexplained`. On the kernel's own recording of that rig the scan ended at reduced
-            # chi^2 4.17 without the polish across the ripple, 1.34 with it)
+            # chi^2 4.17 without the polish across the ripple, 1.34 with it). Only where the runout
+            # took away RESCAN_SHARE of what the nominal fit left over the noise: a runout that is
+            # there, its calibration missed (98.5% on that case; 45% on seed 53 case 5, a mount,
+            # where the runout is not the story and the scan would buy nothing)
             est = estimates.get(effects[0].name) if estimates else effects[0].estimate(ctx)
             if est is not None:
                 again = self._fit(names, ctx, [start(s, {effects[0].name: est}) for s in self.scan_starts()],
