@@ -358,6 +358,29 @@ def test_beside_a_pair_at_the_noise_a_single_the_screen_promised_much_is_fitted_
     assert dg._promised(["x"], screens + [_s("x", math.inf, -math.inf, "boom")]) == []
 
 
+def test_no_effect_is_named_below_a_far_better_model_whose_gain_is_not_its_effects():
+    """Held-out wide seed 128 case 5 (a Stribeck law on 0.34 s dwells at 5 kHz): the law's fit
+    ended at cost 86.1 with its friction undetermined (0.161 -> 0.112, +-5 at the tested sliding
+    speeds: indistinct from Coulomb's), a runout's at 117.9 (a BIC gain of 6.5 over the nominal
+    fit's 134.7). The runout explains less of a mismatch another model takes up on strong evidence
+    (BIC 31 better), so it is not named. Where the indistinct model is not that much better, the
+    distinct one is still the one named."""
+    dg = importlib.import_module("rubsweep.diagnose")
+    from rubsweep.diagnose.candidates import Fit
+
+    n = 100
+    law = Fit(("stribeck_friction",), chi2=86.1, k=12, n=n,
+              extra={"friction_at_tested_speeds": {"v_m_per_s": [1.0, 3.0], "mu": [0.1608, 0.1119], "mu_sigma": [5.0, 5.0]}})
+    runout = Fit(("probe_runout",), chi2=117.9, k=11, n=n)
+    assert law.indistinct and not runout.indistinct
+    assert dg._gain(runout, law, n) > dg.BIC_SIGNIFICANT
+    assert dg._named([law, runout], n) is None
+    close = Fit(("stribeck_friction",), chi2=114.0, k=12, n=n, extra=law.extra)
+    assert dg._gain(runout, close, n) < dg.BIC_SIGNIFICANT
+    assert dg._named([close, runout], n) is runout
+    assert dg._named([runout, law], n) is None  # whatever the order it is handed
+
+
 def _singles_waves(monkeypatch, nominal_cost: float, costs: dict, predicted: dict, noise: float = 20.0):
     """diagnose._singles with the full fits replaced by a table (effect -> cost; n = 100, adequate
     below about noise + 3 sqrt(2 noise)): the waves of fits, and the screens marked fitted."""

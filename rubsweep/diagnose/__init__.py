@@ -278,6 +278,19 @@ def _promised(rest: list[str], screens) -> list[str]:
     return [e for e in rest if e in promise and promise[e].gains()[1] >= bar]
 
 
+def _named(ranked: list[Fit], n: int) -> Fit | None:
+    """The single a verdict may name (``ranked``: best first): the best whose effect is not at its
+    null within its sigma (:attr:`Fit.indistinct`), and none where a model whose gain is not its
+    effect's explains the recording better on strong evidence (BIC_SIGNIFICANT): the mismatch is
+    then one the named effect takes up less of, and its gain is no evidence of it either (held-out
+    wide seed 128 case 5: a Stribeck law on 0.34 s dwells at 5 kHz gained 38 BIC with its friction
+    undetermined, +-5, and a 0.43 um runout, gaining 6.5, was named)."""
+    named = next((f for f in ranked if not f.indistinct), None)
+    if named is not None and any(f.indistinct and _gain(named, f, n) > BIC_SIGNIFICANT for f in ranked):
+        return None
+    return named
+
+
 def _gain(base: Fit, fit: Fit, n: int) -> float:
     return base.bic(n) - fit.bic(n) if math.isfinite(fit.chi2) else -math.inf
 
@@ -666,7 +679,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     chosen = nominal
     # an effect is named only where its fit is not its null within its own sigma (a friction law
     # that does not fall): the gain of such a fit is not the effect's
-    named = next((f for f in ranked if not f.indistinct), None)
+    named = _named(ranked, n)
     if named is not None and _gain(nominal, named, n) > BIC_SIGNIFICANT:
         chosen = named
         best2 = max((p for p in pairs if not p.error and not p.indistinct), key=lambda p: -p.bic(n), default=None)
