@@ -240,6 +240,7 @@ def test_a_runout_is_fitted_from_its_estimate_on_the_free_plateaus():
 
 
 @pytest.mark.slow
+@pytest.mark.study  # 45 s of one CI worker: run with -m study, as the other replays of study cases
 def test_a_runout_beside_a_clearance_off_the_config_finds_the_calibration_the_runout_bent():
     """Held-out blind seed 53 case 8 (a fresh noise seed): a 7.9 um runout on a rig whose clearance
     is 9.6% over the config's, eight dwells of 1.4 s. The nominal model takes the runout up by
