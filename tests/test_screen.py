@@ -8,7 +8,7 @@ import math
 import pytest
 
 from rubsweep.diagnose import AMBIGUOUS
-from rubsweep.diagnose.screen import SCREEN_FLOOR, SCREEN_MIN, SCREEN_SHARE, Screened, screened, survivors
+from rubsweep.diagnose.screen import SCREEN_FLOOR, SCREEN_MIN, SCREEN_SHARE, Screened, promised, screened, survivors
 
 
 def _s(name: str, achieved: float, predicted: float, error: str | None = None, base: float = 1000.0) -> Screened:
@@ -353,9 +353,9 @@ def test_beside_a_pair_at_the_noise_a_single_the_screen_promised_much_is_fitted_
     pair = Fit(("stribeck_friction", "contact_damping"), chi2=30.8, k=4, n=1000, noise_chi2=27.0, solution=object())
     assert dg._could_beat(pair, left, screens) == []
     assert SCREEN_SHARE * 951.0 < 506.0 and 18.5 < SCREEN_SHARE * 951.0 and 2.7 < SCREEN_FLOOR
-    assert dg._promised(left, screens) == ["stator_mount"]
+    assert promised(left, screens) == ["stator_mount"]
     # a failed screen is not a promise (it is fitted anyway, by _could_beat), nor is a pair's screen
-    assert dg._promised(["x"], screens + [_s("x", math.inf, -math.inf, "boom")]) == []
+    assert promised(["x"], screens + [_s("x", math.inf, -math.inf, "boom")]) == []
 
 
 def test_no_effect_is_named_below_a_far_better_model_whose_gain_is_not_its_effects():

@@ -258,24 +258,10 @@ def _could_beat(best: Fit, rest: list[str], screens) -> list[str]:
             or promise[e].predicted < bar]
 
 
-def _promised(rest: list[str], screens) -> list[str]:
-    """The candidates of ``rest`` the screen promised much and left out all the same: a predicted
-    gain of SCREEN_SHARE of the best gain any single achieved (and SCREEN_FLOOR), ranked below the
-    SCREEN_MIN that promised most. Before a pair is named over the best single, each is fitted: one
-    effect that explains the recording as well is named over two (held-out blind seed 53 case 5: a
-    light, stiff stator mount promised 506 from its screen's one linearised step, ranked third and
-    was never fitted; a Stribeck law, alone at reduced chi^2 1.64, asked for a second effect, and
-    with a contact damping was named at 1.16; fitted in full, the mount reaches 1.04, gaining
-    2,270). The promise is a loose bound (:func:`_could_beat` asks a screen's predicted cost to
-    come within reach of a model's, and the mount's stood at 1,792 against the pair's 31), so it
-    is not a reason to leave such a single out beside a pair."""
-    from .screen import SCREEN_FLOOR, SCREEN_SHARE
-
-    singles = [s for s in screens if len(s.effects) == 1 and not s.error]
-    top = max((s.gains()[0] for s in singles), default=0.0)
-    bar = max(SCREEN_SHARE * top, SCREEN_FLOOR)
-    promise = {s.effects[-1]: s for s in singles}
-    return [e for e in rest if e in promise and promise[e].gains()[1] >= bar]
+def _best_pair(pairs: list[Fit], n: int) -> Fit | None:
+    """The pair a verdict may name: the lowest BIC of those fitted without error whose effects are
+    all distinct from their nulls (None: no such pair)."""
+    return max((p for p in pairs if not p.error and not p.indistinct), key=lambda p: -p.bic(n), default=None)
 
 
 def _named(ranked: list[Fit], n: int) -> Fit | None:
@@ -543,7 +529,7 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     fitted in full; ``thorough`` fits every one (the screen is still reported). ``progress`` is
     called with each fitted model's name, ``stage`` with a line on each stage (what it does next,
     and how long that should take)."""
-    from .screen import SCREEN_MIN, survivors
+    from .screen import SCREEN_MIN, promised, survivors
     t0 = time.perf_counter()
     d = Diagnosis(run, cfg, whole=whole)
     costs = Costs()  # by stage and by fit (diagnose.costs)
@@ -662,10 +648,11 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
                                                only_parts=frozenset(fresh)))
             ranked = _ranked(nominal, singles, n)
             best1 = ranked[0]
-    # a pair is named only over every single the screen promised much (:func:`_promised`)
-    best2 = max((p for p in pairs if not p.error and not p.indistinct), key=lambda p: -p.bic(n), default=None)
+    # a pair is named only over every single the screen promised much (screen.promised)
+    best2 = _best_pair(pairs, n)
     if best1 is not None and best2 is not None and _gain(best1, best2, n) > BIC_SIGNIFICANT:
-        more = _promised([e for e in candidates if e not in {f.effects[0] for f in singles}], screens)
+        done = {f.effects[0] for f in singles}
+        more = promised([e for e in candidates if e not in done], screens)
         if more:
             costs.stage = "singles"
             say(f"{best2.name} explains more than {best1.name} alone: first fitting {', '.join(more)} in full, "
@@ -682,7 +669,6 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
     named = _named(ranked, n)
     if named is not None and _gain(nominal, named, n) > BIC_SIGNIFICANT:
         chosen = named
-        best2 = max((p for p in pairs if not p.error and not p.indistinct), key=lambda p: -p.bic(n), default=None)
         if best2 is not None and _gain(named, best2, n) > BIC_SIGNIFICANT:
             chosen = best2
     if chosen is not nominal:  # the sigmas a profile widens, for the verdict's model

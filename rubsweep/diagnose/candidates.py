@@ -1002,7 +1002,7 @@ class Diagnosis:
             # took away RESCAN_SHARE of what the nominal fit left over the noise: a runout that is
             # there, its calibration missed (98.5% on that case; 45% on seed 53 case 5, a mount,
             # where the runout is not the story and the scan would buy nothing)
-            est = estimates.get(effects[0].name) if estimates else effects[0].estimate(ctx)
+            est = estimates[effects[0].name]  # (read for every single's fit above)
             if est is not None:
                 again = self._fit(names, ctx, [start(s, {effects[0].name: est}) for s in self.scan_starts()],
                                   staged=False, beat=beat, wide=True)

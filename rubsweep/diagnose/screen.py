@@ -200,12 +200,34 @@ def survivors(screens: list[Screened], keep_min: int = SCREEN_MIN, share: float 
     its screen achieved, a Stribeck law's 10^5 times, blind seed 11.)"""
     ok = [s for s in screens if not s.error]
     ranked = sorted(ok, key=lambda s: -s.gains()[1])
-    top = max((s.gains()[0] for s in ok), default=0.0)
-    bar = max(share * top, floor)
+    bar = gain_bar(ok, share, floor)
     keep = [s for s in screens if s.error] + [s for i, s in enumerate(ranked) if i < keep_min or s.gains()[0] >= bar]
     for s in keep:
         s.fitted = True
     return keep
+
+
+def gain_bar(screens: list[Screened], share: float = SCREEN_SHARE, floor: float = SCREEN_FLOOR) -> float:
+    """The gain a candidate must reach to be fitted for it: ``share`` of the best gain any of
+    ``screens`` achieved, and ``floor``."""
+    return max(share * max((s.gains()[0] for s in screens), default=0.0), floor)
+
+
+def promised(rest: list[str], screens: list[Screened]) -> list[str]:
+    """The candidates of ``rest`` the screen promised much and left out all the same: a predicted
+    gain of the single effects' :func:`gain_bar`, ranked below the SCREEN_MIN that promised most.
+    Before a pair is named over the best single, each is fitted: one effect that explains the
+    recording as well is named over two (held-out blind seed 53 case 5: a light, stiff stator
+    mount promised 506 from its screen's one linearised step, ranked third and was never fitted; a
+    Stribeck law, alone at reduced chi^2 1.64, asked for a second effect, and with a contact
+    damping was named at 1.16; fitted in full, the mount reaches 1.04, gaining 2,270). The promise
+    is a loose bound (diagnose._could_beat asks a screen's predicted cost to come within reach of
+    a model's, and the mount's stood at 1,792 against the pair's 31), so it is not a reason to
+    leave such a single out beside a pair."""
+    singles = [s for s in screens if len(s.effects) == 1 and not s.error]
+    bar = gain_bar(singles)
+    promise = {s.effects[0]: s for s in singles}
+    return [e for e in rest if e in promise and promise[e].gains()[1] >= bar]
 
 
 def screened(report: dict) -> tuple[list[dict], list[dict], dict | None]:
