@@ -358,6 +358,27 @@ def test_beside_a_pair_at_the_noise_a_single_the_screen_promised_much_is_fitted_
     assert promised(["x"], screens + [_s("x", math.inf, -math.inf, "boom")]) == []
 
 
+def test_before_a_pair_is_named_a_left_out_single_that_imitates_its_calibration_is_fitted():
+    """Held-out blind seed 58 case 5: a light, stiff stator mount (0.017 kg on 430 kN/m, the
+    config's kb 293 kN/m). The pair named, a Stribeck law with a contact damping, bent kb to
+    174 kN/m: the two springs in series, which is what a mount imitates below its mode. So the
+    mount, left out by the screen, is fitted before the pair can be named, and so is nothing that
+    imitates neither kb nor anything else the pair bends; a pair that bends only the eccentricity
+    (which no effect imitates) asks for no single."""
+    dg = importlib.import_module("rubsweep.diagnose")
+    from rubsweep.diagnose.candidates import Fit
+
+    kb = {"nominal": 292978.0, "fitted": 173814.5, "sigma": 60.4, "change": -0.407, "z": -1504.0, "determined": True}
+    e = {"nominal": 6.68e-5, "fitted": 6.18e-5, "sigma": 5.8e-8, "change": -0.075, "z": -83.0, "determined": True}
+    pair = Fit(("stribeck_friction", "contact_damping"), chi2=32.9, k=12, n=144, calibration={"kb_N_per_m": kb, "eccentricity_m": e})
+    rest = ["side_load", "stator_offset", "anisotropic_support", "stator_mount", "probe_clipping"]
+    assert dg._imitators(pair, rest) == ["stator_mount"]
+    # a kb within its sigma of the config's is no claim, and nothing stands for it
+    quiet = Fit(pair.effects, chi2=32.9, k=12, n=144, calibration={"kb_N_per_m": dict(kb, fitted=292978.0, change=0.0, z=0.0),
+                                                                   "eccentricity_m": e})
+    assert dg._imitators(quiet, rest) == []
+
+
 def test_no_effect_is_named_below_a_far_better_model_whose_gain_is_not_its_effects():
     """Held-out wide seed 128 case 5 (a Stribeck law on 0.34 s dwells at 5 kHz): the law's fit
     ended at cost 86.1 with its friction undetermined (0.161 -> 0.112, +-5 at the tested sliding

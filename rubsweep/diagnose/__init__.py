@@ -264,6 +264,20 @@ def _best_pair(pairs: list[Fit], n: int) -> Fit | None:
     return max((p for p in pairs if not p.error and not p.indistinct), key=lambda p: -p.bic(n), default=None)
 
 
+def _imitators(fit: Fit, rest: list[str]) -> list[str]:
+    """The effects of ``rest`` that imitate a calibrated quantity ``fit`` names (``Effect.imitated``):
+    one of them alone could explain what the fit bent its calibration for. A light, stiff stator
+    mount is a spring in series with the contact and a damper: the nominal fit bends kb to the
+    series stiffness (blind seed 58 case 5: 174 kN/m, the config's 293 kN/m in series with the
+    truth's 430 kN/m mount), the mount's screen, started from that bent point and from the
+    config's kb, achieved nothing, and a Stribeck law with a contact damping was named at reduced
+    chi^2 1.13 with kb 41% low. Fitted in full the mount alone reaches 0.71 with kb at the
+    config's. Over 200 stored study cases, 13 named a pair, and this finds an unfitted imitator
+    of the pair's calibration in two: both this mount case."""
+    named, _ = calibration_changes(fit)
+    return [e for e in rest if set(lookup(e).imitated) & set(named)]
+
+
 def _named(ranked: list[Fit], n: int) -> Fit | None:
     """The single a verdict may name (``ranked``: best first): the best whose effect is not at its
     null within its sigma (:attr:`Fit.indistinct`), and none where a model whose gain is not its
@@ -648,15 +662,17 @@ def diagnose(run, cfg: Config, *, candidates=CANDIDATES, progress=None, jobs: in
                                                only_parts=frozenset(fresh)))
             ranked = _ranked(nominal, singles, n)
             best1 = ranked[0]
-    # a pair is named only over every single the screen promised much (screen.promised)
+    # a pair is named only over every single the screen promised much (screen.promised) and every
+    # single that could stand for what the pair's calibration bends (_imitators)
     best2 = _best_pair(pairs, n)
     if best1 is not None and best2 is not None and _gain(best1, best2, n) > BIC_SIGNIFICANT:
-        done = {f.effects[0] for f in singles}
-        more = promised([e for e in candidates if e not in done], screens)
+        rest = [e for e in candidates if e not in {f.effects[0] for f in singles}]
+        more = promised(rest, screens)
+        more += [e for e in _imitators(best2, rest) if e not in more]
         if more:
             costs.stage = "singles"
             say(f"{best2.name} explains more than {best1.name} alone: first fitting {', '.join(more)} in full, "
-                f"which the screen promised much")
+                f"which the screen promised much or which could stand for its calibration")
             singles = sorted(singles + _fit_all(d, jobs, [((e,), []) for e in more], nominal, progress, costs,
                                                 beat=best2.cost), key=lambda f: list(candidates).index(f.effects[0]))
             for s in screens:
