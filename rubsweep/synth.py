@@ -3,6 +3,8 @@ rate, keyphasor), for testing identification and diagnosis on data whose truth i
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .config import Model, Rig, Solver
@@ -10,6 +12,12 @@ from .io import run_columns, si_meta, to_si
 from .speedrun import profile_run
 
 RECORDING_COLUMNS = ("t", "x", "y", "speed", "keyphasor")
+# a recording stands for the rig, so its step is this many times finer than a model's: converged.
+# Near the Hopf point of full annular rub a dwell's transient grows, or dies over seconds, from the
+# seed its ramp leaves, and the step's own error seeds it too: on the paper's rig past the Hopf
+# point the default step's orbit swung 8 times as far as an independent simulation's at a relative
+# tolerance of 1e-10, and 4 times finer steps agreed with it to 0.02 um (diagnose.forward.FINE_STEPS)
+RECORDING_FINE = 4
 
 
 def recording(m: Model, rig: Rig, profile_tau, profile_omega, *, solver: Solver | None = None, ic: int = 0,
@@ -25,6 +33,8 @@ def recording(m: Model, rig: Rig, profile_tau, profile_omega, *, solver: Solver 
     eff = lookup(effect) if effect is not None else None
     if eff is not None:
         m = eff.apply(m, rig, params)
+    solver = solver or Solver()
+    solver = replace(solver, steps_per_whirl=RECORDING_FINE * solver.steps_per_whirl)
     run = profile_run(m, profile_tau, profile_omega, solver, ic=ic, seed=seed, sample_dt=rig.omega0 / fs_hz)
     cols = to_si(run_columns(run.samples), rig)
     theta = np.unwrap(cols["theta"])

@@ -262,6 +262,11 @@ class Diagnosis:
             friction = beside.submit(measured_friction, run, cfg)
             self._setup(run, cfg, max_nfev, whole)
             self.friction = friction.result()
+        # the kernel's finer steps near the Hopf point, at the larger of the config's friction and
+        # the recording's own (a rig's mu is often a guess in its config)
+        mu_cfg = cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu
+        measured = self.friction.mu if self.friction is not None and math.isfinite(self.friction.mu) else 0.0
+        self.sim.refine(max(mu_cfg, measured))
         # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
         # and fastest plateau in contact (or of all plateaus, if none is)
         touch = [p.speed for p, f in zip(self.sim.pls, self.rec[:, J["contact_fraction"]]) if f > 0.5] or [p.speed for p in self.sim.pls]

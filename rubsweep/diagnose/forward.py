@@ -24,6 +24,8 @@ START_MIN = 24  # fewer samples before the first contact: the start from a local
 START_CONTACT = 0.7  # the start window ends where the recorded radius first reaches this share of the clearance
 START_POLY = 21  # samples of the local cubic fit of a start in contact
 START_DELTA = 1e-3  # the perturbation of the start state (of the clearance, dimensionless) for its linear response
+FINE_STEPS = 2  # the kernel's step is this many times finer from the ramp into a dwell near its Hopf point ...
+HOPF_MARGIN = 1.1  # ... one whose full annular rub loses stability (theory.mu_hopf) below this many times the friction
 
 
 class Simulator:
@@ -78,6 +80,8 @@ class Simulator:
         # cut (index in joins) -> (dwell, its first left-out revolution in the recording's steady window)
         self.windows = {w[3]: (k, w[2]) for k, w in enumerate(self.compared.long) if w is not None and w[3] is not None}
         self.theta, self.pls, self.kind = self.compared.theta, self.compared.segments, kind
+        self.fine_from = None
+        self.refine(m0.mu)
         t = run.t
         self.n = len(t)
         self.ts = float(t[1] - t[0])
@@ -93,6 +97,32 @@ class Simulator:
         self.start_poly = None
         if self.n_start < START_MIN:
             self.start_poly = self._polynomial_start()
+
+    def refine(self, mu: float) -> None:
+        """Finer steps from the ramp into the first dwell near its Hopf point at friction ``mu``
+        (:meth:`_fine_from`): the config's at first, the recording's own where a diagnosis has
+        identified it. Set before the first simulation: it moves the model's last digits."""
+        self.fine_from = self._fine_from(self.rig.model(mu))
+
+    def _fine_from(self, m0: Model) -> int | None:
+        """The compared sample from which the kernel takes FINE_STEPS times finer steps (None:
+        nowhere): the start of the ramp into the first dwell whose full annular rub is near or past
+        its Hopf point, where it loses stability at a friction under HOPF_MARGIN times ``m0``'s
+        (the dwell before the Hopf point matters too: its transient dies slowly). There a transient grows, or dies over seconds, from the seed the ramp leaves,
+        and the step's own error seeds it too: on the paper's rig past the Hopf point (0.9 omega0,
+        mu 0.12, 1.4 s dwells) the orbit's radius swung 8 times as far at the default step as in
+        an independent simulation at a relative tolerance of 1e-8 or 1e-10, and at half the step
+        it agreed with it to 0.3 um of 1.9 (chi^2 at the truth 4,972 -> 30.6 at 0.3 um of noise, 27.6
+        at a quarter of the step, where finer steps only from the ramp into the dwell past the Hopf
+        point left 429; the default 0.2-0.85 plan at 1 um of noise: the top dwell's 32.4 -> 23.3, as
+        at a quarter of the step, for 22% more kernel steps)."""
+        from .. import theory
+
+        for k, p in enumerate(self.pls):
+            mu = theory.mu_hopf(m0, p.speed / self.rig.omega0)
+            if math.isfinite(mu) and mu < HOPF_MARGIN * m0.mu:
+                return int(self.pls[k - 1].i1) if k else 0
+        return None
 
     def _polynomial_start(self) -> np.ndarray:
         """x, y, vx, vy (SI) at the first sample from a local cubic fit of the first START_POLY samples."""
@@ -117,16 +147,41 @@ class Simulator:
         of it is returned: read it before the next kept run), else into an array of this run's."""
         w0 = rig.omega0
         end = len(self.t_rel) if n_samples is None else min(n_samples + 1, len(self.t_rel))
-        prof_tau, prof_om, dt, h, every, dense, r_div, p = self._prepared(rig, m, end)
+        prof_tau, prof_om, dt, coarse, fine, r_div, p = self._prepared(rig, m, end)
+        # the finer steps from here on (the ramp into a dwell near its Hopf point, _fine_from)
+        fine_at = self.fine_from if self.fine_from is not None and 0 < self.fine_from < end - 1 else None
+        if self.fine_from == 0:
+            coarse = fine
 
-        def steps(tau):
-            """The settings of a run over ``tau`` and its steps: densely sampled, a whole number of
-            the physics' steps over the run, so that it ends on its last sample's time."""
+        def stepping(at: int) -> tuple:
+            """(step, steps per sample, dense) of a run from sample ``at``."""
+            return fine if fine_at is not None and at >= fine_at else coarse
+
+        def steps(tau, at: int):
+            """The settings of a run over ``tau`` from sample ``at`` and its steps: densely sampled, a
+            whole number of the physics' steps over the run, so that it ends on its last sample's time."""
+            h, every, dense = stepping(at)
             span = float(tau[-1] - tau[0])
             if not dense:
                 return settings(h, every, r_div), int(math.ceil(span / h))
             n = max(1, int(math.ceil(span / h - 1e-9)))
             return settings(span / n * (1.0 + 1e-12), 1, r_div, sample_dt=dt), n
+
+        def upto(b: int) -> bool:
+            """The state from sample a to sample ``b`` (a run whose last sample is the state there,
+            so that the next run starts from it): False where it diverged."""
+            nonlocal a, y
+            tau = prof_tau[a:b + 1].copy()
+            if not stepping(a)[2]:
+                tau[-1] -= 1e-6 * stepping(a)[0]  # it ends on sample b's step, whatever the round-off of its length
+            s, n_steps = steps(tau, a)
+            status, got, y_end = run(tau, prof_om[a:b + 1], float(self.theta_prof[a] + shift), s)
+            self.kernel_steps += n_steps
+            if status == K.STATUS_DIVERGED or got < b - a:
+                a += got
+                return False
+            a, y = b, y_end
+            return True
 
         shift = theta0 - float(self.theta_prof[0])
         a, y = 0, np.asarray(y0, float)
@@ -152,13 +207,16 @@ class Simulator:
         for c, (j, revs, rate) in enumerate(self.compared.joins):
             if j >= end - 1:
                 break
+            if fine_at is not None and a < fine_at < j - 1 and not upto(fine_at):  # the coarse steps end there
+                return buf[:a]
             # to the last kept sample before the cut (j - 1), then over the rest of the dwell: the part
             # of a revolution between the two kept samples on either side of the cut (its own angle, so
             # the unbalance does not jump), and the whole revolutions left out (shooting.carry)
             tau = prof_tau[a:j].copy()
-            if not dense:
+            h = stepping(a)[0]
+            if not stepping(a)[2]:
                 tau[-1] -= 1e-6 * h  # the segment ends on sample j - 1's step, whatever the round-off of its length
-            s, n_steps = steps(tau)
+            s, n_steps = steps(tau, a)
             status, got, y_end = run(tau, prof_om[a:j], float(self.theta_prof[a] + shift), s)
             self.kernel_steps += n_steps
             if status == K.STATUS_DIVERGED or got < j - 1 - a:
@@ -181,7 +239,9 @@ class Simulator:
             self.kernel_steps += rev.steps
             self.carried[how] += 1
             a = j
-        s, n_steps = steps(prof_tau[a:])
+        if fine_at is not None and a < fine_at < end - 1 and not upto(fine_at):
+            return buf[:a]
+        s, n_steps = steps(prof_tau[a:], a)
         _, got, _ = run(prof_tau[a:], prof_om[a:], float(self.theta_prof[a] + shift), s)
         self.kernel_steps += n_steps
         return buf[:a + got]
@@ -207,9 +267,11 @@ class Simulator:
             return (prof_tau, prof_om) + kept[3]
         om_max = float(np.max(prof_om))
         dt = self.ts * w0
-        # samples closer than the physics' step are taken between the steps (dense output)
-        h, every, dense = sample_step(profile_step(m, om_max, self.cfg.solver)[0], dt, dense=True)
-        out = (dt, h, every, dense, divergence_radius(m, om_max), pack(m, float(prof_om[0])))
+        # samples closer than the physics' step are taken between the steps (dense output); and the
+        # finer steps past the ramp into a dwell near its Hopf point (_fine_from)
+        h0 = profile_step(m, om_max, self.cfg.solver)[0]
+        coarse, fine = sample_step(h0, dt, dense=True), sample_step(h0 / FINE_STEPS, dt, dense=True)
+        out = (dt, coarse, fine, divergence_radius(m, om_max), pack(m, float(prof_om[0])))
         self._prep = (m, w0, end, out)
         return (prof_tau, prof_om) + out
 
