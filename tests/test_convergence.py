@@ -84,3 +84,50 @@ def test_a_mounted_stator_is_converged_in_its_step(monkeypatch, mount):
         z[steps], _ = d.residual(rig, m)  # what the diagnosis compares, in sigmas (a trimmed dwell's two windows too)
     a, b = z.values()
     assert np.max(np.abs(a - b)) < 0.1
+
+
+def test_past_the_hopf_point_a_diagnosis_model_is_converged_in_its_step(monkeypatch):
+    """Past the Hopf point of full annular rub (the paper's rig at 0.8 and 0.9 omega0, mu 0.12 over
+    mu_hopf 0.115 and 0.108) the orbit grows from the seed the ramps leave, and a step's own error
+    seeds it too. A recording at a quarter of the model's step (synth.RECORDING_FINE; it agreed with
+    an independent simulator at a relative tolerance of 1e-10 to 0.02 um) swings some 2 um over the
+    top dwell's steady half. The diagnosis's model, its step halved from the ramp into the dwell
+    before the Hopf point (forward.FINE_STEPS), swings as far to within 30% (2.2 um against 1.8: the
+    rest is seeded before the finer steps start, and three or four times finer steps there leave it
+    as it is); at the default step throughout it swung seven times as far."""
+    import importlib
+
+    import numpy as np
+
+    from rubsweep import config
+    from rubsweep.diagnose.candidates import Diagnosis
+    from rubsweep.io import RunData
+    from rubsweep.synth import recording, stepped_plan
+
+    forward = importlib.import_module("rubsweep.diagnose.forward")
+    cfg = config.load("configs/paper_rig.toml")
+    rig = cfg.rig
+    speeds = (0.2, 0.25, 0.3, 0.35, 0.4, 0.6, 0.7, 0.8, 0.9)
+    cols, _ = recording(rig.model(0.12), rig, *stepped_plan(rig, speeds=speeds, holds_s=1.4), seed=3, noise_m=0.0)
+    run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta={"units": "SI"}, path="<hopf>", speed=cols["speed"],
+                  keyphasor=cols["keyphasor"])
+
+    def swings(fine: int):
+        monkeypatch.setattr(forward, "FINE_STEPS", fine)
+        d = Diagnosis(run, cfg)
+        v = {c.name: 0.0 for c in d.problem((), None, []).coords}
+        v["mu"] = 0.12
+        r, m, _, _, _ = d.build((), v, None)
+        x, y = d.sim.simulate(r, m)
+        p = d.sim.pls[-1]
+        assert p.speed == pytest.approx(0.9 * rig.omega0, rel=1e-3)
+        sl = slice(p.i0, p.i1)
+        return np.ptp(np.hypot(d.run.x[sl], d.run.y[sl])), np.ptp(np.hypot(x[sl], y[sl])), d.sim.fine_from, d.sim.pls
+
+    rec, model, start, pls = swings(forward.FINE_STEPS)
+    assert 1e-6 < rec < 5e-6  # it grows, slowly: a few um on an orbit of 277 um
+    assert model == pytest.approx(rec, rel=0.3)
+    # the finer steps start at the ramp into the dwell at 0.7 omega0 (mu_hopf 0.124, within HOPF_MARGIN)
+    assert start == pls[-4].i1
+    _, coarse, _, _ = swings(1)
+    assert coarse > 3.0 * rec
