@@ -141,6 +141,11 @@ class Effect:
         (None: no such estimate): a start the fit always polishes, at the config's calibration."""
         return None
 
+    def imitates(self, key: str, log_change: float) -> bool:
+        """Whether a model without the effect could have bent the calibrated quantity ``key`` to
+        ln(fitted / config) = ``log_change`` to imitate it (of ``imitated``, and in that direction)."""
+        return key in self.imitated
+
     def unimitated(self, own: dict[str, float], rig, key: str, log_change: float) -> dict[str, float] | None:
         """The effect's own coordinates that keep what it shows where the calibrated quantity ``key``
         (of ``imitated``), fitted at ln(fitted / config) = ``log_change``, goes back to the config's
@@ -359,6 +364,12 @@ class StatorMount(Effect):
     example = {"mass_kg": 0.01, "stiffness_N_per_m": 3e5, "damping_Ns_per_m": 20.0}
     max_nfev = 15  # the mounted stator's mode needs a small step: fewer evaluations for it
     imitated = ("kb_N_per_m",)  # below its mode, a mount is a spring in series with the contact
+
+    def imitates(self, key, log_change):
+        # a spring in series only softens the contact: a stator stiffer than the config's is no
+        # mount's doing (held-out blind seed 60 case 10, kb 17% high and right, spent 84 s
+        # refitting a clipping with a mount, kb held, as the claim's rival)
+        return key == "kb_N_per_m" and log_change < 0.0
 
     def apply(self, m, rig, p):
         return m.with_terms(stator_inv_mass=rig.mass_kg / p["mass_kg"], mount_stiffness=p["stiffness_N_per_m"] / rig.kb_N_per_m,

@@ -267,3 +267,15 @@ def test_an_unexplained_verdict_says_why_a_model_at_the_noise_is_not_named():
     assert "at 500-501 rad/s." in s
     rem["speed_ranges"] = [{"speed_rad_s": [121.0, 121.1]}, {"speed_rad_s": [300.0, 420.0]}]
     assert "at 121 rad/s, 300-420 rad/s." in dg._sentence_unexplained(far, nominal, rem)
+
+
+def test_a_mount_stands_only_for_a_softer_stator():
+    """Below its mode a stator mount is a spring in series with the contact, which only softens
+    it: a model without the mount bends kb down to imitate it, never up. A Stribeck law, whose
+    friction falling with speed looks like a stiffer stator or a smaller contact radius, stands for
+    either bend (the config's direction is not known from the law)."""
+    mount, law = CATALOGUE["stator_mount"], CATALOGUE["stribeck_friction"]
+    assert mount.imitates("kb_N_per_m", -0.5) and not mount.imitates("kb_N_per_m", 0.16)
+    assert not mount.imitates("clearance_m", -0.1)
+    assert law.imitates("kb_N_per_m", 0.16) and law.imitates("kb_N_per_m", -0.2) and law.imitates("contact_radius_m", -0.1)
+    assert not law.imitates("eccentricity_m", 0.1)

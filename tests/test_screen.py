@@ -377,6 +377,9 @@ def test_before_a_pair_is_named_a_left_out_single_that_imitates_its_calibration_
     quiet = Fit(pair.effects, chi2=32.9, k=12, n=144, calibration={"kb_N_per_m": dict(kb, fitted=292978.0, change=0.0, z=0.0),
                                                                    "eccentricity_m": e})
     assert dg._imitators(quiet, rest) == []
+    # a stator stiffer than the config's: a spring in series only softens the contact, so no mount
+    stiff = Fit(pair.effects, chi2=32.9, k=12, n=144, calibration={"kb_N_per_m": dict(kb, fitted=343525.0, change=0.173, z=307.0)})
+    assert dg._imitators(stiff, rest) == [] and dg._imitators(stiff, rest + ["stribeck_friction"]) == ["stribeck_friction"]
 
 
 def test_no_effect_is_named_below_a_far_better_model_whose_gain_is_not_its_effects():

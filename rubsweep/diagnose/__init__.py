@@ -275,7 +275,13 @@ def _imitators(fit: Fit, rest: list[str]) -> list[str]:
     config's. Over 200 stored study cases, 13 named a pair, and this finds an unfitted imitator
     of the pair's calibration in two: both this mount case."""
     named, _ = calibration_changes(fit)
-    return [e for e in rest if set(lookup(e).imitated) & set(named)]
+    return [e for e in rest if any(lookup(e).imitates(q, _log_change(fit, q)) for q in named)]
+
+
+def _log_change(fit: Fit, key: str) -> float:
+    """ln(fitted / config) of a calibrated quantity of ``fit``."""
+    c = fit.calibration[key]
+    return math.log(c["fitted"] / c["nominal"]) if c["nominal"] else 0.0
 
 
 def _named(ranked: list[Fit], n: int) -> Fit | None:
@@ -357,8 +363,11 @@ def _imitations(d: Diagnosis, jobs: int, chosen: Fit, nominal: Fit, candidates, 
     # verdict, its effect with each catalogue effect that does
     tasks = {}
     for q in named:
+        # (the verdict's own effect trades against the quantity either way, a mount's stiffness
+        # against kb; an effect added to it stands only for the bend it imitates, Effect.imitates)
         own = any(q in lookup(e).imitated for e in chosen.effects)
-        added = [e for e in candidates if e not in chosen.effects and q in lookup(e).imitated] if len(chosen.effects) == 1 else []
+        added = [e for e in candidates if e not in chosen.effects and lookup(e).imitates(q, _log_change(chosen, q))] \
+            if len(chosen.effects) == 1 else []
         for names in [chosen.effects] * own + [chosen.effects + (e,) for e in added]:
             tasks.setdefault(names, []).append(q)
     if not tasks:

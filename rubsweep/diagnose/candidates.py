@@ -229,7 +229,8 @@ def part_context(ctx: FitContext, part: Fit) -> FitContext:
 def unbent(values: dict, effect: Effect) -> dict | None:
     """``values`` with the calibration a model without ``effect`` bends to imitate it
     (``Effect.imitated``) set back to the config's; None where none of it is bent."""
-    reset = {f"{CAL}.{k}": 0.0 for k in effect.imitated if values.get(f"{CAL}.{k}", 0.0)}
+    reset = {f"{CAL}.{k}": 0.0 for k in effect.imitated if values.get(f"{CAL}.{k}", 0.0)
+             and effect.imitates(k, values[f"{CAL}.{k}"])}
     return dict(values, **reset) if reset else None
 
 
