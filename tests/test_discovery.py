@@ -28,10 +28,12 @@ from .conftest import ROOT
 runner = CliRunner()
 CFG = config.load(ROOT / "configs" / "paper_rig.toml")
 RIG = CFG.rig
+HOLDS = (0.5,) * 8  # the end-to-end discovery: every dwell 0.5 s (the default plan holds its top past the Hopf point for 2 s)
 
 
-def _rec(effect=None, params=None, seed=1, noise_m=1e-6):
-    cols, meta = recording(RIG.model(0.12), RIG, *stepped_plan(RIG), effect=effect, params=params or {}, seed=seed,
+def _rec(effect=None, params=None, seed=1, noise_m=1e-6, holds_s=None):
+    plan = stepped_plan(RIG) if holds_s is None else stepped_plan(RIG, holds_s=holds_s)
+    cols, meta = recording(RIG.model(0.12), RIG, *plan, effect=effect, params=params or {}, seed=seed,
                            noise_m=noise_m)
     return RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta=meta, path="<rec>", speed=cols["speed"],
                    keyphasor=cols["keyphasor"])
@@ -301,7 +303,7 @@ def test_a_hardening_support_is_discovered(tmp_path, candidates):
     """A cubic support no catalogue effect has: the verdict is `discovered`, the term verified
     through the full simulation (adequate), k3 within 15%, its formula in words; the corrected
     config carries it and `rubsweep map` reads it."""
-    run = _rec("support_cubic", {"k3_N_per_m3": 1.3e12})
+    run = _rec("support_cubic", {"k3_N_per_m3": 1.3e12}, holds_s=HOLDS)
     rep = diagnose(run, CFG, jobs=1, candidates=candidates)
     d = public(rep)
     v = d["verdict"]
