@@ -8,7 +8,7 @@ import math
 import pytest
 
 from rubsweep.diagnose import AMBIGUOUS
-from rubsweep.diagnose.screen import SCREEN_FLOOR, SCREEN_MIN, SCREEN_SHARE, Screened, promised, screened, survivors
+from rubsweep.diagnose.screen import SCREEN_FLOOR, SCREEN_MIN, SCREEN_SHARE, Screened, promised, screened, strongest, survivors
 
 
 def _s(name: str, achieved: float, predicted: float, error: str | None = None, base: float = 1000.0) -> Screened:
@@ -370,7 +370,8 @@ def test_before_a_pair_is_named_a_left_out_single_that_imitates_its_calibration_
 
     kb = {"nominal": 292978.0, "fitted": 173814.5, "sigma": 60.4, "change": -0.407, "z": -1504.0, "determined": True}
     e = {"nominal": 6.68e-5, "fitted": 6.18e-5, "sigma": 5.8e-8, "change": -0.075, "z": -83.0, "determined": True}
-    pair = Fit(("stribeck_friction", "contact_damping"), chi2=32.9, k=12, n=144, calibration={"kb_N_per_m": kb, "eccentricity_m": e})
+    pair = Fit(("stribeck_friction", "contact_damping"), chi2=32.9, k=12, n=144, calibration={"kb_N_per_m": kb, "eccentricity_m": e},
+               values={"cal.kb_N_per_m": math.log(173814.5 / 292978.0), "cal.eccentricity_m": math.log(6.18 / 6.68)})
     rest = ["side_load", "stator_offset", "anisotropic_support", "stator_mount", "probe_clipping"]
     assert dg._imitators(pair, rest) == ["stator_mount"]
     # a kb within its sigma of the config's is no claim, and nothing stands for it
@@ -378,7 +379,8 @@ def test_before_a_pair_is_named_a_left_out_single_that_imitates_its_calibration_
                                                                    "eccentricity_m": e})
     assert dg._imitators(quiet, rest) == []
     # a stator stiffer than the config's: a spring in series only softens the contact, so no mount
-    stiff = Fit(pair.effects, chi2=32.9, k=12, n=144, calibration={"kb_N_per_m": dict(kb, fitted=343525.0, change=0.173, z=307.0)})
+    stiff = Fit(pair.effects, chi2=32.9, k=12, n=144, calibration={"kb_N_per_m": dict(kb, fitted=343525.0, change=0.173, z=307.0)},
+                values={"cal.kb_N_per_m": math.log(343525.0 / 292978.0)})
     assert dg._imitators(stiff, rest) == [] and dg._imitators(stiff, rest + ["stribeck_friction"]) == ["stribeck_friction"]
 
 
@@ -395,10 +397,10 @@ def test_the_single_whose_screen_achieved_most_is_fitted_beside_one_that_reaches
     screens = [_s("stator_mount", base, base - 1254.0, base=base), _s("probe_runout", base - 461.4, base - 1175.7, base=base),
                _s("stribeck_friction", base - 251.9, base - 729.7, base=base),
                _s("contact_damping", base - 488.8, base - 488.8, base=base)]
-    assert dg._strongest(["probe_runout", "stribeck_friction", "contact_damping"], screens) == ["contact_damping"]
-    assert dg._strongest(["stribeck_friction"], screens) == ["stribeck_friction"]
+    assert strongest(["probe_runout", "stribeck_friction", "contact_damping"], screens) == ["contact_damping"]
+    assert strongest(["stribeck_friction"], screens) == ["stribeck_friction"]
     weak = [_s("side_load", base - 4.0, base - 40.0, base=base)]
-    assert dg._strongest(["side_load"], weak) == [] and dg._strongest([], screens) == []
+    assert strongest(["side_load"], weak) == [] and strongest([], screens) == []
 
 
 def test_no_effect_is_named_below_a_far_better_model_whose_gain_is_not_its_effects():

@@ -230,8 +230,10 @@ def _singles(d, jobs, fitted, screens, nominal: Fit, progress, costs: Costs, say
         first, *rest = sorted(fitted, key=lambda e: _promise(promise.get(e)))
         fits = _fit_all(d, jobs, [((first,), [])], nominal, progress, costs)
         if not fits[0].error and fits[0].adequate and not _asks_for_pairs(nominal, fits[0], fits[0].n):
+            from .screen import strongest
+
             close = _could_beat(fits[0], rest, screens)
-            rest = close + [e for e in _strongest(rest, screens) if e not in close]
+            rest = close + [e for e in strongest(rest, screens) if e not in close]
         chosen = [first] + rest
         fits += _fit_all(d, jobs, [((e,), []) for e in rest], nominal, progress, costs) if rest else []
     left = [e for e in fitted if e not in chosen]
@@ -242,22 +244,6 @@ def _singles(d, jobs, fitted, screens, nominal: Fit, progress, costs: Costs, say
         if s.effects[-1] in left:
             s.fitted = False
     return sorted(fits, key=lambda f: fitted.index(f.effects[0]))
-
-
-def _strongest(rest: list[str], screens) -> list[str]:
-    """The candidate of ``rest`` whose screen achieved the largest gain (at least SCREEN_FLOOR),
-    as a list (empty: none). A simulated gain is one its full fit reaches at least, where a
-    promise is only a linearised step's; so it is fitted beside the most promising single even
-    once that one reaches the noise. Held-out wide seed 130 case 6, a 336 Ns/m contact damping on
-    a 4 kg rig: a stator mount promised 1,254 and achieved nothing, the contact damping achieved
-    489; the mount, fitted first, reached the noise as a 1 kg stator on 1.4e6 N/m, and the
-    contact damping was left out and the mount named. Over 228 stored study cases the strongest
-    screen was left unfitted in 20, all right but this one."""
-    from .screen import SCREEN_FLOOR
-
-    singles = [s for s in screens if len(s.effects) == 1 and not s.error and s.effects[0] in rest]
-    best = max(singles, key=lambda s: s.gains()[0], default=None)
-    return [best.effects[0]] if best is not None and best.gains()[0] >= SCREEN_FLOOR else []
 
 
 def _could_beat(best: Fit, rest: list[str], screens) -> list[str]:
@@ -296,9 +282,8 @@ def _imitators(fit: Fit, rest: list[str]) -> list[str]:
 
 
 def _log_change(fit: Fit, key: str) -> float:
-    """ln(fitted / config) of a calibrated quantity of ``fit``."""
-    c = fit.calibration[key]
-    return math.log(c["fitted"] / c["nominal"]) if c["nominal"] else 0.0
+    """ln(fitted / config) of a calibrated quantity of ``fit``: its fit coordinate."""
+    return fit.values.get(f"{CAL}.{key}", 0.0)
 
 
 def _named(ranked: list[Fit], n: int) -> Fit | None:

@@ -263,11 +263,6 @@ class Diagnosis:
             friction = beside.submit(measured_friction, run, cfg)
             self._setup(run, cfg, max_nfev, whole)
             self.friction = friction.result()
-        # the kernel's finer steps near the Hopf point, at the larger of the config's friction and
-        # the recording's own (a rig's mu is often a guess in its config)
-        mu_cfg = cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu
-        measured = self.friction.mu if self.friction is not None and math.isfinite(self.friction.mu) else 0.0
-        self.sim.refine(max(mu_cfg, measured))
         # the lowest and highest sliding speed of the test (m/s): the surface speed at the slowest
         # and fastest plateau in contact (or of all plateaus, if none is)
         touch = [p.speed for p, f in zip(self.sim.pls, self.rec[:, J["contact_fraction"]]) if f > 0.5] or [p.speed for p in self.sim.pls]
@@ -276,6 +271,10 @@ class Diagnosis:
         # a typical sliding speed of the test (m/s): the surface speed at the median plateau
         self.vsurf = float(np.median([p.speed for p in self.sim.pls])) * rd
         self.mu0 = cfg.rig.mu if cfg.rig.mu is not None else cfg.model.mu
+        # the kernel's finer steps near the Hopf point, at the larger of the config's friction and
+        # the recording's own (a rig's mu is often a guess in its config)
+        measured = self.friction.mu if self.friction is not None and math.isfinite(self.friction.mu) else 0.0
+        self.sim.refine(self.rig.model(max(self.mu0, measured)))
         self.quantities = calibrated(self.rig)
         self.n = int(self.active.sum())
         self.noise_chi2: float | None = None  # set by noise_reference()

@@ -80,8 +80,8 @@ class Simulator:
         # cut (index in joins) -> (dwell, its first left-out revolution in the recording's steady window)
         self.windows = {w[3]: (k, w[2]) for k, w in enumerate(self.compared.long) if w is not None and w[3] is not None}
         self.theta, self.pls, self.kind = self.compared.theta, self.compared.segments, kind
-        self.fine_from = None
-        self.refine(m0.mu)
+        self.fine_from, self._mu_hopf = None, None
+        self.refine(m0)
         t = run.t
         self.n = len(t)
         self.ts = float(t[1] - t[0])
@@ -98,11 +98,11 @@ class Simulator:
         if self.n_start < START_MIN:
             self.start_poly = self._polynomial_start()
 
-    def refine(self, mu: float) -> None:
-        """Finer steps from the ramp into the first dwell near its Hopf point at friction ``mu``
+    def refine(self, m0: Model) -> None:
+        """Finer steps from the ramp into the first dwell near its Hopf point at ``m0``'s friction
         (:meth:`_fine_from`): the config's at first, the recording's own where a diagnosis has
         identified it. Set before the first simulation: it moves the model's last digits."""
-        self.fine_from = self._fine_from(self.rig.model(mu))
+        self.fine_from = self._fine_from(m0)
 
     def _fine_from(self, m0: Model) -> int | None:
         """The compared sample from which the kernel takes FINE_STEPS times finer steps (None:
@@ -118,8 +118,9 @@ class Simulator:
         at a quarter of the step, for 22% more kernel steps)."""
         from .. import theory
 
-        for k, p in enumerate(self.pls):
-            mu = theory.mu_hopf(m0, p.speed / self.rig.omega0)
+        if self._mu_hopf is None:  # (each dwell's Hopf friction is the rig's, whatever m0's mu: once)
+            self._mu_hopf = [theory.mu_hopf(m0, p.speed / self.rig.omega0) for p in self.pls]
+        for k, mu in enumerate(self._mu_hopf):
             if math.isfinite(mu) and mu < HOPF_MARGIN * m0.mu:
                 return int(self.pls[k - 1].i1) if k else 0
         return None
@@ -172,8 +173,9 @@ class Simulator:
             so that the next run starts from it): False where it diverged."""
             nonlocal a, y
             tau = prof_tau[a:b + 1].copy()
-            if not stepping(a)[2]:
-                tau[-1] -= 1e-6 * stepping(a)[0]  # it ends on sample b's step, whatever the round-off of its length
+            h, _, dense = stepping(a)
+            if not dense:
+                tau[-1] -= 1e-6 * h  # it ends on sample b's step, whatever the round-off of its length
             s, n_steps = steps(tau, a)
             status, got, y_end = run(tau, prof_om[a:b + 1], float(self.theta_prof[a] + shift), s)
             self.kernel_steps += n_steps
@@ -212,15 +214,10 @@ class Simulator:
             # to the last kept sample before the cut (j - 1), then over the rest of the dwell: the part
             # of a revolution between the two kept samples on either side of the cut (its own angle, so
             # the unbalance does not jump), and the whole revolutions left out (shooting.carry)
-            tau = prof_tau[a:j].copy()
             h = stepping(a)[0]
-            if not stepping(a)[2]:
-                tau[-1] -= 1e-6 * h  # the segment ends on sample j - 1's step, whatever the round-off of its length
-            s, n_steps = steps(tau, a)
-            status, got, y_end = run(tau, prof_om[a:j], float(self.theta_prof[a] + shift), s)
-            self.kernel_steps += n_steps
-            if status == K.STATUS_DIVERGED or got < j - 1 - a:
-                return buf[:a + got]
+            if not upto(j - 1):
+                return buf[:a]
+            y_end = y
             buf[j - 1] = 0.0  # sample j - 1 is the state at the cut
             buf[j - 1, K.C_X], buf[j - 1, K.C_Y] = y_end[0], y_end[1]
             win = self.windows.get(c) if feats is not None else None

@@ -213,6 +213,24 @@ def gain_bar(screens: list[Screened], share: float = SCREEN_SHARE, floor: float 
     return max(share * max((s.gains()[0] for s in screens), default=0.0), floor)
 
 
+def _singles(screens: list[Screened]) -> list[Screened]:
+    """The screens of one effect added to the nominal fit that ran without error."""
+    return [s for s in screens if len(s.effects) == 1 and not s.error]
+
+
+def strongest(rest: list[str], screens: list[Screened]) -> list[str]:
+    """The candidate of ``rest`` whose screen achieved the largest gain (at least SCREEN_FLOOR),
+    as a list (empty: none). A simulated gain is one its full fit reaches at least, where a
+    promise is only a linearised step's; so it is fitted beside the most promising single even
+    once that one reaches the noise (diagnose._singles). Held-out wide seed 130 case 6, a 336 Ns/m
+    contact damping on a 4 kg rig: a stator mount promised 1,254 and achieved nothing, the contact
+    damping achieved 489; the mount, fitted first, reached the noise as a 1 kg stator on 1.4e6
+    N/m, and the contact damping was left out and the mount named. Over 228 stored study cases
+    the strongest screen was left unfitted in 20, all right but this one."""
+    best = max((s for s in _singles(screens) if s.effects[0] in rest), key=lambda s: s.gains()[0], default=None)
+    return [best.effects[0]] if best is not None and best.gains()[0] >= SCREEN_FLOOR else []
+
+
 def promised(rest: list[str], screens: list[Screened]) -> list[str]:
     """The candidates of ``rest`` the screen promised much and left out all the same: a predicted
     gain of the single effects' :func:`gain_bar`, ranked below the SCREEN_MIN that promised most.
@@ -224,7 +242,7 @@ def promised(rest: list[str], screens: list[Screened]) -> list[str]:
     is a loose bound (diagnose._could_beat asks a screen's predicted cost to come within reach of
     a model's, and the mount's stood at 1,792 against the pair's 31), so it is not a reason to
     leave such a single out beside a pair."""
-    singles = [s for s in screens if len(s.effects) == 1 and not s.error]
+    singles = _singles(screens)
     bar = gain_bar(singles)
     promise = {s.effects[0]: s for s in singles}
     return [e for e in rest if e in promise and promise[e].gains()[1] >= bar]
