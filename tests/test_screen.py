@@ -97,17 +97,22 @@ def test_pairs_the_screen_lets_through_are_fitted_first_then_those_that_could_st
     assert 63.0 < 60.0 + AMBIGUOUS and waves == [["a+b", "a+c"], ["a+d"]]
 
 
-def test_where_no_pair_reaches_the_noise_every_pair_is_fitted(monkeypatch):
+def test_where_no_pair_reaches_the_noise_every_pair_that_promises_a_gain_is_fitted(monkeypatch):
     """The same screens, but nothing reaches the noise (adequate only below 10): after the
-    screened pairs and those that could still win, every other pair is fitted too, as a thorough
-    diagnosis would; the inner pair that promises to beat the best single is fitted beside those
-    that could still win, as soon as the screened pairs beside the best single leave more than the
-    noise."""
+    screened pairs and those that could still win, every other pair whose screen promised a gain of
+    SCREEN_FLOOR over the best single is fitted too (a+f); the inner pair that promises to beat the
+    best single is fitted beside those that could still win, as soon as the screened pairs beside
+    the best single leave more than the noise. a+e promised a gain of 3: it could never be named
+    over a on that, and is not fitted (the four such pairs of wide seed 129 case 4, a stator
+    mount's among them, were half of its 279 s of pairs); a thorough diagnosis fits it."""
     screens = {("a", "b"): (80.0, 50.0), ("a", "c"): (90.0, 88.0), ("a", "d"): (99.0, 63.0), ("a", "e"): (99.0, 97.0),
-               ("b", "c"): (400.0, 40.0)}
-    costs = {"a+b": 60.0, "a+c": 85.0, "a+d": 70.0, "a+e": 96.0, "b+c": 300.0}
-    waves = _pair_stage(monkeypatch, screens, costs, adequate_at=10.0)
-    assert waves == [["a+b", "a+c"], ["a+d", "b+c"], ["a+e"]]
+               ("a", "f"): (99.0, 93.0), ("b", "c"): (400.0, 40.0)}
+    costs = {"a+b": 60.0, "a+c": 85.0, "a+d": 70.0, "a+e": 96.0, "a+f": 95.0, "b+c": 300.0}
+    assert 100.0 - 97.0 < SCREEN_FLOOR <= 100.0 - 93.0
+    waves = _pair_stage(monkeypatch, screens, costs, adequate_at=10.0, candidates=tuple("abcdef"))
+    assert waves == [["a+b", "a+c"], ["a+d", "b+c"], ["a+f"]]
+    waves = _pair_stage(monkeypatch, screens, costs, adequate_at=10.0, candidates=tuple("abcdef"), thorough=True)
+    assert sorted(name for wave in waves for name in wave) == ["a+b", "a+c", "a+d", "a+e", "a+f", "b+c"]
 
 
 def test_an_inner_pair_is_fitted_beside_a_pair_that_reaches_the_noise_only_if_it_could_tie_with_it(monkeypatch):

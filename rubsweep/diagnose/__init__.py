@@ -474,10 +474,16 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
        a pair matters only if it could tie with it: a pair of two other effects that could, is the
        question step 1 has answered; blind seed 28 case 11, a stator mount with a runout, 44 s
        of work that ended above the mount alone beside a pair at reduced chi^2 0.89);
-    3. where no model fitted reaches the noise, the other pairs, the most promising first, in
-       rounds, until one does (:func:`_fit_until_adequate`; those that could tie with it passed
-       step 2's bar already): where none does, every pair is fitted, and the verdict is the one a
-       thorough diagnosis gives.
+    3. where no model fitted reaches the noise, the other pairs whose screen promised a gain of
+       SCREEN_FLOOR or failed, the most promising first, in rounds, until one does
+       (:func:`_fit_until_adequate`; those that could tie with it passed step 2's bar already):
+       where none does, every such pair is fitted. A pair promised less is not: its gain over the
+       best single could never name it (BIC_SIGNIFICANT), and the promise is the optimistic one of
+       a linearised step. Over 250 stored study cases, 22 such pairs had been fitted and none
+       gained SCREEN_FLOOR over its single, and every right pair verdict had been promised 16 or
+       more; on wide seed 129 case 4, where not even the truth reaches the noise (an anisotropy on
+       53 um of clearance whose dry whip reaches 9 mm), the four such pairs, a stator mount's
+       among them, were half of its 279 s of pairs. ``thorough`` fits them all.
 
     ``thorough`` fits every pair. ``fitted``: pairs fitted before the fallback singles, each taken as
     it is where it reached the noise or would be fitted from the same singles again; ``screened``:
@@ -485,7 +491,7 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
     about the fit of its pair's first effect); ``rounds``:
     step 3 too (not before the fallback singles: where one of them reaches the noise, no pair is
     needed). Returns the pairs fitted and the pair screens."""
-    from .screen import survivors
+    from .screen import promising, survivors
 
     alone = {f.effects[0]: f for f in ranked}
     inner = [(a, b) for i, a in enumerate(top) for b in top[i + 1:] if best1 not in (a, b)]
@@ -529,10 +535,10 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
     if close:
         say(f"{len(close)} more pairs could still win: fitting them in full")
         pairs += fit_in_full(close)
-    rest = sorted((s for s in second if not s.fitted), key=_promise)
+    rest = sorted((s for s in promising(second) if not s.fitted), key=_promise)
     if rounds and rest and not best1.adequate and not any(p.adequate for p in pairs if not p.error):
-        say(f"no pair fitted reaches the noise: fitting the other {len(rest)} pairs in full, the most promising "
-            f"first, until one does")
+        say(f"no pair fitted reaches the noise: fitting the other {len(rest)} pairs that promise a gain in full, "
+            f"the most promising first, until one does")
         for s in rest:
             s.fitted = True
         so_far = min([best1.cost] + [p.cost for p in pairs if not p.error])

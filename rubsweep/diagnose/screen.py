@@ -213,6 +213,14 @@ def gain_bar(screens: list[Screened], share: float = SCREEN_SHARE, floor: float 
     return max(share * max((s.gains()[0] for s in screens), default=0.0), floor)
 
 
+def promising(screens: list[Screened], floor: float = SCREEN_FLOOR) -> list[Screened]:
+    """The screens whose linearised step promised a gain of ``floor`` or more, and those that
+    failed: the candidates worth a full fit where nothing fitted reaches the noise
+    (diagnose._pairs). One promised less could not be named on the gain it would bring, and
+    the promise is the optimistic bound of the two."""
+    return [s for s in screens if s.error is not None or s.gains()[1] >= floor]
+
+
 def _singles(screens: list[Screened]) -> list[Screened]:
     """The screens of one effect added to the nominal fit that ran without error."""
     return [s for s in screens if len(s.effects) == 1 and not s.error]
