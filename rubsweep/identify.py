@@ -446,7 +446,8 @@ def identify_friction(run, config=None, *, bootstrap: int = 300, seed: int = 0) 
     for a, b in zip(edges[:-1], edges[1:]):
         sel = (v >= a) & (v <= b)
         if sel.sum() >= 20:
-            curve.append({"v_lo": float(a), "v_hi": float(b), "v_mid": float(np.median(v[sel])),
+            w = fn[sel] ** 2  # (the speed the bin's estimate stands for: its own weighting of the samples)
+            curve.append({"v_lo": float(a), "v_hi": float(b), "v_mid": float(np.sum(v[sel] * w) / np.sum(w)),
                           "mu": float(np.sum(fric[sel] * fn[sel]) / np.sum(fn[sel] ** 2)), "samples": int(sel.sum())})
     notes = [f"unbalance phase from the {phase_src}" + (f", refined by {math.degrees(delta):+.3f} deg" if fit_phase else "")]
     if abs(ratio - 1) > 0.1:

@@ -110,6 +110,33 @@ def test_stribeck_friction_curve_follows_the_truth():
     assert res.curve[0]["mu"] > res.curve[-1]["mu"] + 0.015  # it falls
 
 
+def test_a_friction_curve_bin_spanning_two_dwells_reads_the_law_at_its_own_speed():
+    """A stepped test of the paper's rig (eight 0.5 s dwells, 1 um of noise) with a Stribeck law
+    (0.25 -> 0.10 over 16 m/s): a bin of the curve whose samples span two dwells' sliding speeds
+    reads the friction the law gives at the speed its own estimate weighs its samples at (the
+    normal force squared), within 2.5%. At the bin's median speed one was 3.4% off here, and blind
+    seed 62 case 6's lowest bin (0.92-10.7 m/s, the contact onsets' slow sliding with the first
+    dwell's) 15%: 0.204 against the law's 0.177 at its median, 0.206 at the weighted speed. The
+    lowest dwell's own bins read some 7% low either way (the next dwell's 2%), not asked here."""
+    from rubsweep.effects import stribeck_mu
+    from rubsweep.synth import stepped_plan
+
+    rig = config.load(ROOT / "configs" / "paper_rig.toml").rig
+    ms, mk, vs = 0.25, 0.10, 16.0
+    m = rig.model(mk).with_terms(mu_static=ms, v_stribeck=vs / (rig.eccentricity_m * rig.omega0))
+    tau, om = stepped_plan(rig, speeds=(0.2, 0.3, 0.4, 0.5, 0.55, 0.6, 0.65, 0.85), holds_s=0.5)
+    cols, meta = recording(m, rig, tau, om, noise_m=1e-6, seed=1)
+    run = RunData(t=cols["t"], x=cols["x"], y=cols["y"], meta=meta, path="<rec>", speed=cols["speed"],
+                  keyphasor=cols["keyphasor"])
+    curve = identify_friction(run, config.Config(model=m, rig=rig)).curve
+    lowest = min(b["v_hi"] for b in curve)  # (the lowest dwell's sliding speed and below)
+    above = [b for b in curve if b["v_lo"] >= lowest + 0.5]
+    assert len(above) >= 4 and any(b["v_hi"] - b["v_lo"] > 2.0 for b in above)  # one spans two dwells
+    for b in above:
+        assert b["v_lo"] <= b["v_mid"] <= b["v_hi"]
+        assert b["mu"] == pytest.approx(stribeck_mu(b["v_mid"], ms, mk, vs), rel=0.025)
+
+
 def test_friction_cli_and_bad_recordings(tmp_path):
     rig = ROOT / "tests" / "data" / "rig.toml"
     _, cols, meta = _rec(RIG.model(0.12), 0.7)
