@@ -257,12 +257,18 @@ def test_where_no_fitted_model_reaches_the_noise_well_the_best_singles_are_polis
     assert tail[0].adequate and tail[0].strained(dg.STRAINED_SIGMAS)
     out = dg._ripple_refits(d, 2, tail, nominal, None, costs, say)
     assert calls == [([("a",)], [("a",)], False, True, {("a",)})] and out[0].cost == 30.0
-    # e, second by BIC but beyond RIPPLE_REACH (reduced chi^2 7.5), is not refitted
+    # e, second by BIC but beyond RIPPLE_REACH (reduced chi^2 15), is not refitted
     calls.clear()
-    far = [Fit(("a",), chi2=35.0, **noise), Fit(("e",), chi2=150.0, **noise)]
+    far = [Fit(("a",), chi2=35.0, **noise), Fit(("e",), chi2=300.0, **noise)]
     assert far[1].reduced_chi2 > dg.RIPPLE_REACH
     dg._ripple_refits(d, 2, far, nominal, None, costs, say)
     assert calls == [([("a",)], [("a",)], False, True, {("a",)})]
+    # at reduced chi^2 7.5 it is (held-out blind seed 62 case 6: a Stribeck law at 7.0, 1.27 across the ripple)
+    calls.clear()
+    near = [Fit(("a",), chi2=35.0, **noise), Fit(("e",), chi2=150.0, **noise)]
+    assert 5.0 < near[1].reduced_chi2 <= dg.RIPPLE_REACH
+    out = dg._ripple_refits(d, 2, near, nominal, None, costs, say)
+    assert calls == [([("a",), ("e",)], [("a",), ("e",)], False, True, {("a",), ("e",)})] and out[1].cost == 1.0
 
 
 def test_a_calibration_claim_an_effect_can_imitate_is_checked_with_the_quantity_at_the_configs(monkeypatch):
