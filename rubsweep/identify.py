@@ -446,9 +446,12 @@ def identify_friction(run, config=None, *, bootstrap: int = 300, seed: int = 0) 
     for a, b in zip(edges[:-1], edges[1:]):
         sel = (v >= a) & (v <= b)
         if sel.sum() >= 20:
-            w = fn[sel] ** 2  # (the speed the bin's estimate stands for: its own weighting of the samples)
-            curve.append({"v_lo": float(a), "v_hi": float(b), "v_mid": float(np.sum(v[sel] * w) / np.sum(w)),
-                          "mu": float(np.sum(fric[sel] * fn[sel]) / np.sum(fn[sel] ** 2)), "samples": int(sel.sum())})
+            # the least-squares ratio over the bin's samples, and the speed it stands for: the same
+            # weighting of the samples (F_n^2)
+            f, w = fn[sel], fn[sel] ** 2
+            sw = float(np.sum(w))
+            curve.append({"v_lo": float(a), "v_hi": float(b), "v_mid": float(np.sum(v[sel] * w)) / sw,
+                          "mu": float(np.sum(fric[sel] * f)) / sw, "samples": int(sel.sum())})
     notes = [f"unbalance phase from the {phase_src}" + (f", refined by {math.degrees(delta):+.3f} deg" if fit_phase else "")]
     if abs(ratio - 1) > 0.1:
         notes.append(f"identified normal force is {ratio:.2f} x kb (r - r0): the contact stiffness or the clearance "

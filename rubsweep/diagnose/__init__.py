@@ -485,9 +485,9 @@ def _pairs(d: Diagnosis, best1: Fit, top: list[Fit], ranked: list[Fit], candidat
        gained SCREEN_FLOOR over its single, and every right pair verdict had been promised 16 or
        more; on wide seed 129 case 4, where not even the truth reaches the noise (an anisotropy on
        53 um of clearance whose dry whip reaches 9 mm), the four such pairs, a stator mount's
-       among them, were half of its 279 s of pairs. ``thorough`` fits them all.
+       among them, were half of its 279 s of pairs.
 
-    ``thorough`` fits every pair. ``fitted``: pairs fitted before the fallback singles, each taken as
+    ``thorough`` fits every pair, those promised nothing too. ``fitted``: pairs fitted before the fallback singles, each taken as
     it is where it reached the noise or would be fitted from the same singles again; ``screened``:
     their pair screens by effects, where the best single is still the same (a screen is linearised
     about the fit of its pair's first effect); ``rounds``:
